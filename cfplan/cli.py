@@ -1,0 +1,84 @@
+"""The command line: thin wrappers that parse, load the config, call a stage, report errors.
+
+Every error a user can cause ends as one line on stderr and exit code 2.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from cfplan.errors import CfplanError
+
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    help="Learning-based collision-free motion planning with circular fields (Franka Panda).",
+    pretty_exceptions_enable=False,
+)
+
+ConfigOpt = Annotated[
+    Path | None, typer.Option("--config", "-c", help="YAML config (default: built-in defaults).")
+]
+SetOpt = Annotated[
+    list[str] | None,
+    typer.Option("--set", help="Override one config key: section.key=value (repeatable)."),
+]
+
+
+def _fail(message: str) -> None:
+    typer.echo(f"error: {message}", err=True)
+    raise typer.Exit(code=2)
+
+
+@app.command("gen-scenes")
+def gen_scenes(
+    n: Annotated[int, typer.Option("--n", help="Number of scenes (indices 0..n-1).")],
+    out: Annotated[Path, typer.Option("--out", help="Scenes file to write (resumed if present).")],
+    seed: Annotated[
+        int, typer.Option("--seed", help="Root seed; scene k depends on it and k only.")
+    ] = 0,
+    config: ConfigOpt = None,
+    set_: SetOpt = None,
+) -> None:
+    """Generate randomized cluttered scenes with depth images, point clouds and voxels."""
+    from cfplan.config import load_config
+    from cfplan.generate import generate_scenes
+
+    cfg = load_config(config, set_ or [])
+    if n < 1:
+        _fail(f"--n must be at least 1, got {n}")
+    made, present = generate_scenes(cfg, n, seed, out, progress=True)
+    typer.echo(f"wrote {made} scenes to {out} ({present} were already there)")
+
+
+@app.command("show-scene")
+def show_scene(
+    scenes: Annotated[Path, typer.Argument(help="Scenes file.")],
+    index: Annotated[int, typer.Option("--index", help="Scene index.")] = 0,
+    out: Annotated[Path, typer.Option("--out", help="PNG to write.")] = Path("scene.png"),
+) -> None:
+    """Draw one scene: rendered view, depth image, voxels, start and goal."""
+    from cfplan.show import show_scene as draw
+
+    draw(scenes, index, out)
+    typer.echo(f"wrote {out}")
+
+
+def main() -> None:
+    """Console entry point: run the app, turning CfplanError into one line and exit 2."""
+    try:
+        app()
+    except CfplanError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        sys.exit(2)
+    except KeyboardInterrupt:
+        typer.echo("interrupted; rerun the same command to resume", err=True)
+        sys.exit(130)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,218 @@
+"""One typed config, loaded from YAML and overridden from the command line.
+
+Every section is a frozen dataclass; a key that is not a field is rejected with its dotted
+name, so a typo never silently becomes a new setting. The resolved config is stored (as YAML)
+inside every output file.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from cfplan.errors import ConfigError
+
+Vec3 = tuple[float, float, float]
+Range = tuple[float, float]
+
+
+@dataclass(frozen=True)
+class BoxRegion:
+    """An axis-aligned box in the robot base frame, metres."""
+
+    lo: Vec3
+    hi: Vec3
+
+
+@dataclass(frozen=True)
+class ScenesConfig:
+    """Scene randomisation; all lengths in metres, base frame, z up."""
+
+    n_floating: tuple[int, int] = (5, 10)
+    floating_region: BoxRegion = BoxRegion((0.2, -0.6, 0.15), (0.85, 0.6, 0.95))
+    floating_half_extent: Range = (0.03, 0.09)
+    floating_radius: Range = (0.03, 0.08)
+    floating_cylinder_half_length: Range = (0.05, 0.15)
+    pillar_radius: Range = (0.05, 0.09)
+    pillar_distance: Range = (0.45, 0.65)
+    pillar_height: float = 1.3
+    wall_distance: Range = (0.65, 0.85)
+    wall_size: tuple[float, float, float] = (1.4, 0.05, 1.3)
+    desk_front: Range = (0.3, 0.4)
+    desk_top: Range = (0.0, 0.12)
+    desk_size: tuple[float, float, float] = (0.7, 1.2, 0.04)
+    goal_region: BoxRegion = BoxRegion((0.3, -0.45, 0.2), (0.75, 0.45, 0.75))
+    goal_clearance: float = 0.1
+    goal_min_distance: float = 0.35
+    start_q_nominal: tuple[float, ...] = (0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785)
+    start_q_noise: float = 0.35
+    start_clearance: float = 0.05
+    arm_clearance: float = 0.02
+    max_attempts: int = 200
+
+
+@dataclass(frozen=True)
+class CameraConfig:
+    """A pinhole depth camera looking at the workspace (PyBullet's CPU renderer)."""
+
+    width: int = 640
+    height: int = 480
+    fov_deg: float = 60.0
+    near: float = 0.1
+    far: float = 4.0
+    eye: Vec3 = (1.8, 0.0, 1.3)
+    target: Vec3 = (0.3, 0.0, 0.35)
+    up: Vec3 = (0.0, 0.0, 1.0)
+
+
+@dataclass(frozen=True)
+class PerceptionConfig:
+    """Depth image -> point cloud -> 2,500 points and spherical voxels."""
+
+    workspace: BoxRegion = BoxRegion((-0.9, -1.0, -0.05), (1.1, 1.0, 1.4))
+    max_depth: float = 3.0  # pixels farther than this (or 0 / NaN) carry no point
+    downsample_pitch: float = 0.015
+    n_points: int = 2500
+    voxel_pitch: float = 0.04
+    voxel_radius: float = 0.03
+    min_points_per_voxel: int = 3
+
+
+@dataclass(frozen=True)
+class Config:
+    """The whole pipeline's settings, one section per stage."""
+
+    scenes: ScenesConfig = field(default_factory=ScenesConfig)
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    perception: PerceptionConfig = field(default_factory=PerceptionConfig)
+
+
+# --------------------------------------------------------------------------- loading
+
+
+def load_config(path: str | Path | None = None, overrides: typing.Sequence[str] = ()) -> Config:
+    """Build the config from defaults, an optional YAML file and `section.key=value` overrides."""
+    raw: dict[str, Any] = {}
+    if path is not None:
+        raw = _read_yaml(Path(path))
+    for item in overrides:
+        _apply_override(raw, item)
+    return _build(Config, raw, prefix="", base=Config())
+
+
+def config_from_yaml(text: str) -> Config:
+    """Rebuild a config from the YAML stored inside an output file."""
+    data = yaml.safe_load(text) or {}
+    if not isinstance(data, dict):
+        raise ConfigError("stored config is not a mapping")
+    return _build(Config, data, prefix="", base=Config())
+
+
+def config_to_yaml(cfg: Config) -> str:
+    """The resolved config as YAML (tuples written as lists), stable key order."""
+    return yaml.safe_dump(_to_plain(cfg), sort_keys=False)
+
+
+def replace_section(cfg: Config, section: str, **changes: Any) -> Config:
+    """A copy of `cfg` with some fields of one section changed (for code and tests)."""
+    sub = getattr(cfg, section)
+    return dataclasses.replace(cfg, **{section: dataclasses.replace(sub, **changes)})
+
+
+def _read_yaml(path: Path) -> dict[str, Any]:
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ConfigError(f"cannot read config file {path}: {exc.strerror}") from None
+    try:
+        data = yaml.safe_load(text) or {}
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"config file {path} is not valid YAML: {exc}") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"config file {path} must hold a mapping of sections")
+    return data
+
+
+def _apply_override(raw: dict[str, Any], item: str) -> None:
+    key, sep, value = item.partition("=")
+    if not sep or not key.strip():
+        raise ConfigError(f"override '{item}' must look like section.key=value")
+    parts = key.strip().split(".")
+    node = raw
+    for part in parts[:-1]:
+        child = node.setdefault(part, {})
+        if not isinstance(child, dict):
+            raise ConfigError(f"override '{item}': '{part}' is not a section")
+        node = child
+    try:
+        node[parts[-1]] = yaml.safe_load(value)
+    except yaml.YAMLError:
+        raise ConfigError(f"override '{item}': value is not valid YAML") from None
+
+
+def _build(cls: type, data: Any, prefix: str, base: Any) -> Any:
+    """`base` with the fields named in `data` replaced (checked and coerced)."""
+    where = prefix.rstrip(".") or "config"
+    if not isinstance(data, dict):
+        raise ConfigError(f"{where} must be a mapping, got {type(data).__name__}")
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - names)
+    if unknown:
+        raise ConfigError(f"unknown config key '{prefix}{unknown[0]}'")
+    kwargs = {
+        name: _coerce(hints[name], data[name], f"{prefix}{name}", getattr(base, name))
+        for name in data
+    }
+    return dataclasses.replace(base, **kwargs)
+
+
+def _coerce(tp: Any, value: Any, key: str, default: Any = None) -> Any:
+    if dataclasses.is_dataclass(tp):
+        return _build(tp, value, prefix=f"{key}.", base=default)
+    origin = typing.get_origin(tp)
+    if origin is tuple:
+        args = typing.get_args(tp)
+        if not isinstance(value, list | tuple):
+            raise ConfigError(f"config key '{key}' must be a list, got {value!r}")
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_coerce(args[0], v, key) for v in value)
+        if len(value) != len(args):
+            raise ConfigError(f"config key '{key}' must have {len(args)} entries, got {len(value)}")
+        return tuple(_coerce(a, v, key) for a, v in zip(args, value, strict=True))
+    if origin in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        if value is None:
+            return None
+        return _coerce(args[0], value, key)
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ConfigError(f"config key '{key}' must be a number, got {value!r}")
+        return float(value)
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"config key '{key}' must be an integer, got {value!r}")
+        return value
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"config key '{key}' must be true or false, got {value!r}")
+        return value
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"config key '{key}' must be a string, got {value!r}")
+        return value
+    return value
+
+
+def _to_plain(obj: Any) -> Any:
+    if dataclasses.is_dataclass(obj):
+        return {f.name: _to_plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, tuple | list):
+        return [_to_plain(v) for v in obj]
+    return obj

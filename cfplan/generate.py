@@ -1,0 +1,146 @@
+"""The gen-scenes stage: sample scenes until they are valid, render them, perceive them."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from cfplan import scenes as sampling
+from cfplan.config import Config, ScenesConfig, config_to_yaml
+from cfplan.errors import CfplanError
+from cfplan.geometry import Primitives, clearance
+from cfplan.perception import Perception, perceive
+from cfplan.scenes import Scene, scene_rng
+from cfplan.sim.camera import Camera, CameraImage
+from cfplan.sim.world import SimWorld
+from cfplan.store import SCENES_KIND, SCENES_SCHEMA, RecordWriter
+from cfplan.store_scenes import scene_record
+
+IK_TOLERANCE = 0.01  # m: a goal counts as reachable if IK puts the end effector this close
+
+
+@dataclass(frozen=True)
+class GeneratedScene:
+    scene: Scene
+    start_ee: np.ndarray
+    image: CameraImage
+    perception: Perception
+
+
+def generate_scenes(
+    cfg: Config,
+    n: int,
+    seed: int,
+    out: str | Path,
+    progress: bool = False,
+) -> tuple[int, int]:
+    """Generate scenes 0..n-1 into `out`, skipping those already committed there (resume).
+    Returns (generated now, already present)."""
+    if n < 1:
+        raise CfplanError(f"--n must be at least 1, got {n}")
+    header = {"config": config_to_yaml(cfg), "root_seed": int(seed)}
+    with RecordWriter(out, SCENES_KIND, SCENES_SCHEMA, header) as writer:
+        done = writer.committed()
+        todo = [k for k in range(n) if k not in done]
+        camera = Camera.from_config(cfg.camera)
+        bar = tqdm(
+            total=n, initial=n - len(todo), desc="scenes", unit="scene", disable=not progress
+        )
+        with SimWorld() as world, bar:
+            for k in todo:
+                generated = generate_one(world, camera, cfg, seed, k)
+                datasets, attrs = scene_record(generated, camera)
+                writer.write(k, datasets, attrs)
+                bar.update(1)
+    return len(todo), n - len(todo)
+
+
+def generate_one(
+    world: SimWorld, camera: Camera, cfg: Config, seed: int, index: int
+) -> GeneratedScene:
+    """Scene `index` of the run with root `seed`: a function of (cfg, seed, index) alone."""
+    rng = scene_rng(seed, index)
+    sc = cfg.scenes
+    for _ in range(sc.max_attempts):
+        scene = _try_scene(world, rng, sc, seed, index)
+        if scene is not None:
+            break
+    else:
+        raise CfplanError(
+            f"scene {index}: no valid scene in {sc.max_attempts} attempts; widen the ranges in "
+            "the 'scenes' config section"
+        )
+    world.set_obstacles(scene.primitives)
+    world.set_q(scene.start_q)
+    start_ee = world.ee_position()
+    image = camera.render(world)
+    keep = image.body != world.robot
+    perception = perceive(image.depth, camera.K, camera.base_T_camera, cfg.perception, rng, keep)
+    return GeneratedScene(scene, start_ee, image, perception)
+
+
+def _try_scene(
+    world: SimWorld, rng: np.random.Generator, sc: ScenesConfig, seed: int, index: int
+) -> Scene | None:
+    furniture = sampling.sample_furniture(rng, sc)
+    world.set_obstacles(furniture)
+    start_q = _sample_start(world, rng, sc, furniture)
+    if start_q is None:
+        return None
+    start_ee = world.ee_position()
+    prims = _add_floating(world, rng, sc, furniture, start_ee)
+    if prims is None:
+        return None
+    goal = _sample_goal(world, rng, sc, prims, start_q, start_ee)
+    if goal is None:
+        return None
+    return Scene(prims, start_q, goal, seed, index)
+
+
+def _sample_start(world, rng, sc: ScenesConfig, prims: Primitives) -> np.ndarray | None:
+    for _ in range(sc.max_attempts):
+        q = sampling.sample_start_q(rng, sc, world.q_lower, world.q_upper)
+        world.set_q(q)
+        ee = world.ee_position()
+        if ee[2] < 0.1 or clearance(ee, prims)[0] < sc.start_clearance:
+            continue
+        if not world.arm_clearance_below(sc.arm_clearance):
+            return q
+    return None
+
+
+def _add_floating(world, rng, sc: ScenesConfig, prims: Primitives, start_ee) -> Primitives | None:
+    wanted = sampling.sample_floating_count(rng, sc)
+    for _ in range(sc.max_attempts):
+        if len(prims) - sampling.FURNITURE_COUNT == wanted:
+            return prims
+        candidate = sampling.sample_floating(rng, sc)
+        if clearance(start_ee, candidate)[0] < sc.start_clearance:
+            continue
+        body = world.add_obstacle(candidate)
+        if world.body_near_arm(body, sc.arm_clearance):
+            world.remove_obstacle(body)
+            continue
+        prims = prims.concat(candidate)
+    return None
+
+
+def _sample_goal(world, rng, sc: ScenesConfig, prims, start_q, start_ee) -> np.ndarray | None:
+    found = None
+    for _ in range(sc.max_attempts):
+        goal = sampling.sample_goal(rng, sc)
+        if np.linalg.norm(goal - start_ee) < sc.goal_min_distance:
+            continue
+        if clearance(goal, prims)[0] < sc.goal_clearance:
+            continue
+        q_goal = world.inverse_kinematics(goal, start_q)
+        world.set_q(q_goal)
+        reached = np.linalg.norm(world.ee_position() - goal) <= IK_TOLERANCE
+        if reached and not world.arm_clearance_below(sc.arm_clearance):
+            found = goal
+            break
+    world.set_q(start_q)
+    return found

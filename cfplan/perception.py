@@ -1,0 +1,165 @@
+"""Depth image -> point cloud -> 2,500 points and spherical voxels.
+
+Takes (depth, intrinsics, base_T_camera) and nothing simulator-specific, so the same code
+serves rendered scenes and real camera images. The per-pixel and per-point loops are
+compiled with numba: one pass over a 640 x 480 image costs about a millisecond.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from cfplan.config import PerceptionConfig
+
+
+@dataclass(frozen=True)
+class Perception:
+    """points (n_points, 3) sampled cloud; voxels (V, 4) centre xyz + radius; n_cloud: the
+    number of valid base-frame points before subsampling."""
+
+    points: np.ndarray
+    voxels: np.ndarray
+    n_cloud: int
+
+
+def perceive(
+    depth: np.ndarray,
+    K: np.ndarray,
+    base_T_camera: np.ndarray,
+    cfg: PerceptionConfig,
+    rng: np.random.Generator,
+    keep: np.ndarray | None = None,
+) -> Perception:
+    """Run the whole perception chain on one depth image (H, W) in metres.
+
+    `keep` (H, W) bool masks out pixels (the robot's own); zero, NaN and far pixels are
+    dropped. Raises ValueError if no point of the image lies in the workspace.
+    """
+    cloud = depth_to_points(depth, K, base_T_camera, cfg, keep)
+    if cloud.shape[0] == 0:
+        raise ValueError("the depth image has no valid point inside the workspace")
+    fine = cell_centroids(cloud, cfg.workspace.lo, cfg.workspace.hi, cfg.downsample_pitch, 1)
+    points = sample_points(fine, cfg.n_points, rng)
+    centres = cell_centroids(
+        cloud, cfg.workspace.lo, cfg.workspace.hi, cfg.voxel_pitch, cfg.min_points_per_voxel
+    )
+    voxels = np.hstack([centres, np.full((centres.shape[0], 1), cfg.voxel_radius)])
+    return Perception(points, voxels, cloud.shape[0])
+
+
+def depth_to_points(
+    depth: np.ndarray,
+    K: np.ndarray,
+    base_T_camera: np.ndarray,
+    cfg: PerceptionConfig,
+    keep: np.ndarray | None = None,
+) -> np.ndarray:
+    """Back-project valid pixels of depth (H, W) into the base frame, cropped to the
+    workspace: (N, 3) float64, in image raster order."""
+    depth = np.ascontiguousarray(depth, dtype=np.float32)
+    if keep is None:
+        keep = np.ones(depth.shape, dtype=np.bool_)
+    return _backproject(
+        depth,
+        np.ascontiguousarray(keep, dtype=np.bool_),
+        np.asarray(K, np.float64),
+        np.asarray(base_T_camera, np.float64),
+        cfg.max_depth,
+        np.asarray(cfg.workspace.lo, np.float64),
+        np.asarray(cfg.workspace.hi, np.float64),
+    )
+
+
+def cell_centroids(points: np.ndarray, lo, hi, pitch: float, min_count: int) -> np.ndarray:
+    """Centroid (M, 3) of the points in each occupied cell of a regular grid over [lo, hi],
+    keeping cells with at least min_count points; cells in first-occurrence order."""
+    lo = np.asarray(lo, np.float64)
+    dims = np.maximum(np.ceil((np.asarray(hi, np.float64) - lo) / pitch).astype(np.int64), 1)
+    return _cell_centroids(np.ascontiguousarray(points, np.float64), lo, pitch, dims, min_count)
+
+
+def sample_points(points: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    """Exactly n points (n, 3): farthest-point sampling from a random seed point; if fewer
+    than n are available, all of them plus random repeats."""
+    m = points.shape[0]
+    if m <= n:
+        extra = rng.integers(0, m, size=n - m)
+        return np.concatenate([points, points[extra]])
+    start = int(rng.integers(0, m))
+    return points[farthest_point_indices(points, n, start)]
+
+
+@numba.njit(cache=True)
+def farthest_point_indices(points: np.ndarray, n: int, start: int) -> np.ndarray:
+    """Indices (n,) of a farthest-point sample of points (M, 3), starting at `start`."""
+    m = points.shape[0]
+    chosen = np.empty(n, np.int64)
+    best = np.full(m, np.inf)
+    current = start
+    for k in range(n):
+        chosen[k] = current
+        cx, cy, cz = points[current, 0], points[current, 1], points[current, 2]
+        far_i, far_d = 0, -1.0
+        for i in range(m):
+            dx, dy, dz = points[i, 0] - cx, points[i, 1] - cy, points[i, 2] - cz
+            d = dx * dx + dy * dy + dz * dz
+            if d < best[i]:
+                best[i] = d
+            if best[i] > far_d:
+                far_d, far_i = best[i], i
+        current = far_i
+    return chosen
+
+
+@numba.njit(cache=True)
+def _backproject(depth, keep, K, T, max_depth, lo, hi):
+    h, w = depth.shape
+    out = np.empty((h * w, 3))
+    fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
+    n = 0
+    for v in range(h):
+        for u in range(w):
+            z = depth[v, u]
+            if not keep[v, u] or not (z > 0.0) or z >= max_depth:
+                continue  # `not (z > 0)` also rejects NaN
+            xc = (u - cx) / fx * z
+            yc = (v - cy) / fy * z
+            px = T[0, 0] * xc + T[0, 1] * yc + T[0, 2] * z + T[0, 3]
+            py = T[1, 0] * xc + T[1, 1] * yc + T[1, 2] * z + T[1, 3]
+            pz = T[2, 0] * xc + T[2, 1] * yc + T[2, 2] * z + T[2, 3]
+            if lo[0] <= px <= hi[0] and lo[1] <= py <= hi[1] and lo[2] <= pz <= hi[2]:
+                out[n, 0], out[n, 1], out[n, 2] = px, py, pz
+                n += 1
+    return out[:n].copy()
+
+
+@numba.njit(cache=True)
+def _cell_centroids(points, lo, pitch, dims, min_count):
+    slot = np.full(dims[0] * dims[1] * dims[2], -1, np.int64)
+    sums = np.zeros((points.shape[0], 3))
+    counts = np.zeros(points.shape[0], np.int64)
+    used = 0
+    for i in range(points.shape[0]):
+        ix = min(max(int((points[i, 0] - lo[0]) / pitch), 0), dims[0] - 1)
+        iy = min(max(int((points[i, 1] - lo[1]) / pitch), 0), dims[1] - 1)
+        iz = min(max(int((points[i, 2] - lo[2]) / pitch), 0), dims[2] - 1)
+        cell = (ix * dims[1] + iy) * dims[2] + iz
+        s = slot[cell]
+        if s < 0:
+            s = used
+            slot[cell] = s
+            used += 1
+        sums[s, 0] += points[i, 0]
+        sums[s, 1] += points[i, 1]
+        sums[s, 2] += points[i, 2]
+        counts[s] += 1
+    keep = 0
+    out = np.empty((used, 3))
+    for s in range(used):
+        if counts[s] >= min_count:
+            out[keep] = sums[s] / counts[s]
+            keep += 1
+    return out[:keep].copy()

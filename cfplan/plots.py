@@ -1,0 +1,64 @@
+"""Pictures a person can read (matplotlib, headless)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+
+def plot_scene(
+    out: str | Path,
+    rgb: np.ndarray,
+    depth: np.ndarray,
+    voxels: np.ndarray,
+    start_ee: np.ndarray,
+    goal: np.ndarray,
+    title: str,
+) -> None:
+    """RGB view, metric depth and a 3D plot of voxels with start and goal, side by side."""
+    fig = plt.figure(figsize=(16, 5))
+    ax = fig.add_subplot(1, 3, 1)
+    ax.imshow(rgb)
+    ax.set_title("rendered view")
+    ax.axis("off")
+    ax = fig.add_subplot(1, 3, 2)
+    shown = np.where(depth > 0, depth, np.nan)
+    im = ax.imshow(shown, cmap="viridis")
+    fig.colorbar(im, ax=ax, fraction=0.035, label="depth [m]")
+    ax.set_title("depth (robot included)")
+    ax.axis("off")
+    ax = fig.add_subplot(1, 3, 3, projection="3d")
+    _scatter_voxels(ax, voxels)
+    ax.scatter(*start_ee, c="tab:green", s=80, marker="o", label="start (end effector)")
+    ax.scatter(*goal, c="tab:red", s=120, marker="*", label="goal")
+    ax.scatter(0, 0, 0, c="k", s=40, marker="^", label="robot base")
+    _set_equal(ax, np.vstack([voxels[:, :3], start_ee, goal, np.zeros(3)]))
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    ax.set_title(f"{len(voxels)} voxel spheres (base frame)")
+    ax.legend(loc="upper left", fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(out, dpi=90)
+    plt.close(fig)
+
+
+def _scatter_voxels(ax, voxels: np.ndarray) -> None:
+    if len(voxels):
+        ax.scatter(
+            voxels[:, 0], voxels[:, 1], voxels[:, 2], c=voxels[:, 2], cmap="copper", s=4, alpha=0.5
+        )
+
+
+def _set_equal(ax, pts: np.ndarray) -> None:
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    centre, half = (lo + hi) / 2, (hi - lo).max() / 2 + 0.05
+    ax.set_xlim(centre[0] - half, centre[0] + half)
+    ax.set_ylim(centre[1] - half, centre[1] + half)
+    ax.set_zlim(max(centre[2] - half, -0.1), centre[2] + half)

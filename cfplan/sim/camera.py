@@ -1,0 +1,77 @@
+"""The simulated depth camera: intrinsics, OpenGL matrices, metric depth and robot masking."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cfplan.config import CameraConfig
+from cfplan.geometry import look_at
+from cfplan.sim.world import SimWorld
+
+# OpenGL cameras look down -z with y up; the optical frame looks down +z with y down.
+_GL_FROM_OPTICAL = np.diag([1.0, -1.0, -1.0, 1.0])
+
+
+@dataclass(frozen=True)
+class CameraImage:
+    """One rendered view: rgb (H, W, 3) uint8, depth (H, W) float32 metres (0 = no return),
+    body (H, W) int (PyBullet body id per pixel, -1 for background)."""
+
+    rgb: np.ndarray
+    depth: np.ndarray
+    body: np.ndarray
+
+
+@dataclass(frozen=True)
+class Camera:
+    """Pinhole intrinsics K (3, 3) with pixel centres at integer coordinates, and the pose."""
+
+    width: int
+    height: int
+    K: np.ndarray
+    base_T_camera: np.ndarray
+    near: float
+    far: float
+
+    @staticmethod
+    def from_config(cfg: CameraConfig) -> Camera:
+        fy = (cfg.height / 2.0) / np.tan(np.deg2rad(cfg.fov_deg) / 2.0)
+        K = np.array(
+            [[fy, 0.0, (cfg.width - 1) / 2.0], [0.0, fy, (cfg.height - 1) / 2.0], [0, 0, 1]]
+        )
+        T = look_at(cfg.eye, cfg.target, cfg.up)
+        return Camera(cfg.width, cfg.height, K, T, cfg.near, cfg.far)
+
+    def view_matrix(self) -> np.ndarray:
+        """OpenGL view matrix (4, 4), column-vector convention."""
+        return np.linalg.inv(self.base_T_camera @ _GL_FROM_OPTICAL)
+
+    def projection_matrix(self) -> np.ndarray:
+        """OpenGL projection (4, 4) reproducing K exactly (principal point offsets included)."""
+        W, H, n, f = self.width, self.height, self.near, self.far
+        fx, fy = self.K[0, 0], self.K[1, 1]
+        cx, cy = self.K[0, 2] + 0.5, self.K[1, 2] + 0.5  # continuous pixel coordinates
+        return np.array(
+            [
+                [2 * fx / W, 0.0, 1 - 2 * cx / W, 0.0],
+                [0.0, 2 * fy / H, 2 * cy / H - 1, 0.0],
+                [0.0, 0.0, -(f + n) / (f - n), -2 * f * n / (f - n)],
+                [0.0, 0.0, -1.0, 0.0],
+            ]
+        )
+
+    def render(self, world: SimWorld) -> CameraImage:
+        rgb, buffer, body = world.render(
+            self.view_matrix(), self.projection_matrix(), self.width, self.height
+        )
+        depth = buffer_to_metric_depth(buffer, self.near, self.far)
+        depth[body < 0] = 0.0  # background: no return, like a real sensor
+        return CameraImage(rgb, depth, body)
+
+
+def buffer_to_metric_depth(buffer: np.ndarray, near: float, far: float) -> np.ndarray:
+    """OpenGL depth buffer values (H, W) in [0, 1] -> z-depth in metres (H, W) float32."""
+    b = buffer.astype(np.float64)
+    return (far * near / (far - (far - near) * b)).astype(np.float32)

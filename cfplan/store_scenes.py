@@ -1,0 +1,100 @@
+"""The scenes file schema: what a scene record holds, and reading it back."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from cfplan.config import Config, config_from_yaml
+from cfplan.geometry import Primitives
+from cfplan.store import SCENES_KIND, SCENES_SCHEMA, RecordReader
+
+if TYPE_CHECKING:
+    from cfplan.generate import GeneratedScene
+    from cfplan.sim.camera import Camera
+
+
+@dataclass(frozen=True)
+class SceneRecord:
+    """One stored scene: depth (H, W) metres, intrinsics (3, 3), base_T_camera (4, 4),
+    points (2500, 3), voxels (V, 4), start_q (7,), start_ee (3,), goal (3,), primitives."""
+
+    index: int
+    depth: np.ndarray
+    intrinsics: np.ndarray
+    base_T_camera: np.ndarray
+    points: np.ndarray
+    voxels: np.ndarray
+    start_q: np.ndarray
+    start_ee: np.ndarray
+    goal: np.ndarray
+    primitives: Primitives
+    root_seed: int
+
+
+def scene_record(g: GeneratedScene, camera: Camera) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """Datasets and attributes of one scene record."""
+    s = g.scene
+    datasets = {
+        "depth": g.image.depth.astype(np.float32),
+        "intrinsics": camera.K,
+        "base_T_camera": camera.base_T_camera,
+        "points": g.perception.points,
+        "voxels": g.perception.voxels,
+        "start_q": s.start_q,
+        "start_ee": g.start_ee,
+        "goal": s.goal,
+        "prim_kind": s.primitives.kind,
+        "prim_position": s.primitives.position,
+        "prim_quaternion": s.primitives.quaternion,
+        "prim_size": s.primitives.size,
+    }
+    attrs = {"index": s.index, "root_seed": s.seed, "n_cloud": g.perception.n_cloud}
+    return datasets, attrs
+
+
+class ScenesFile:
+    """A scenes.h5 opened for reading."""
+
+    def __init__(self, path: str | Path):
+        self.reader = RecordReader(path, SCENES_KIND, SCENES_SCHEMA)
+        self.path = self.reader.path
+        self.config: Config = config_from_yaml(self.reader.attrs["config"])
+
+    @property
+    def indices(self) -> list[int]:
+        return self.reader.indices
+
+    def __len__(self) -> int:
+        return len(self.reader)
+
+    def read(self, index: int) -> SceneRecord:
+        g = self.reader.group(index)
+        prims = Primitives(
+            g["prim_kind"][()], g["prim_position"][()], g["prim_quaternion"][()], g["prim_size"][()]
+        )
+        return SceneRecord(
+            index=index,
+            depth=g["depth"][()],
+            intrinsics=g["intrinsics"][()],
+            base_T_camera=g["base_T_camera"][()],
+            points=g["points"][()],
+            voxels=g["voxels"][()],
+            start_q=g["start_q"][()],
+            start_ee=g["start_ee"][()],
+            goal=g["goal"][()],
+            primitives=prims,
+            root_seed=int(g.attrs["root_seed"]),
+        )
+
+    def close(self) -> None:
+        self.reader.close()
+
+    def __enter__(self) -> ScenesFile:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

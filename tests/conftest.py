@@ -1,0 +1,39 @@
+"""Shared fixtures: tiny generated scenes, made once per test session."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from cfplan.config import load_config
+from cfplan.generate import generate_scenes
+
+ROOT = Path(__file__).resolve().parent.parent
+SMOKE = ROOT / "configs" / "smoke.yaml"
+
+
+@pytest.fixture(scope="session")
+def smoke_cfg():
+    return load_config(SMOKE)
+
+
+@pytest.fixture(scope="session")
+def smoke_scenes(tmp_path_factory, smoke_cfg) -> Path:
+    """Four smoke scenes, seed 123."""
+    path = tmp_path_factory.mktemp("scenes") / "scenes.h5"
+    generate_scenes(smoke_cfg, 4, 123, path)
+    return path
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess:
+    """Run the real console entry point in a subprocess."""
+    return subprocess.run(
+        [sys.executable, "-c", "from cfplan.cli import main; main()", *args],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=600,
+    )

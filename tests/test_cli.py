@@ -1,0 +1,72 @@
+import h5py
+import pytest
+
+from tests.conftest import SMOKE, run_cli
+
+
+def assert_one_line_error(proc, needle):
+    assert proc.returncode == 2, proc.stderr
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1, proc.stderr
+    assert lines[0].startswith("error:") and needle in lines[0], lines[0]
+    assert "Traceback" not in proc.stderr
+
+
+def test_help_lists_subcommands():
+    proc = run_cli("--help")
+    assert proc.returncode == 0
+    assert "gen-scenes" in proc.stdout and "show-scene" in proc.stdout
+
+
+def test_gen_scenes_and_show_scene(tmp_path):
+    out = tmp_path / "s.h5"
+    proc = run_cli(
+        "gen-scenes", "--n", "1", "--seed", "3", "--out", str(out), "--config", str(SMOKE)
+    )
+    assert proc.returncode == 0, proc.stderr
+    png = tmp_path / "s.png"
+    proc = run_cli("show-scene", str(out), "--index", "0", "--out", str(png))
+    assert proc.returncode == 0, proc.stderr
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["--set", "camera.widht=3"], "unknown config key 'camera.widht'"),
+        (["--n", "0"], "--n must be at least 1"),
+        (["--out", "/nonexistent_dir/x.h5"], "does not exist"),
+    ],
+)
+def test_gen_scenes_bad_input(tmp_path, args, needle):
+    base = {"--n": "1", "--out": str(tmp_path / "x.h5")}
+    for flag, value in zip(args[::2], args[1::2], strict=True):
+        base[flag] = value
+    flat = [item for pair in base.items() for item in pair]
+    extra = args if args[0] == "--set" else []
+    proc = run_cli("gen-scenes", *flat, *extra, "--config", str(SMOKE))
+    assert_one_line_error(proc, needle)
+
+
+def test_show_scene_bad_input(tmp_path, smoke_scenes):
+    plain = tmp_path / "plain.h5"
+    with h5py.File(plain, "w") as f:
+        f["x"] = 1
+    assert_one_line_error(
+        run_cli("show-scene", str(plain), "--out", str(tmp_path / "a.png")), "not a cfplan file"
+    )
+    assert_one_line_error(
+        run_cli("show-scene", str(smoke_scenes), "--index", "9", "--out", str(tmp_path / "a.png")),
+        "has no scene 9",
+    )
+    assert_one_line_error(run_cli("show-scene", str(tmp_path / "none.h5")), "not found")
+
+
+def test_gen_scenes_does_not_clobber_a_foreign_file(tmp_path):
+    foreign = tmp_path / "keep.h5"
+    with h5py.File(foreign, "w") as f:
+        f["precious"] = [1, 2, 3]
+    proc = run_cli("gen-scenes", "--n", "1", "--out", str(foreign), "--config", str(SMOKE))
+    assert_one_line_error(proc, "not a cfplan file")
+    with h5py.File(foreign, "r") as f:
+        assert list(f["precious"][()]) == [1, 2, 3]
