@@ -77,7 +77,7 @@ class PerceptionConfig:
 
     workspace: BoxRegion = BoxRegion((-0.9, -1.0, -0.05), (1.1, 1.0, 1.4))
     max_depth: float = 3.0  # pixels farther than this (or 0 / NaN) carry no point
-    downsample_pitch: float = 0.015
+    downsample_pitch: float = 0.03  # m; sets the FPS input size (~3.7k points, 12 ms)
     n_points: int = 2500
     voxel_pitch: float = 0.04
     voxel_radius: float = 0.03

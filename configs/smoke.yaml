@@ -7,4 +7,3 @@ camera:
 perception:
   n_points: 2500
   voxel_pitch: 0.06
-  downsample_pitch: 0.03
