@@ -1,6 +1,6 @@
 """Scenes per second of `gen-scenes` (default config, 640 x 480), one process.
 
-    python scripts/bench_gen_scenes.py [--n 20]
+python scripts/bench_gen_scenes.py [--n 20]
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Median time of the perception chain on one 640 x 480 depth image, one core.
 
-    python scripts/bench_perception.py [--repeats 50]
+python scripts/bench_perception.py [--repeats 50]
 """
 
 from __future__ import annotations
@@ -33,8 +33,9 @@ def main() -> None:
     depth, keep = g.image.depth, g.image.body != world.robot
     K, T = camera.K, camera.base_T_camera
     perceive(depth, K, T, pc, np.random.default_rng(0), keep)  # compile
-    stages: dict[str, list[float]] = {k: [] for k in ("backproject", "downsample", "sample 2500",
-                                                      "voxelise", "perceive (total)")}
+    stages: dict[str, list[float]] = {
+        k: [] for k in ("backproject", "downsample", "sample 2500", "voxelise", "perceive (total)")
+    }
     for r in range(args.repeats):
         t0 = time.perf_counter()
         cloud = depth_to_points(depth, K, T, pc, keep)
@@ -49,10 +50,13 @@ def main() -> None:
         t5 = time.perf_counter()
         for name, dt in zip(stages, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4), strict=True):
             stages[name].append(dt)
-    print(f"perception on a {depth.shape[1]} x {depth.shape[0]} depth image, one core: "
-          f"{len(cloud)} valid points -> {len(fine)} after {pc.downsample_pitch} m downsample")
+    print(
+        f"perception on a {depth.shape[1]} x {depth.shape[0]} depth image, one core: "
+        f"{len(cloud)} valid points -> {len(fine)} after {pc.downsample_pitch} m downsample"
+    )
     print(percentile_table(stages, "ms", 1e3))
-    print(f"median perceive: {np.median(stages['perceive (total)']) * 1e3:.1f} ms (target <= 20 ms)")
+    median = np.median(stages["perceive (total)"]) * 1e3
+    print(f"median perceive: {median:.1f} ms (target <= 20 ms)")
 
 
 if __name__ == "__main__":
