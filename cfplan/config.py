@@ -85,12 +85,88 @@ class PerceptionConfig:
 
 
 @dataclass(frozen=True)
+class GainsConfig:
+    """Default gains, one per agent (order: HAD, goal, obstacle, goal-obstacle, velocity,
+    random, random). Chosen by hand on the unit-test scenes and generated smoke scenes for
+    the force scales in cfplan/planner/field.py; README "Gains" says how."""
+
+    k_p: tuple[float, ...] = (4.0,) * 7
+    k_v: tuple[float, ...] = (4.0,) * 7
+    k_cf: tuple[float, ...] = (3.0,) * 7
+    k_manip: tuple[float, ...] = (1.0,) * 7
+    k_r: tuple[float, ...] = (1.0,) * 7
+    r_d: float = 0.35
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """PMAF planner: point mass, field laws, predictive agents (simulated time, seconds)."""
+
+    heuristics: tuple[str, ...] = (
+        "had",
+        "goal",
+        "obstacle",
+        "goal_obstacle",
+        "velocity",
+        "random",
+        "random",
+    )
+    agent_radius: float = 0.05
+    max_speed: float = 0.5
+    max_accel: float = 13.0
+    reference_distance: float = 0.1  # d_ref of the force normalisation
+    distance_floor: float = 1e-3
+    approach_distance: float = 0.2  # repulsion fades out within this distance of the goal
+    dt: float = 0.01  # real agent integration step
+    tick: float = 0.1  # planning period (paper: 10 Hz)
+    prediction_dt: float = 0.05
+    prediction_steps: int = 30  # horizon = prediction_steps * prediction_dt
+    hysteresis: float = 0.9  # a new leader must cost < hysteresis x the current leader
+    w_path: float = 1.0
+    w_goal: float = 2.0
+    w_clearance: float = 0.02
+    w_workspace: float = 10.0
+    w_contact: float = 1.0e4
+    workspace: BoxRegion = BoxRegion((-0.8, -0.9, 0.03), (1.0, 0.9, 1.2))
+    manip_sigma: float = 0.1  # sigma_min below which the manipulability force acts
+    gains: GainsConfig = field(default_factory=GainsConfig)
+
+
+@dataclass(frozen=True)
+class RolloutConfig:
+    """The simulated Panda tracking the planner (kinematic, damped least squares)."""
+
+    control_dt: float = 0.02  # arm update and whole-arm contact check period
+    time_limit: float = 12.0  # simulated seconds
+    stop_distance: float = 0.015  # end effector this close to the goal ends the rollout
+    ik_damping: float = 0.05
+    null_space_gain: float = 0.2  # pull towards the start posture
+    max_joint_speed: float = 2.0  # rad/s
+    clearance_cap: float = 0.5  # m; clearances beyond this count as this in C_cl
+
+
+@dataclass(frozen=True)
+class CostConfig:
+    """Trajectory cost J = w_cl C_cl + w_pl C_pl + w_sm C_sm + w_gd C_gd (+ contact)."""
+
+    w_cl: float = 0.03
+    w_pl: float = 0.3
+    w_sm: float = 0.01
+    w_gd: float = 10.0
+    contact_penalty: float = 10.0
+    success_distance: float = 0.03
+
+
+@dataclass(frozen=True)
 class Config:
     """The whole pipeline's settings, one section per stage."""
 
     scenes: ScenesConfig = field(default_factory=ScenesConfig)
     camera: CameraConfig = field(default_factory=CameraConfig)
     perception: PerceptionConfig = field(default_factory=PerceptionConfig)
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    rollout: RolloutConfig = field(default_factory=RolloutConfig)
+    cost: CostConfig = field(default_factory=CostConfig)
 
 
 # --------------------------------------------------------------------------- loading

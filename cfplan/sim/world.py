@@ -191,3 +191,11 @@ _COLOURS = {
     SPHERE: [0.25, 0.55, 0.85, 1.0],
     CYLINDER: [0.35, 0.70, 0.40, 1.0],
 }
+
+
+def arm_in_contact(world: SimWorld) -> bool:
+    """True if any arm link penetrates or touches an obstacle body (distance <= 0)."""
+    c = world.client
+    c.performCollisionDetection()
+    obstacles = set(world.obstacles)
+    return any(pt[2] in obstacles and pt[8] <= 0.0 for pt in c.getContactPoints(bodyA=world.robot))

@@ -1,0 +1,455 @@
+"""The steering field and the predictive agents: current vectors, circular field,
+repulsion, attractor, and the batched look-ahead of the agents.
+
+One module on purpose: numba caches each compiled kernel per source file and does not see
+changes in kernels it calls from another file, so kernels that call each other live here.
+
+All functions are numba-compiled kernels over plain arrays. Conventions: x, v, goal (3,)
+metres and m/s in the base frame; u is the unit vector from the agent *towards* an obstacle
+centre; d is the surface-to-surface clearance |o - x| - r_o - r_agent.
+
+Force scale with voxel obstacles: summed over voxels, 1/d^2 laws grow with the number of
+voxels in the shell (a wall 0.3 m away: sum 1/d^2 = 1,776 at 6 cm pitch, 6,302 at 3 cm).
+So each law is applied as  gain * law(d_min) * (weighted mean direction), with weights
+law(d_j) / sum_k law(d_k) over the spheres in the shell: the magnitude is that of the
+nearest surface, the direction is the law-weighted average over the surface. A single
+sphere gives exactly the textbook law; a surface gives nearly the same force at any voxel
+pitch (tests/planner/test_field.py checks 2x pitch changes).
+Gains are made dimensionless-ish with a reference distance d_ref (0.1 m by default):
+the circular field accelerates by k_cf m/s^2 at d = d_ref, and the repulsion is Khatib's
+APF with gain k_r * d_ref^3.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+# Heuristic ids. The paper's 7 agents use, in order: HAD, goal, obstacle, goal-obstacle,
+# velocity, random, random.
+HAD, GOAL, OBSTACLE, GOAL_OBSTACLE, VELOCITY, RANDOM = 0, 1, 2, 3, 4, 5
+HEURISTIC_NAMES = ("had", "goal", "obstacle", "goal_obstacle", "velocity", "random")
+DEFAULT_HEURISTICS = (HAD, GOAL, OBSTACLE, GOAL_OBSTACLE, VELOCITY, RANDOM, RANDOM)
+
+# Layout of the `params` array shared by the kernels.
+P_AGENT_RADIUS, P_VMAX, P_AMAX, P_DREF, P_DFLOOR, P_APPROACH = 0, 1, 2, 3, 4, 5
+N_PARAMS = 6
+
+# Columns of an agent's gain row.
+K_P, K_V, K_CF, K_MANIP, K_R = 0, 1, 2, 3, 4
+
+_EPS = 1e-9
+
+
+@numba.njit(cache=True, inline="always")
+def _norm(a):
+    return math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+
+
+@numba.njit(cache=True, inline="always")
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@numba.njit(cache=True, inline="always")
+def _cross(a, b):
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
+
+
+@numba.njit(cache=True)
+def any_perpendicular(u):
+    """A unit vector perpendicular to unit u, chosen deterministically (ties broken by axis)."""
+    ref = np.array([0.0, 0.0, 1.0]) if abs(u[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    p = _cross(u, ref)
+    return p / _norm(p)
+
+
+@numba.njit(cache=True)
+def project_perpendicular(a, u):
+    """unit(a - (a.u) u): the part of a normal to unit u; any perpendicular if a is along u."""
+    p = a - _dot(a, u) * u
+    n = _norm(p)
+    if n < 1e-6:
+        return any_perpendicular(u)
+    return p / n
+
+
+@numba.njit(cache=True)
+def _axis_from_current(c, u):
+    """The rotation axis whose current at direction u is c (c = u x axis for c normal to u)."""
+    axis = _cross(c, u)
+    return axis / max(_norm(axis), _EPS)
+
+
+@numba.njit(cache=True)
+def _obstacle_direction(u, q, goal_dir):
+    """Tangent pointing away from the nearest other obstacle (q: vector to it), normal to u;
+    falls back to the goal direction without a neighbour."""
+    if _norm(q) < _EPS:
+        return goal_dir
+    t = u * _dot(u, q) - q
+    n = _norm(t)
+    if n < 1e-6:
+        return goal_dir
+    return t / n
+
+
+@numba.njit(cache=True)
+def new_axis(heuristic, x, v, goal, o, u, q, rand_vec):
+    """Rotation axis (3,) an axis-based heuristic assigns to an obstacle on first meeting.
+
+    o: obstacle centre, u: unit direction agent -> obstacle, q: vector from the obstacle to
+    its nearest neighbour in another cluster, rand_vec: the agent's random unit vector."""
+    dg = goal - x
+    gn = _norm(dg)
+    ghat = dg / gn if gn > _EPS else any_perpendicular(u)
+    goal_dir = project_perpendicular(ghat, u)
+    if heuristic == HAD:
+        foot = x + _dot(o - x, ghat) * ghat
+        e = foot - o
+        if _norm(e) < 1e-6:  # the straight line hits the centre: deterministic tie-break
+            e = any_perpendicular(ghat)
+        axis = _cross(e, ghat)
+        n = _norm(axis)
+        if n < _EPS:
+            return _axis_from_current(goal_dir, u)
+        return axis / n
+    if heuristic == OBSTACLE:
+        return _axis_from_current(_obstacle_direction(u, q, goal_dir), u)
+    if heuristic == GOAL_OBSTACLE:
+        mixed = goal_dir + _obstacle_direction(u, q, goal_dir)
+        if _norm(mixed) < 1e-6:
+            mixed = goal_dir
+        return _axis_from_current(project_perpendicular(mixed, u), u)
+    # RANDOM
+    axis = _cross(ghat, rand_vec)
+    n = _norm(axis)
+    if n < 1e-6:
+        return _axis_from_current(goal_dir, u)
+    return axis / n
+
+
+@numba.njit(cache=True)
+def current_vector(heuristic, x, v, goal, u, axis, has_axis):
+    """Unit current vector (3,) normal to u. With an axis (frozen on first meeting, or
+    inherited from the real agent) it is unit(u x axis); the goal and velocity heuristics
+    otherwise recompute theirs every step."""
+    if has_axis:
+        c = _cross(u, axis)
+        n = _norm(c)
+        if n > 1e-6:
+            return c / n
+        return any_perpendicular(u)
+    if heuristic == VELOCITY and _norm(v) > 1e-6:
+        return project_perpendicular(v / _norm(v), u)
+    dg = goal - x
+    if _norm(dg) < _EPS:
+        return any_perpendicular(u)
+    return project_perpendicular(dg / _norm(dg), u)
+
+
+@numba.njit(cache=True)
+def is_axis_based(heuristic):
+    return heuristic in (HAD, OBSTACLE, GOAL_OBSTACLE, RANDOM)
+
+
+@numba.njit(cache=True)
+def attractor(x, v, goal, k_p, k_v, v_max):
+    """Velocity-limited attractor k_v (v_des - v), v_des = (k_p/k_v)(goal - x), |v_des| <= v_max."""
+    v_des = (k_p / k_v) * (goal - x)
+    s = _norm(v_des)
+    if s > v_max:
+        v_des = v_des * (v_max / s)
+    return k_v * (v_des - v)
+
+
+@numba.njit(cache=True)
+def repulsion_law(d, r_d):
+    """Khatib's APF magnitude (1/d - 1/r_d) / d^2 for d < r_d, else 0."""
+    if d >= r_d:
+        return 0.0
+    return (1.0 / d - 1.0 / r_d) / (d * d)
+
+
+@numba.njit(cache=True)
+def steering(
+    x,
+    v,
+    goal,
+    heuristic,
+    k,
+    r_d,
+    rand_vec,
+    manip,
+    centres,
+    radii,
+    neighbour,
+    cell_start,
+    cell_order,
+    grid_lo,
+    dims,
+    cell_size,
+    axes,
+    has_axis,
+    freeze,
+    params,
+):
+    """Acceleration (3,) of one agent and its clearance to the nearest sphere (capped at r_d).
+
+    k (5,): k_p, k_v, k_cf, k_manip, k_r. manip (3,): the unscaled manipulability direction.
+    axes (N, 3) / has_axis (N,): the agent's obstacle memory; with freeze, axis-based
+    heuristics store the axis of each sphere they meet for the first time."""
+    agent_r, v_max, a_max = params[P_AGENT_RADIUS], params[P_VMAX], params[P_AMAX]
+    d_ref, d_floor = params[P_DREF], params[P_DFLOOR]
+    acc = attractor(x, v, goal, k[K_P], k[K_V], v_max)
+    dist_goal = _norm(goal - x)
+    speed = _norm(v)
+    if speed > 1e-6:
+        w = v / speed
+    elif dist_goal > _EPS:
+        w = (goal - x) / dist_goal
+    else:
+        w = np.zeros(3)
+    s_cf, s_r = np.zeros(3), np.zeros(3)
+    w_cf, w_r = 0.0, 0.0
+    dmin_cf, clearance = r_d, r_d
+    reach = r_d + agent_r + (radii.max() if radii.shape[0] else 0.0)
+    lo = np.empty(3, np.int64)
+    hi = np.empty(3, np.int64)
+    for a in range(3):
+        lo[a] = max(int(math.floor((x[a] - reach - grid_lo[a]) / cell_size)), 0)
+        hi[a] = min(int(math.floor((x[a] + reach - grid_lo[a]) / cell_size)), dims[a] - 1)
+    axis_based = is_axis_based(heuristic)
+    for ix in range(lo[0], hi[0] + 1):
+        for iy in range(lo[1], hi[1] + 1):
+            for iz in range(lo[2], hi[2] + 1):
+                cell = (ix * dims[1] + iy) * dims[2] + iz
+                for slot in range(cell_start[cell], cell_start[cell + 1]):
+                    j = cell_order[slot]
+                    diff = centres[j] - x
+                    dc = _norm(diff)
+                    d = dc - radii[j] - agent_r
+                    if d >= r_d:
+                        continue
+                    dd = max(d, d_floor)
+                    clearance = min(clearance, d)
+                    u = diff / max(dc, _EPS)
+                    phi = repulsion_law(dd, r_d)
+                    s_r -= phi * u
+                    w_r += phi
+                    # The circular field acts on obstacles ahead that are nearer than the goal.
+                    if _dot(u, w) <= 0.0 or dc - radii[j] > dist_goal:
+                        continue
+                    if axis_based and not has_axis[j]:
+                        ax = new_axis(heuristic, x, v, goal, centres[j], u, neighbour[j], rand_vec)
+                        if freeze:
+                            axes[j] = ax
+                            has_axis[j] = True
+                        c = current_vector(heuristic, x, v, goal, u, ax, True)
+                    elif has_axis[j]:
+                        c = current_vector(heuristic, x, v, goal, u, axes[j], True)
+                    else:
+                        c = current_vector(heuristic, x, v, goal, u, axes[j], False)
+                    f = c - _dot(c, w) * w
+                    wt = 1.0 / (dd * dd)
+                    s_cf += wt * f
+                    w_cf += wt
+                    dmin_cf = min(dmin_cf, dd)
+    if w_cf > 0.0:
+        acc += k[K_CF] * (d_ref / dmin_cf) ** 2 * (s_cf / w_cf)
+    if w_r > 0.0:
+        # Fade the repulsion out near the goal (full beyond the approach distance, none
+        # within a quarter of it), so goals close to obstacles stay reachable.
+        approach = params[P_APPROACH]
+        fade = min(1.0, max(0.0, (dist_goal - 0.25 * approach) / (0.75 * approach))) ** 2
+        dmin_r = max(clearance, d_floor)
+        acc += fade * k[K_R] * d_ref**3 * repulsion_law(dmin_r, r_d) * (s_r / w_r)
+    acc += k[K_MANIP] * manip
+    a_norm = _norm(acc)
+    if a_norm > a_max:
+        acc *= a_max / a_norm
+    return acc, clearance
+
+
+@numba.njit(cache=True)
+def integrate(x, v, acc, dt, v_max):
+    """Semi-implicit Euler with a speed limit: returns new (x, v)."""
+    v_new = v + dt * acc
+    s = _norm(v_new)
+    if s > v_max:
+        v_new = v_new * (v_max / s)
+    return x + dt * v_new, v_new
+
+
+# Layout of the agent-cost weight array.
+C_PATH, C_GOAL, C_CLEARANCE, C_WORKSPACE, C_CONTACT = 0, 1, 2, 3, 4
+N_COST = 5
+
+
+@numba.njit(cache=True)
+def predict_agents(
+    x0,
+    v0,
+    goal,
+    heuristics,
+    gains,
+    r_d,
+    rand_vecs,
+    manip,
+    owner,
+    mem_axes,
+    mem_has,
+    centres,
+    radii,
+    neighbour,
+    cell_start,
+    cell_order,
+    grid_lo,
+    dims,
+    cell_size,
+    n_steps,
+    dt,
+    params,
+    ws_lo,
+    ws_hi,
+    weights,
+):
+    """Cost (A,) and predicted path (A, n_steps + 1, 3) of each agent.
+
+    x0, v0 (A, 3): start states; heuristics (A,) ids; gains (A, 5); r_d (A,); rand_vecs,
+    manip (A, 3); owner (A,) row of mem_axes (R, N, 3) / mem_has (R, N) to start from.
+    Cost: w_path * path length + w_goal * final goal distance + w_clear / min clearance
+    + w_ws * sum of squared workspace violations + w_contact if the agent touched a sphere."""
+    n_agents = x0.shape[0]
+    costs = np.empty(n_agents)
+    paths = np.empty((n_agents, n_steps + 1, 3))
+    for a in range(n_agents):
+        axes = mem_axes[owner[a]].copy()
+        has_axis = mem_has[owner[a]].copy()
+        x, v = x0[a].copy(), v0[a].copy()
+        paths[a, 0] = x
+        length, ws, min_clear = 0.0, 0.0, np.inf
+        for s in range(n_steps):
+            acc, clear = steering(
+                x,
+                v,
+                goal,
+                heuristics[a],
+                gains[a],
+                r_d[a],
+                rand_vecs[a],
+                manip[a],
+                centres,
+                radii,
+                neighbour,
+                cell_start,
+                cell_order,
+                grid_lo,
+                dims,
+                cell_size,
+                axes,
+                has_axis,
+                True,
+                params,
+            )
+            min_clear = min(min_clear, clear)
+            x_new, v = integrate(x, v, acc, dt, params[1])
+            length += np.sqrt(np.sum((x_new - x) ** 2))
+            x = x_new
+            paths[a, s + 1] = x
+            for k in range(3):
+                if x[k] > ws_hi[k]:
+                    ws += (x[k] - ws_hi[k]) ** 2
+                elif x[k] < ws_lo[k]:
+                    ws += (x[k] - ws_lo[k]) ** 2
+        # One more look at the final position's clearance.
+        _, clear = steering(
+            x,
+            v,
+            goal,
+            heuristics[a],
+            gains[a],
+            r_d[a],
+            rand_vecs[a],
+            manip[a],
+            centres,
+            radii,
+            neighbour,
+            cell_start,
+            cell_order,
+            grid_lo,
+            dims,
+            cell_size,
+            axes,
+            has_axis,
+            False,
+            params,
+        )
+        min_clear = min(min_clear, clear)
+        cost = weights[C_PATH] * length + weights[C_GOAL] * np.sqrt(np.sum((goal - x) ** 2))
+        cost += weights[C_CLEARANCE] / max(min_clear, 1e-3) + weights[C_WORKSPACE] * ws
+        if min_clear <= 0.0:
+            cost += weights[C_CONTACT]
+        costs[a] = cost
+    return costs, paths
+
+
+@numba.njit(cache=True)
+def advance_real_agent(
+    x,
+    v,
+    goal,
+    heuristic,
+    gains,
+    r_d,
+    rand_vec,
+    manip,
+    axes,
+    has_axis,
+    centres,
+    radii,
+    neighbour,
+    cell_start,
+    cell_order,
+    grid_lo,
+    dims,
+    cell_size,
+    n_steps,
+    dt,
+    params,
+):
+    """Move the real agent n_steps with one agent's heuristic and gains, freezing the axes
+    of newly met spheres into its memory. Returns positions (n_steps, 3) after each step
+    and the final velocity (3,)."""
+    out = np.empty((n_steps, 3))
+    x, v = x.copy(), v.copy()
+    for s in range(n_steps):
+        acc, _ = steering(
+            x,
+            v,
+            goal,
+            heuristic,
+            gains,
+            r_d,
+            rand_vec,
+            manip,
+            centres,
+            radii,
+            neighbour,
+            cell_start,
+            cell_order,
+            grid_lo,
+            dims,
+            cell_size,
+            axes,
+            has_axis,
+            True,
+            params,
+        )
+        x, v = integrate(x, v, acc, dt, params[1])
+        out[s] = x
+    return out, v

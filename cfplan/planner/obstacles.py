@@ -1,0 +1,104 @@
+"""Obstacle spheres for the planner: a spatial grid for culling and per-sphere neighbours.
+
+Obstacles are spheres (centre, radius): the voxel spheres of perception, or a few large
+spheres in hand-built tests. Spheres closer than one agent diameter (surface to surface) are
+one obstacle for the agent (it cannot pass between them); the obstacle heuristic looks for
+the nearest sphere of a *different* such cluster.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+
+@dataclass(frozen=True)
+class ObstacleSet:
+    """centres (N, 3), radii (N,), neighbour (N, 3): vector from each sphere to the nearest
+    sphere of another cluster (zeros when there is none); grid: cell_start (C+1,),
+    cell_order (N,), grid_lo (3,), dims (3,) int, cell_size (a float)."""
+
+    centres: np.ndarray
+    radii: np.ndarray
+    neighbour: np.ndarray
+    cell_start: np.ndarray
+    cell_order: np.ndarray
+    grid_lo: np.ndarray
+    dims: np.ndarray
+    cell_size: float
+
+    def __len__(self) -> int:
+        return int(self.centres.shape[0])
+
+    @property
+    def max_radius(self) -> float:
+        return float(self.radii.max()) if len(self) else 0.0
+
+
+def build_obstacles(spheres: np.ndarray, agent_radius: float, cell_size: float) -> ObstacleSet:
+    """ObstacleSet from spheres (N, 4) = centre xyz, radius. cell_size: the grid pitch (m)."""
+    spheres = np.asarray(spheres, float).reshape(-1, 4)
+    centres = np.ascontiguousarray(spheres[:, :3])
+    radii = np.ascontiguousarray(spheres[:, 3])
+    neighbour = neighbour_vectors(centres, radii, 2.0 * agent_radius)
+    lo = centres.min(axis=0) - 1e-6 if len(centres) else np.zeros(3)
+    hi = centres.max(axis=0) + 1e-6 if len(centres) else np.zeros(3)
+    dims = np.maximum(np.ceil((hi - lo) / cell_size).astype(np.int64), 1)
+    start, order = _build_grid(centres, lo, cell_size, dims)
+    return ObstacleSet(centres, radii, neighbour, start, order, lo, dims, float(cell_size))
+
+
+def cluster_labels(centres: np.ndarray, radii: np.ndarray, gap: float) -> np.ndarray:
+    """Cluster id (N,) per sphere: spheres whose surfaces are closer than `gap` share one."""
+    n = len(centres)
+    if n == 0:
+        return np.zeros(0, np.int64)
+    tree = cKDTree(centres)
+    pairs = tree.query_pairs(2.0 * float(radii.max()) + gap, output_type="ndarray")
+    if len(pairs):
+        surface = np.linalg.norm(centres[pairs[:, 0]] - centres[pairs[:, 1]], axis=1)
+        surface -= radii[pairs[:, 0]] + radii[pairs[:, 1]]
+        pairs = pairs[surface < gap]
+    from scipy.sparse import coo_matrix
+
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    return connected_components(graph, directed=False)[1].astype(np.int64)
+
+
+def neighbour_vectors(centres: np.ndarray, radii: np.ndarray, gap: float) -> np.ndarray:
+    """(N, 3): from each sphere centre to the nearest centre of another cluster (0 if none)."""
+    labels = cluster_labels(centres, radii, gap)
+    out = np.zeros_like(centres)
+    for lab in np.unique(labels):
+        inside, outside = labels == lab, labels != lab
+        if not outside.any():
+            continue
+        others = centres[outside]
+        _, idx = cKDTree(others).query(centres[inside])
+        out[inside] = others[idx] - centres[inside]
+    return out
+
+
+@numba.njit(cache=True)
+def _build_grid(centres, lo, h, dims):
+    n = centres.shape[0]
+    n_cells = dims[0] * dims[1] * dims[2]
+    cell = np.empty(n, np.int64)
+    counts = np.zeros(n_cells + 1, np.int64)
+    for i in range(n):
+        ix = min(int((centres[i, 0] - lo[0]) / h), dims[0] - 1)
+        iy = min(int((centres[i, 1] - lo[1]) / h), dims[1] - 1)
+        iz = min(int((centres[i, 2] - lo[2]) / h), dims[2] - 1)
+        cell[i] = (ix * dims[1] + iy) * dims[2] + iz
+        counts[cell[i] + 1] += 1
+    start = np.cumsum(counts)
+    fill = start[:-1].copy()
+    order = np.empty(n, np.int64)
+    for i in range(n):
+        order[fill[cell[i]]] = i
+        fill[cell[i]] += 1
+    return start, order

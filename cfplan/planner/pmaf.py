@@ -1,0 +1,204 @@
+"""The Predictive Multi-Agent circular-Field planner: orchestration over the kernels.
+
+Each planning tick, every agent restarts from the real agent's state (inheriting its
+frozen axes), is simulated over the horizon, and is scored; the cheapest leads, with
+hysteresis; the real agent then moves for one tick with the leader's heuristic and gains.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cfplan.config import PlannerConfig
+from cfplan.planner import gains as G  # noqa: N812
+from cfplan.planner.field import (
+    HEURISTIC_NAMES,
+    N_COST,
+    N_PARAMS,
+    P_AGENT_RADIUS,
+    P_AMAX,
+    P_APPROACH,
+    P_DFLOOR,
+    P_DREF,
+    P_VMAX,
+    advance_real_agent,
+    predict_agents,
+)
+from cfplan.planner.obstacles import ObstacleSet, build_obstacles
+
+
+def heuristic_ids(names: tuple[str, ...]) -> np.ndarray:
+    """Heuristic ids (A,) from their config names; ValueError names an unknown one."""
+    out = []
+    for name in names:
+        if name not in HEURISTIC_NAMES:
+            raise ValueError(f"unknown heuristic '{name}' (known: {', '.join(HEURISTIC_NAMES)})")
+        out.append(HEURISTIC_NAMES.index(name))
+    return np.array(out, np.int64)
+
+
+def default_gains(cfg: PlannerConfig) -> np.ndarray:
+    """The default 36-vector from the config."""
+    g = cfg.gains
+    return G.validate(
+        G.from_groups(
+            {"k_p": g.k_p, "k_v": g.k_v, "k_cf": g.k_cf, "k_manip": g.k_manip, "k_r": g.k_r},
+            g.r_d,
+        )
+    )
+
+
+def kernel_params(cfg: PlannerConfig) -> np.ndarray:
+    p = np.empty(N_PARAMS)
+    p[P_AGENT_RADIUS], p[P_VMAX], p[P_AMAX] = cfg.agent_radius, cfg.max_speed, cfg.max_accel
+    p[P_DREF], p[P_DFLOOR] = cfg.reference_distance, cfg.distance_floor
+    p[P_APPROACH] = cfg.approach_distance
+    return p
+
+
+def cost_weights(cfg: PlannerConfig) -> np.ndarray:
+    w = np.array([cfg.w_path, cfg.w_goal, cfg.w_clearance, cfg.w_workspace, cfg.w_contact])
+    assert w.shape == (N_COST,)
+    return w
+
+
+def random_vectors(seed: int, n: int) -> np.ndarray:
+    """Per-agent random unit vectors (n, 3), a function of the rollout seed alone."""
+    v = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(7,))).normal(size=(n, 3))
+    return v / np.linalg.norm(v, axis=1, keepdims=True)
+
+
+@dataclass
+class TickResult:
+    positions: np.ndarray  # (n_sub, 3) real-agent positions at dt spacing
+    leader: int
+    costs: np.ndarray  # (A,) agent costs this tick
+    predictions: np.ndarray  # (A, steps + 1, 3)
+
+
+class PMAF:
+    """One planner instance for one scene and one gain vector."""
+
+    def __init__(
+        self,
+        spheres: np.ndarray,
+        goal: np.ndarray,
+        gains: np.ndarray,
+        cfg: PlannerConfig,
+        seed: int = 0,
+    ):
+        self.cfg = cfg
+        self.gains = G.validate(gains)
+        self.table = G.per_agent(self.gains)  # (7, 5)
+        self.r_d = G.shell_radius(self.gains)
+        self.heuristics = heuristic_ids(cfg.heuristics)
+        if len(self.heuristics) != G.N_AGENTS:
+            raise ValueError(
+                f"the planner has {G.N_AGENTS} agents, config names "
+                f"{len(self.heuristics)} heuristics"
+            )
+        self.goal = np.asarray(goal, float)
+        spheres = np.asarray(spheres, float).reshape(-1, 4)
+        reach = self.r_d + cfg.agent_radius + (spheres[:, 3].max() if len(spheres) else 0.0)
+        self.obstacles: ObstacleSet = build_obstacles(spheres, cfg.agent_radius, reach / 2)
+        self.rand_vecs = random_vectors(seed, G.N_AGENTS)
+        self.params = kernel_params(cfg)
+        self.weights = cost_weights(cfg)
+        self.ws_lo = np.asarray(cfg.workspace.lo, float)
+        self.ws_hi = np.asarray(cfg.workspace.hi, float)
+        n = len(self.obstacles)
+        self.mem_axes = np.zeros((1, n, 3))
+        self.mem_has = np.zeros((1, n), np.bool_)
+        self.substeps = int(round(cfg.tick / cfg.dt))
+        self.leader = 0
+        self.x = np.zeros(3)
+        self.v = np.zeros(3)
+
+    def reset(self, x0: np.ndarray) -> None:
+        self.x = np.asarray(x0, float).copy()
+        self.v = np.zeros(3)
+        self.mem_axes[:] = 0.0
+        self.mem_has[:] = False
+        self.leader = 0
+
+    def _obstacle_args(self):
+        o = self.obstacles
+        return (
+            o.centres,
+            o.radii,
+            o.neighbour,
+            o.cell_start,
+            o.cell_order,
+            o.grid_lo,
+            o.dims,
+            o.cell_size,
+        )
+
+    def predict(self, manip: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Costs (7,) and paths (7, steps + 1, 3) of all agents from the real state."""
+        A = G.N_AGENTS
+        return predict_agents(
+            np.tile(self.x, (A, 1)),
+            np.tile(self.v, (A, 1)),
+            self.goal,
+            self.heuristics,
+            self.table,
+            np.full(A, self.r_d),
+            self.rand_vecs,
+            np.tile(manip, (A, 1)),
+            np.zeros(A, np.int64),
+            self.mem_axes,
+            self.mem_has,
+            *self._obstacle_args(),
+            self.cfg.prediction_steps,
+            self.cfg.prediction_dt,
+            self.params,
+            self.ws_lo,
+            self.ws_hi,
+            self.weights,
+        )
+
+    def tick(self, manip: np.ndarray | None = None) -> TickResult:
+        """One planning period: predict, pick the leader, move the real agent."""
+        manip = np.zeros(3) if manip is None else np.asarray(manip, float)
+        costs, paths = self.predict(manip)
+        best = int(np.argmin(costs))
+        if costs[best] < self.cfg.hysteresis * costs[self.leader]:
+            self.leader = best
+        a = self.leader
+        positions, self.v = advance_real_agent(
+            self.x,
+            self.v,
+            self.goal,
+            self.heuristics[a],
+            self.table[a],
+            self.r_d,
+            self.rand_vecs[a],
+            manip,
+            self.mem_axes[0],
+            self.mem_has[0],
+            *self._obstacle_args(),
+            self.substeps,
+            self.cfg.dt,
+            self.params,
+        )
+        self.x = positions[-1].copy()
+        return TickResult(positions, a, costs, paths)
+
+
+def simulate_point(
+    planner: PMAF, x0: np.ndarray, time_limit: float, stop_distance: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Run the planner alone (no arm) from x0: real-agent path (T, 3) at dt spacing and the
+    leader (T,) per point; stops within stop_distance of the goal or at time_limit."""
+    planner.reset(x0)
+    path, leaders = [planner.x.copy()], [planner.leader]
+    for _ in range(int(np.ceil(time_limit / planner.cfg.tick))):
+        tick = planner.tick()
+        path.extend(tick.positions)
+        leaders.extend([tick.leader] * len(tick.positions))
+        if np.linalg.norm(planner.x - planner.goal) <= stop_distance:
+            break
+    return np.array(path), np.array(leaders)

@@ -1,0 +1,144 @@
+"""A PMAF rollout in PyBullet: the planner steers a point, the Panda's end effector tracks
+it (damped least squares, kinematic), the whole arm is checked against the true obstacles.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from cfplan.config import Config
+from cfplan.geometry import Primitives, clearance
+from cfplan.planner.cost import CostTerms, trajectory_cost
+from cfplan.planner.manipulability import (
+    joint_step_along,
+    manipulability_direction,
+    smallest_singular,
+)
+from cfplan.planner.pmaf import PMAF
+from cfplan.sim.world import SimWorld, arm_in_contact
+
+MANIP_PROBE = 0.01  # m of end-effector motion used to find which way sigma_min rises
+
+
+@dataclass(frozen=True)
+class Rollout:
+    """t (T,) s; q (T, 7); ee (T, 3) end-effector; agent (T, 3) planner reference;
+    clearance (T,) end effector to the true primitives; leader (T,) agent index."""
+
+    t: np.ndarray
+    q: np.ndarray
+    ee: np.ndarray
+    agent: np.ndarray
+    clearance: np.ndarray
+    leader: np.ndarray
+    contact: bool
+    reached: bool
+    cost: CostTerms
+    wall_time: float
+
+
+def dls_step(
+    J: np.ndarray,
+    error: np.ndarray,
+    q: np.ndarray,
+    q_rest: np.ndarray,
+    damping: float,
+    null_gain: float,
+) -> np.ndarray:
+    """Damped least-squares joint step (7,) for a position error (3,), with a null-space
+    pull towards q_rest."""
+    JJt = J @ J.T + damping**2 * np.eye(3)
+    dq = J.T @ np.linalg.solve(JJt, error)
+    null = np.eye(7) - np.linalg.pinv(J) @ J
+    return dq + null @ (null_gain * (q_rest - q))
+
+
+def manipulability_force_direction(world: SimWorld, q: np.ndarray, threshold: float) -> np.ndarray:
+    J = world.jacobian(q)
+    sigma, w = smallest_singular(J)
+    if sigma >= threshold:
+        return np.zeros(3)
+    dq = joint_step_along(J, w, MANIP_PROBE)
+    plus = smallest_singular(world.jacobian(q + dq))[0]
+    minus = smallest_singular(world.jacobian(q - dq))[0]
+    return manipulability_direction(J, plus, minus, threshold)
+
+
+def run_rollout(
+    world: SimWorld,
+    primitives: Primitives,
+    spheres: np.ndarray,
+    start_q: np.ndarray,
+    goal: np.ndarray,
+    gains: np.ndarray,
+    cfg: Config,
+    seed: int = 0,
+) -> Rollout:
+    """Roll out PMAF with `gains` on one scene. The world must hold `primitives` as its
+    obstacles (the truth the arm is checked against); `spheres` (N, 4) are what the
+    planner sees (voxels). Deterministic in (scene, gains, seed, cfg)."""
+    pc, rc = cfg.planner, cfg.rollout
+    wall0 = time.perf_counter()
+    planner = PMAF(spheres, goal, gains, pc, seed)
+    q = np.asarray(start_q, float).copy()
+    world.set_q(q)
+    ee = world.ee_position()
+    planner.reset(ee)
+    per_control = int(round(rc.control_dt / pc.dt))
+    max_dq = rc.max_joint_speed * rc.control_dt
+    ts, qs, ees, agents, leaders = [0.0], [q.copy()], [ee], [ee.copy()], [0]
+    contact = reached = False
+    t = 0.0
+    n_ticks = int(np.ceil(rc.time_limit / pc.tick))
+    for _ in range(n_ticks):
+        manip = manipulability_force_direction(world, q, pc.manip_sigma)
+        tick = planner.tick(manip)
+        for target in tick.positions[per_control - 1 :: per_control]:
+            J = world.jacobian(q)
+            dq = dls_step(J, target - ee, q, start_q, rc.ik_damping, rc.null_space_gain)
+            dq = np.clip(dq, -max_dq, max_dq)
+            q = np.clip(q + dq, world.q_lower, world.q_upper)
+            world.set_q(q)
+            ee = world.ee_position()
+            t += rc.control_dt
+            ts.append(t)
+            qs.append(q.copy())
+            ees.append(ee)
+            agents.append(target.copy())
+            leaders.append(tick.leader)
+            if arm_in_contact(world):
+                contact = True
+                break
+            if np.linalg.norm(ee - goal) <= rc.stop_distance:
+                reached = True
+                break
+        if contact or reached:
+            break
+    ee_arr = np.array(ees)
+    clear = clearance(ee_arr, primitives)
+    cc = cfg.cost
+    cost = trajectory_cost(
+        ee_arr,
+        clear,
+        goal,
+        contact,
+        (cc.w_cl, cc.w_pl, cc.w_sm, cc.w_gd),
+        cc.contact_penalty,
+        cc.success_distance,
+        rc.clearance_cap,
+    )
+    return Rollout(
+        t=np.array(ts),
+        q=np.array(qs),
+        ee=ee_arr,
+        agent=np.array(agents),
+        clearance=clear,
+        leader=np.array(leaders),
+        contact=contact,
+        reached=reached,
+        cost=cost,
+        wall_time=time.perf_counter() - wall0,
+    )
