@@ -92,7 +92,7 @@ class GainsConfig:
 
     k_p: tuple[float, ...] = (4.0,) * 7
     k_v: tuple[float, ...] = (4.0,) * 7
-    k_cf: tuple[float, ...] = (3.0,) * 7
+    k_cf: tuple[float, ...] = (10.0,) * 7
     k_manip: tuple[float, ...] = (1.0,) * 7
     k_r: tuple[float, ...] = (1.0,) * 7
     r_d: float = 0.35
@@ -120,7 +120,7 @@ class PlannerConfig:
     dt: float = 0.01  # real agent integration step
     tick: float = 0.1  # planning period (paper: 10 Hz)
     prediction_dt: float = 0.05
-    prediction_steps: int = 30  # horizon = prediction_steps * prediction_dt
+    prediction_steps: int = 120  # horizon = prediction_steps * prediction_dt = 6 s
     hysteresis: float = 0.9  # a new leader must cost < hysteresis x the current leader
     w_path: float = 1.0
     w_goal: float = 2.0

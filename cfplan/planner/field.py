@@ -99,11 +99,15 @@ def _obstacle_direction(u, q, goal_dir):
 
 
 @numba.njit(cache=True)
-def new_axis(heuristic, x, v, goal, o, u, q, rand_vec):
+def new_axis(heuristic, x, v, goal, u, topo, rand_vec):
     """Rotation axis (3,) an axis-based heuristic assigns to an obstacle on first meeting.
 
-    o: obstacle centre, u: unit direction agent -> obstacle, q: vector from the obstacle to
-    its nearest neighbour in another cluster, rand_vec: the agent's random unit vector."""
+    u: unit direction agent -> sphere; topo (6,): vector from the sphere to the nearest
+    sphere of another cluster, then the centroid of the sphere's own cluster; rand_vec: the
+    agent's random unit vector. HAD decides the side from the cluster's centroid, so all
+    voxels of one object send the agent round the same side."""
+    q = topo[:3]
+    o = topo[3:]
     dg = goal - x
     gn = _norm(dg)
     ghat = dg / gn if gn > _EPS else any_perpendicular(u)
@@ -187,7 +191,7 @@ def steering(
     manip,
     centres,
     radii,
-    neighbour,
+    topology,
     cell_start,
     cell_order,
     grid_lo,
@@ -201,8 +205,9 @@ def steering(
     """Acceleration (3,) of one agent and its clearance to the nearest sphere (capped at r_d).
 
     k (5,): k_p, k_v, k_cf, k_manip, k_r. manip (3,): the unscaled manipulability direction.
-    axes (N, 3) / has_axis (N,): the agent's obstacle memory; with freeze, axis-based
-    heuristics store the axis of each sphere they meet for the first time."""
+    topology (N, 6): see new_axis. axes (N, 3) / has_axis (N,): the agent's obstacle
+    memory; with freeze, axis-based heuristics store the axis of each sphere they meet
+    for the first time."""
     agent_r, v_max, a_max = params[P_AGENT_RADIUS], params[P_VMAX], params[P_AMAX]
     d_ref, d_floor = params[P_DREF], params[P_DFLOOR]
     acc = attractor(x, v, goal, k[K_P], k[K_V], v_max)
@@ -245,7 +250,7 @@ def steering(
                     if _dot(u, w) <= 0.0 or dc - radii[j] > dist_goal:
                         continue
                     if axis_based and not has_axis[j]:
-                        ax = new_axis(heuristic, x, v, goal, centres[j], u, neighbour[j], rand_vec)
+                        ax = new_axis(heuristic, x, v, goal, u, topology[j], rand_vec)
                         if freeze:
                             axes[j] = ax
                             has_axis[j] = True
@@ -305,7 +310,7 @@ def predict_agents(
     mem_has,
     centres,
     radii,
-    neighbour,
+    topology,
     cell_start,
     cell_order,
     grid_lo,
@@ -345,7 +350,7 @@ def predict_agents(
                 manip[a],
                 centres,
                 radii,
-                neighbour,
+                topology,
                 cell_start,
                 cell_order,
                 grid_lo,
@@ -366,6 +371,9 @@ def predict_agents(
                     ws += (x[k] - ws_hi[k]) ** 2
                 elif x[k] < ws_lo[k]:
                     ws += (x[k] - ws_lo[k]) ** 2
+            if np.sqrt(np.sum((goal - x) ** 2)) < 0.5 * params[P_AGENT_RADIUS]:
+                paths[a, s + 2 :] = x  # arrived: the rest of the horizon stays put
+                break
         # One more look at the final position's clearance.
         _, clear = steering(
             x,
@@ -378,7 +386,7 @@ def predict_agents(
             manip[a],
             centres,
             radii,
-            neighbour,
+            topology,
             cell_start,
             cell_order,
             grid_lo,
@@ -412,7 +420,7 @@ def advance_real_agent(
     has_axis,
     centres,
     radii,
-    neighbour,
+    topology,
     cell_start,
     cell_order,
     grid_lo,
@@ -439,7 +447,7 @@ def advance_real_agent(
             manip,
             centres,
             radii,
-            neighbour,
+            topology,
             cell_start,
             cell_order,
             grid_lo,

@@ -12,19 +12,20 @@ from dataclasses import dataclass
 
 import numba
 import numpy as np
+from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 
 @dataclass(frozen=True)
 class ObstacleSet:
-    """centres (N, 3), radii (N,), neighbour (N, 3): vector from each sphere to the nearest
-    sphere of another cluster (zeros when there is none); grid: cell_start (C+1,),
-    cell_order (N,), grid_lo (3,), dims (3,) int, cell_size (a float)."""
+    """centres (N, 3), radii (N,), topology (N, 6): the vector from each sphere to the nearest
+    sphere of another cluster (zeros when there is none) and its cluster's centroid;
+    grid: cell_start (C+1,), cell_order (N,), grid_lo (3,), dims (3,) int, cell_size (float)."""
 
     centres: np.ndarray
     radii: np.ndarray
-    neighbour: np.ndarray
+    topology: np.ndarray
     cell_start: np.ndarray
     cell_order: np.ndarray
     grid_lo: np.ndarray
@@ -44,12 +45,13 @@ def build_obstacles(spheres: np.ndarray, agent_radius: float, cell_size: float) 
     spheres = np.asarray(spheres, float).reshape(-1, 4)
     centres = np.ascontiguousarray(spheres[:, :3])
     radii = np.ascontiguousarray(spheres[:, 3])
-    neighbour = neighbour_vectors(centres, radii, 2.0 * agent_radius)
+    labels = cluster_labels(centres, radii, 2.0 * agent_radius)
+    topology = np.hstack([neighbour_vectors(centres, labels), cluster_centroids(centres, labels)])
     lo = centres.min(axis=0) - 1e-6 if len(centres) else np.zeros(3)
     hi = centres.max(axis=0) + 1e-6 if len(centres) else np.zeros(3)
     dims = np.maximum(np.ceil((hi - lo) / cell_size).astype(np.int64), 1)
     start, order = _build_grid(centres, lo, cell_size, dims)
-    return ObstacleSet(centres, radii, neighbour, start, order, lo, dims, float(cell_size))
+    return ObstacleSet(centres, radii, topology, start, order, lo, dims, float(cell_size))
 
 
 def cluster_labels(centres: np.ndarray, radii: np.ndarray, gap: float) -> np.ndarray:
@@ -63,15 +65,21 @@ def cluster_labels(centres: np.ndarray, radii: np.ndarray, gap: float) -> np.nda
         surface = np.linalg.norm(centres[pairs[:, 0]] - centres[pairs[:, 1]], axis=1)
         surface -= radii[pairs[:, 0]] + radii[pairs[:, 1]]
         pairs = pairs[surface < gap]
-    from scipy.sparse import coo_matrix
-
     graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
     return connected_components(graph, directed=False)[1].astype(np.int64)
 
 
-def neighbour_vectors(centres: np.ndarray, radii: np.ndarray, gap: float) -> np.ndarray:
+def cluster_centroids(centres: np.ndarray, labels: np.ndarray) -> np.ndarray:
+    """(N, 3): the centroid of each sphere's cluster."""
+    if len(centres) == 0:
+        return np.zeros((0, 3))
+    counts = np.bincount(labels)
+    sums = np.stack([np.bincount(labels, weights=centres[:, a]) for a in range(3)], axis=1)
+    return (sums / counts[:, None])[labels]
+
+
+def neighbour_vectors(centres: np.ndarray, labels: np.ndarray) -> np.ndarray:
     """(N, 3): from each sphere centre to the nearest centre of another cluster (0 if none)."""
-    labels = cluster_labels(centres, radii, gap)
     out = np.zeros_like(centres)
     for lab in np.unique(labels):
         inside, outside = labels == lab, labels != lab

@@ -128,7 +128,7 @@ class PMAF:
         return (
             o.centres,
             o.radii,
-            o.neighbour,
+            o.topology,
             o.cell_start,
             o.cell_order,
             o.grid_lo,
