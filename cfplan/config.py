@@ -128,7 +128,7 @@ class PlannerConfig:
     w_workspace: float = 10.0
     w_contact: float = 1.0e4
     workspace: BoxRegion = BoxRegion((-0.8, -0.9, 0.03), (1.0, 0.9, 1.2))
-    manip_sigma: float = 0.1  # sigma_min below which the manipulability force acts
+    manip_sigma: float = 0.25  # sigma_min (m/rad) below which the manipulability force acts
     gains: GainsConfig = field(default_factory=GainsConfig)
 
 
