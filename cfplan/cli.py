@@ -68,6 +68,37 @@ def show_scene(
     typer.echo(f"wrote {out}")
 
 
+@app.command("plan")
+def plan(
+    out: Annotated[Path, typer.Option("--out", help="Output folder.")],
+    scenes: Annotated[Path | None, typer.Option("--scenes", help="Scenes file.")] = None,
+    index: Annotated[int, typer.Option("--index", help="Scene index in --scenes.")] = 0,
+    gains: Annotated[
+        str, typer.Option("--gains", help="'default', a gains YAML, or a labels .h5 file.")
+    ] = "default",
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the random agents.")] = 0,
+    gif: Annotated[bool, typer.Option("--gif", help="Also write an animation.")] = False,
+    config: ConfigOpt = None,
+    set_: SetOpt = None,
+) -> None:
+    """Plan one collision-free trajectory on a stored scene and write it out."""
+    from cfplan.config import load_config
+    from cfplan.gains_io import load_gains
+    from cfplan.plan import plan_stored_scene
+
+    if scenes is None:
+        _fail("--scenes FILE is required")
+    cfg = load_config(config, set_ or [])
+    p = load_gains(gains, cfg.planner, index)
+    r = plan_stored_scene(scenes, index, p, cfg, out, seed=seed, gif=gif)
+    verdict = "success" if r.cost.success else ("contact" if r.contact else "goal not reached")
+    typer.echo(
+        f"{verdict}: final distance {r.cost.goal_distance:.3f} m, J = {r.cost.J:.3f}, "
+        f"{r.t[-1]:.2f} s simulated in {r.wall_time:.2f} s; wrote {out}/trajectory.csv, "
+        "summary.json, trajectory.png"
+    )
+
+
 def main() -> None:
     """Console entry point: run the app, turning CfplanError into one line and exit 2."""
     try:

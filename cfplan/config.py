@@ -39,6 +39,8 @@ class ScenesConfig:
     floating_half_extent: Range = (0.03, 0.09)
     floating_radius: Range = (0.03, 0.08)
     floating_cylinder_half_length: Range = (0.05, 0.15)
+    blockers: int = 1  # floating primitives placed across the straight start-goal line
+    blocker_offset: float = 0.03  # m, std. dev. of a blocker's offset from that line
     pillar_radius: Range = (0.05, 0.09)
     pillar_distance: Range = (0.45, 0.65)
     pillar_height: float = 1.3

@@ -91,11 +91,12 @@ def _try_scene(
     if start_q is None:
         return None
     start_ee = world.ee_position()
-    prims = _add_floating(world, rng, sc, furniture, start_ee)
-    if prims is None:
+    found = _sample_goal(world, rng, sc, furniture, start_q, start_ee)
+    if found is None:
         return None
-    goal = _sample_goal(world, rng, sc, prims, start_q, start_ee)
-    if goal is None:
+    goal, goal_q = found
+    prims = _add_floating(world, rng, sc, furniture, start_q, start_ee, goal, goal_q)
+    if prims is None:
         return None
     return Scene(prims, start_q, goal, seed, index)
 
@@ -112,23 +113,9 @@ def _sample_start(world, rng, sc: ScenesConfig, prims: Primitives) -> np.ndarray
     return None
 
 
-def _add_floating(world, rng, sc: ScenesConfig, prims: Primitives, start_ee) -> Primitives | None:
-    wanted = sampling.sample_floating_count(rng, sc)
-    for _ in range(sc.max_attempts):
-        if len(prims) - sampling.FURNITURE_COUNT == wanted:
-            return prims
-        candidate = sampling.sample_floating(rng, sc)
-        if clearance(start_ee, candidate)[0] < sc.start_clearance:
-            continue
-        body = world.add_obstacle(candidate)
-        if world.body_near_arm(body, sc.arm_clearance):
-            world.remove_obstacle(body)
-            continue
-        prims = prims.concat(candidate)
-    return None
-
-
-def _sample_goal(world, rng, sc: ScenesConfig, prims, start_q, start_ee) -> np.ndarray | None:
+def _sample_goal(world, rng, sc: ScenesConfig, prims, start_q, start_ee):
+    """A goal clear of `prims`, far enough from the start, reachable by IK with the whole
+    arm clear: (goal, its IK joint configuration), or None."""
     found = None
     for _ in range(sc.max_attempts):
         goal = sampling.sample_goal(rng, sc)
@@ -140,7 +127,35 @@ def _sample_goal(world, rng, sc: ScenesConfig, prims, start_q, start_ee) -> np.n
         world.set_q(q_goal)
         reached = np.linalg.norm(world.ee_position() - goal) <= IK_TOLERANCE
         if reached and not world.arm_clearance_below(sc.arm_clearance):
-            found = goal
+            found = (goal, q_goal)
             break
     world.set_q(start_q)
     return found
+
+
+def _add_floating(world, rng, sc: ScenesConfig, prims, start_q, start_ee, goal, goal_q):
+    """Add floating primitives, the first `sc.blockers` of them near the straight segment
+    from start to goal, each clear of the start, the goal and the arm at both ends."""
+    wanted = sampling.sample_floating_count(rng, sc)
+    added = 0
+    for _ in range(sc.max_attempts):
+        if added == wanted:
+            return prims
+        if added < sc.blockers:
+            candidate = sampling.sample_blocker(rng, sc, start_ee, goal)
+        else:
+            candidate = sampling.sample_floating(rng, sc)
+        if clearance(start_ee, candidate)[0] < sc.start_clearance:
+            continue
+        if clearance(goal, candidate)[0] < sc.goal_clearance:
+            continue
+        body = world.add_obstacle(candidate)
+        world.set_q(goal_q)
+        near = world.body_near_arm(body, sc.arm_clearance)
+        world.set_q(start_q)
+        if near or world.body_near_arm(body, sc.arm_clearance):
+            world.remove_obstacle(body)
+            continue
+        prims = prims.concat(candidate)
+        added += 1
+    return None

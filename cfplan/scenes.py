@@ -88,6 +88,17 @@ def sample_floating(rng: np.random.Generator, cfg: ScenesConfig) -> Primitives:
     return make_primitive(kind, position, size, quaternion)
 
 
+def sample_blocker(
+    rng: np.random.Generator, cfg: ScenesConfig, start: np.ndarray, goal: np.ndarray
+) -> Primitives:
+    """A floating primitive centred near the straight segment start -> goal, so that the
+    straight line is blocked and the planner has to go round."""
+    prim = sample_floating(rng, cfg)
+    t = uniform(rng, (0.35, 0.65))
+    centre = start + t * (goal - start) + rng.normal(0.0, cfg.blocker_offset, 3)
+    return Primitives(prim.kind, centre[None], prim.quaternion, prim.size)
+
+
 def sample_floating_count(rng: np.random.Generator, cfg: ScenesConfig) -> int:
     lo, hi = cfg.n_floating
     return int(rng.integers(lo, hi + 1))

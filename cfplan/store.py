@@ -23,6 +23,8 @@ from cfplan.errors import StoreError
 
 SCENES_KIND = "cfplan.scenes"
 SCENES_SCHEMA = 1
+LABELS_KIND = "cfplan.labels"
+LABELS_SCHEMA = 1
 COMMITTED = "committed"
 
 

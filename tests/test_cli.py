@@ -70,3 +70,54 @@ def test_gen_scenes_does_not_clobber_a_foreign_file(tmp_path):
     assert_one_line_error(proc, "not a cfplan file")
     with h5py.File(foreign, "r") as f:
         assert list(f["precious"][()]) == [1, 2, 3]
+
+
+def test_plan_writes_outputs_and_is_byte_identical(tmp_path, smoke_scenes):
+    outs = []
+    for k in range(2):
+        out = tmp_path / f"plan{k}"
+        proc = run_cli("plan", "--scenes", str(smoke_scenes), "--index", "1", "--out", str(out))
+        assert proc.returncode == 0, proc.stderr
+        outs.append(out)
+    a, b = ((o / "trajectory.csv").read_bytes() for o in outs)
+    assert a == b
+    header = a.splitlines()[0].decode()
+    assert header == "t,q1,q2,q3,q4,q5,q6,q7,x,y,z"
+    import json
+
+    summary = json.loads((outs[0] / "summary.json").read_text())
+    for key in (
+        "success",
+        "contact",
+        "final_distance",
+        "J",
+        "cost_terms",
+        "path_length",
+        "min_clearance",
+        "planning_wall_time_s",
+    ):
+        assert key in summary
+    assert (outs[0] / "trajectory.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_plan_bad_input(tmp_path, smoke_scenes):
+    out = str(tmp_path / "p")
+    assert_one_line_error(
+        run_cli("plan", "--scenes", str(smoke_scenes), "--index", "7", "--out", out),
+        "has no scene 7",
+    )
+    assert_one_line_error(
+        run_cli("plan", "--scenes", str(tmp_path / "no.h5"), "--out", out), "not found"
+    )
+    short = tmp_path / "short.yaml"
+    short.write_text("gains: [1, 2, 3]\n")
+    assert_one_line_error(
+        run_cli("plan", "--scenes", str(smoke_scenes), "--gains", str(short), "--out", out),
+        "36 entries",
+    )
+    negative = tmp_path / "neg.yaml"
+    negative.write_text("gains: [" + ", ".join(["1"] * 20 + ["-1"] + ["1"] * 15) + "]\n")
+    assert_one_line_error(
+        run_cli("plan", "--scenes", str(smoke_scenes), "--gains", str(negative), "--out", out),
+        "k_cf[6] is negative",
+    )

@@ -266,14 +266,15 @@ def steering(
                     dmin_cf = min(dmin_cf, dd)
     if w_cf > 0.0:
         acc += k[K_CF] * (d_ref / dmin_cf) ** 2 * (s_cf / w_cf)
+    # Repulsion and manipulability fade out near the goal (full beyond the approach
+    # distance, none within a quarter of it): a goal near an obstacle or at a stretched arm
+    # pose must stay reachable, the attractor has the last word.
+    approach = params[P_APPROACH]
+    fade = min(1.0, max(0.0, (dist_goal - 0.25 * approach) / (0.75 * approach))) ** 2
     if w_r > 0.0:
-        # Fade the repulsion out near the goal (full beyond the approach distance, none
-        # within a quarter of it), so goals close to obstacles stay reachable.
-        approach = params[P_APPROACH]
-        fade = min(1.0, max(0.0, (dist_goal - 0.25 * approach) / (0.75 * approach))) ** 2
         dmin_r = max(clearance, d_floor)
         acc += fade * k[K_R] * d_ref**3 * repulsion_law(dmin_r, r_d) * (s_r / w_r)
-    acc += k[K_MANIP] * manip
+    acc += fade * k[K_MANIP] * manip
     a_norm = _norm(acc)
     if a_norm > a_max:
         acc *= a_max / a_norm

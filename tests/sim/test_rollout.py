@@ -87,18 +87,23 @@ def test_gains_change_the_rollout_on_a_generated_scene(world, smoke_scenes, smok
 
 
 def test_manipulability_gain_keeps_the_arm_away_from_singularity(world):
-    # Reaching far out stretches the arm; k_manip must raise the smallest singular value
-    # along the way (the prior implementation's k_manip gains were dead).
+    # From a nearly stretched arm, the straight way to the goal passes close to a singular
+    # pose; k_manip must keep sigma_min up along the way (the prior implementation's
+    # k_manip gains were dead).
     world.set_obstacles(Primitives.empty())
-    q0 = np.array([0.0, 0.3, 0.0, -1.2, 0.0, 1.5, 0.785])
-    goal = np.array([0.85, 0.0, 0.25])
-    lowest = []
+    q0 = np.array([0.0, 0.3, 0.0, -0.2, 0.0, 0.3, 0.785])
+    goal = np.array([0.35, 0.3, 0.45])
+    lowest = []  # smallest sigma_min on the approach
     for k_manip in (0.0, 5.0):
         p = default_gains(CFG.planner)
         p[G.group_slice("k_manip")] = k_manip
         r = run_rollout(world, Primitives.empty(), np.zeros((0, 4)), q0, goal, p, CFG)
-        lowest.append(min(smallest_singular(world.jacobian(q))[0] for q in r.q))
-    assert lowest[1] > lowest[0] + 0.02
+        # The force fades out near the goal (the goal must stay reachable): compare the
+        # approach, beyond the fade distance.
+        far = np.linalg.norm(r.ee - goal, axis=1) > CFG.planner.approach_distance
+        assert r.reached
+        lowest.append(min(smallest_singular(world.jacobian(q))[0] for q in r.q[far]))
+    assert lowest[1] > lowest[0] + 0.05, lowest
 
 
 def test_rollout_config_time_limit_is_respected(world):
