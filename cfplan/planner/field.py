@@ -34,8 +34,8 @@ HEURISTIC_NAMES = ("had", "goal", "obstacle", "goal_obstacle", "velocity", "rand
 DEFAULT_HEURISTICS = (HAD, GOAL, OBSTACLE, GOAL_OBSTACLE, VELOCITY, RANDOM, RANDOM)
 
 # Layout of the `params` array shared by the kernels.
-P_AGENT_RADIUS, P_VMAX, P_AMAX, P_DREF, P_DFLOOR, P_APPROACH = 0, 1, 2, 3, 4, 5
-N_PARAMS = 6
+P_AGENT_RADIUS, P_VMAX, P_AMAX, P_DREF, P_DFLOOR, P_APPROACH, P_RMAX = 0, 1, 2, 3, 4, 5, 6
+N_PARAMS = 7
 
 # Columns of an agent's gain row.
 K_P, K_V, K_CF, K_MANIP, K_R = 0, 1, 2, 3, 4
@@ -219,51 +219,86 @@ def steering(
         w = (goal - x) / dist_goal
     else:
         w = np.zeros(3)
-    s_cf, s_r = np.zeros(3), np.zeros(3)
+    # The direction the goal and velocity heuristics project (recomputed every step).
+    if heuristic == VELOCITY and speed > 1e-6:
+        pref = v / speed
+    elif dist_goal > _EPS:
+        pref = (goal - x) / dist_goal
+    else:
+        pref = w
+    # Scalars in the loop below: numba allocates every small array, and this loop runs
+    # agents x steps x nearby spheres times per tick.
+    scx = scy = scz = 0.0
+    srx = sry = srz = 0.0
     w_cf, w_r = 0.0, 0.0
     dmin_cf, clearance = r_d, r_d
-    reach = r_d + agent_r + (radii.max() if radii.shape[0] else 0.0)
+    reach = r_d + agent_r + params[P_RMAX]
     lo = np.empty(3, np.int64)
     hi = np.empty(3, np.int64)
     for a in range(3):
         lo[a] = max(int(math.floor((x[a] - reach - grid_lo[a]) / cell_size)), 0)
         hi[a] = min(int(math.floor((x[a] + reach - grid_lo[a]) / cell_size)), dims[a] - 1)
     axis_based = is_axis_based(heuristic)
+    x0, x1, x2 = x[0], x[1], x[2]
+    w0, w1, w2 = w[0], w[1], w[2]
     for ix in range(lo[0], hi[0] + 1):
         for iy in range(lo[1], hi[1] + 1):
             for iz in range(lo[2], hi[2] + 1):
                 cell = (ix * dims[1] + iy) * dims[2] + iz
                 for slot in range(cell_start[cell], cell_start[cell + 1]):
                     j = cell_order[slot]
-                    diff = centres[j] - x
-                    dc = _norm(diff)
+                    dx, dy, dz = centres[j, 0] - x0, centres[j, 1] - x1, centres[j, 2] - x2
+                    dc = math.sqrt(dx * dx + dy * dy + dz * dz)
                     d = dc - radii[j] - agent_r
                     if d >= r_d:
                         continue
                     dd = max(d, d_floor)
                     clearance = min(clearance, d)
-                    u = diff / max(dc, _EPS)
+                    inv = 1.0 / max(dc, _EPS)
+                    ux, uy, uz = dx * inv, dy * inv, dz * inv
                     phi = repulsion_law(dd, r_d)
-                    s_r -= phi * u
+                    srx -= phi * ux
+                    sry -= phi * uy
+                    srz -= phi * uz
                     w_r += phi
                     # The circular field acts on obstacles ahead that are nearer than the goal.
-                    if _dot(u, w) <= 0.0 or dc - radii[j] > dist_goal:
+                    if ux * w0 + uy * w1 + uz * w2 <= 0.0 or dc - radii[j] > dist_goal:
                         continue
                     if axis_based and not has_axis[j]:
+                        u = np.array([ux, uy, uz])
                         ax = new_axis(heuristic, x, v, goal, u, topology[j], rand_vec)
                         if freeze:
                             axes[j] = ax
                             has_axis[j] = True
                         c = current_vector(heuristic, x, v, goal, u, ax, True)
-                    elif has_axis[j]:
-                        c = current_vector(heuristic, x, v, goal, u, axes[j], True)
-                    else:
-                        c = current_vector(heuristic, x, v, goal, u, axes[j], False)
-                    f = c - _dot(c, w) * w
+                        cx, cy, cz = c[0], c[1], c[2]
+                    elif has_axis[j]:  # c = unit(u x axis)
+                        a0, a1, a2 = axes[j, 0], axes[j, 1], axes[j, 2]
+                        cx, cy, cz = uy * a2 - uz * a1, uz * a0 - ux * a2, ux * a1 - uy * a0
+                        cn = math.sqrt(cx * cx + cy * cy + cz * cz)
+                        if cn < 1e-6:
+                            c = any_perpendicular(np.array([ux, uy, uz]))
+                            cx, cy, cz = c[0], c[1], c[2]
+                        else:
+                            cx, cy, cz = cx / cn, cy / cn, cz / cn
+                    else:  # c = unit(pref - (pref . u) u)
+                        pu = pref[0] * ux + pref[1] * uy + pref[2] * uz
+                        cx, cy, cz = pref[0] - pu * ux, pref[1] - pu * uy, pref[2] - pu * uz
+                        cn = math.sqrt(cx * cx + cy * cy + cz * cz)
+                        if cn < 1e-6:
+                            c = any_perpendicular(np.array([ux, uy, uz]))
+                            cx, cy, cz = c[0], c[1], c[2]
+                        else:
+                            cx, cy, cz = cx / cn, cy / cn, cz / cn
+                    cw = cx * w0 + cy * w1 + cz * w2
                     wt = 1.0 / (dd * dd)
-                    s_cf += wt * f
+                    scx += wt * (cx - cw * w0)
+                    scy += wt * (cy - cw * w1)
+                    scz += wt * (cz - cw * w2)
                     w_cf += wt
                     dmin_cf = min(dmin_cf, dd)
+    s_cf = np.array([scx, scy, scz])
+    s_r = np.array([srx, sry, srz])
     if w_cf > 0.0:
         acc += k[K_CF] * (d_ref / dmin_cf) ** 2 * (s_cf / w_cf)
     # Repulsion and manipulability fade out near the goal (full beyond the approach

@@ -22,6 +22,7 @@ from cfplan.planner.field import (
     P_APPROACH,
     P_DFLOOR,
     P_DREF,
+    P_RMAX,
     P_VMAX,
     advance_real_agent,
     predict_agents,
@@ -50,8 +51,10 @@ def default_gains(cfg: PlannerConfig) -> np.ndarray:
     )
 
 
-def kernel_params(cfg: PlannerConfig) -> np.ndarray:
+def kernel_params(cfg: PlannerConfig, max_radius: float = 0.0) -> np.ndarray:
+    """The kernels' scalar settings; max_radius: the largest obstacle sphere radius."""
     p = np.empty(N_PARAMS)
+    p[P_RMAX] = max_radius
     p[P_AGENT_RADIUS], p[P_VMAX], p[P_AMAX] = cfg.agent_radius, cfg.max_speed, cfg.max_accel
     p[P_DREF], p[P_DFLOOR] = cfg.reference_distance, cfg.distance_floor
     p[P_APPROACH] = cfg.approach_distance
@@ -104,7 +107,7 @@ class PMAF:
         reach = self.r_d + cfg.agent_radius + (spheres[:, 3].max() if len(spheres) else 0.0)
         self.obstacles: ObstacleSet = build_obstacles(spheres, cfg.agent_radius, reach / 2)
         self.rand_vecs = random_vectors(seed, G.N_AGENTS)
-        self.params = kernel_params(cfg)
+        self.params = kernel_params(cfg, self.obstacles.max_radius)
         self.weights = cost_weights(cfg)
         self.ws_lo = np.asarray(cfg.workspace.lo, float)
         self.ws_hi = np.asarray(cfg.workspace.hi, float)

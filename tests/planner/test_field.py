@@ -18,7 +18,6 @@ from cfplan.planner.obstacles import build_obstacles
 from cfplan.planner.pmaf import kernel_params
 
 CFG = load_config().planner
-PARAMS = kernel_params(CFG)
 
 
 def force_at(x, v, goal, spheres, k, r_d=0.35, heuristic=GOAL):
@@ -45,7 +44,7 @@ def force_at(x, v, goal, spheres, k, r_d=0.35, heuristic=GOAL):
         np.zeros((n, 3)),
         np.zeros(n, np.bool_),
         False,
-        PARAMS.copy(),
+        kernel_params(CFG, obs.max_radius),
     )
     return acc, clear
 
