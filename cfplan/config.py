@@ -55,7 +55,7 @@ class ScenesConfig:
     start_q_nominal: tuple[float, ...] = (0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785)
     start_q_noise: float = 0.35
     start_clearance: float = 0.05
-    arm_clearance: float = 0.02
+    arm_clearance: float = 0.05  # m, every arm link to every obstacle at the start and goal poses
     max_attempts: int = 200
 
 
@@ -84,6 +84,7 @@ class PerceptionConfig:
     voxel_pitch: float = 0.04
     voxel_radius: float = 0.03
     min_points_per_voxel: int = 3
+    occlusion_depth: float = 0.0  # m of assumed-occupied space behind each seen voxel
 
 
 @dataclass(frozen=True)
@@ -145,6 +146,12 @@ class RolloutConfig:
     null_space_gain: float = 0.2  # pull towards the start posture
     max_joint_speed: float = 2.0  # rad/s
     clearance_cap: float = 0.5  # m; clearances beyond this count as this in C_cl
+    # Whole-arm avoidance in the tracking controller's null space, against the same voxels
+    # the planner sees (set avoid_speed 0 to track with the end effector alone).
+    avoid_links: tuple[int, ...] = (2, 3, 4, 5, 6, 8)
+    avoid_link_radius: float = 0.07  # m, a link's body around its bounding-box centre
+    avoid_distance: float = 0.12  # m of clearance below which a link is pushed away
+    avoid_speed: float = 0.0  # m/s at contact (linear in clearance); 0 = off (README)
 
 
 @dataclass(frozen=True)

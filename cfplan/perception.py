@@ -46,8 +46,24 @@ def perceive(
     centres = cell_centroids(
         cloud, cfg.workspace.lo, cfg.workspace.hi, cfg.voxel_pitch, cfg.min_points_per_voxel
     )
+    if cfg.occlusion_depth > 0:
+        centres = fill_behind(centres, base_T_camera[:3, 3], cfg)
     voxels = np.hstack([centres, np.full((centres.shape[0], 1), cfg.voxel_radius)])
     return Perception(points, voxels, cloud.shape[0])
+
+
+def fill_behind(centres: np.ndarray, camera: np.ndarray, cfg: PerceptionConfig) -> np.ndarray:
+    """Add voxels behind each seen surface voxel, along its viewing ray, every voxel pitch up
+    to cfg.occlusion_depth: one camera sees only the near side of an object, and the far
+    side is where the arm may come from. (M, 3) -> (M', 3), deduplicated on the grid."""
+    rays = centres - camera
+    rays /= np.linalg.norm(rays, axis=1, keepdims=True)
+    steps = np.arange(1, int(cfg.occlusion_depth / cfg.voxel_pitch) + 1) * cfg.voxel_pitch
+    behind = centres[None] + steps[:, None, None] * rays[None]
+    ws = cfg.workspace
+    every = np.concatenate([centres, behind.reshape(-1, 3)])
+    inside = np.all((every >= np.asarray(ws.lo)) & (every <= np.asarray(ws.hi)), axis=1)
+    return cell_centroids(every[inside], ws.lo, ws.hi, cfg.voxel_pitch, 1)
 
 
 def depth_to_points(

@@ -26,9 +26,9 @@ import numpy as np  # noqa: E402
 
 from cfplan.config import load_config  # noqa: E402
 from cfplan.generate import generate_scenes  # noqa: E402
+from cfplan.plan import summarise  # noqa: E402
 from cfplan.planner import gains as G  # noqa: E402, N812
 from cfplan.planner.pmaf import default_gains  # noqa: E402
-from cfplan.plan import summarise  # noqa: E402
 from cfplan.sim.rollout import run_rollout  # noqa: E402
 from cfplan.sim.world import SimWorld  # noqa: E402
 from cfplan.store_scenes import ScenesFile  # noqa: E402
@@ -38,14 +38,19 @@ def gain_variants(cfg) -> dict[str, np.ndarray]:
     base = default_gains(cfg.planner)
     no_cf = base.copy()
     no_cf[G.group_slice("k_cf")] = 0.0
-    prior = G.from_groups({"k_p": 2, "k_v": 4, "k_cf": 4, "k_manip": 4,
-                           "k_r": [2, 4, 4, 4, 4, 4, 4]}, 0.5)
+    prior = G.from_groups(
+        {"k_p": 2, "k_v": 4, "k_cf": 4, "k_manip": 4, "k_r": [2, 4, 4, 4, 4, 4, 4]}, 0.5
+    )
     cautious = base.copy()
     cautious[G.group_slice("k_r")] = 4.0
     cautious[G.group_slice("k_cf")] = 20.0
     cautious[G.R_D] = 0.5
-    return {"default": base, "no circular field (k_cf=0)": no_cf,
-            "prior code's defaults": prior, "cautious (k_r 4, k_cf 20, r_d 0.5)": cautious}
+    return {
+        "default": base,
+        "no circular field (k_cf=0)": no_cf,
+        "prior code's defaults": prior,
+        "cautious (k_r 4, k_cf 20, r_d 0.5)": cautious,
+    }
 
 
 def main() -> None:
@@ -81,18 +86,23 @@ def main() -> None:
                 if args.out and name == "default":
                     args.out.mkdir(parents=True, exist_ok=True)
                     (args.out / f"scene_{rec.index:03d}_summary.json").write_text(
-                        json.dumps(summarise(r, p, cfg), indent=2))
+                        json.dumps(summarise(r, p, cfg), indent=2)
+                    )
     default = results["default"]
     walls = [r.wall_time for r in default]
     steps = [len(r.t) - 1 for r in default]
-    print(f"PMAF rollouts, default gains, {len(default)} generated scenes (seed {args.seed}), "
-          "one core")
+    print(
+        f"PMAF rollouts, default gains, {len(default)} generated scenes (seed {args.seed}), "
+        "one core"
+    )
     print(percentile_table({"rollout wall time": walls}, "s"))
     print(percentile_table({"simulated time": [r.t[-1] for r in default]}, "s"))
-    print(f"median {np.median(walls):.3f} s, p90 {np.percentile(walls, 90):.3f} s per rollout; "
-          f"{sum(steps) / sum(walls):.0f} control steps/s "
-          f"({cfg.rollout.control_dt * 1e3:.0f} ms steps, planner ticks every "
-          f"{cfg.planner.tick * 1e3:.0f} ms)")
+    print(
+        f"median {np.median(walls):.3f} s, p90 {np.percentile(walls, 90):.3f} s per rollout; "
+        f"{sum(steps) / sum(walls):.0f} control steps/s "
+        f"({cfg.rollout.control_dt * 1e3:.0f} ms steps, planner ticks every "
+        f"{cfg.planner.tick * 1e3:.0f} ms)"
+    )
     print()
     head = f"{'gains':<38} {'success':>8} {'contact':>8} {'J p25':>8} {'J p50':>8} {'J p75':>8}"
     print(head)

@@ -97,3 +97,16 @@ def test_empty_image_is_an_error():
 
 def test_unused_primitives_container_is_empty():
     assert len(Primitives.empty()) == 0
+
+
+def test_fill_behind_extends_voxels_away_from_the_camera():
+    from dataclasses import replace
+
+    from cfplan.perception import fill_behind
+
+    cfg = replace(load_config().perception, occlusion_depth=0.08, voxel_pitch=0.04)
+    camera = np.array([2.0, 0.0, 0.5])
+    seen = np.array([[0.5, 0.0, 0.5]])
+    out = fill_behind(seen, camera, cfg)
+    assert len(out) == 3
+    np.testing.assert_allclose(np.sort(out[:, 0]), [0.42, 0.46, 0.5], atol=1e-9)

@@ -8,8 +8,9 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
-from cfplan.config import Config
+from cfplan.config import Config, RolloutConfig
 from cfplan.geometry import Primitives, clearance
 from cfplan.planner.cost import CostTerms, trajectory_cost
 from cfplan.planner.manipulability import (
@@ -47,13 +48,44 @@ def dls_step(
     q_rest: np.ndarray,
     damping: float,
     null_gain: float,
+    secondary: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Damped least-squares joint step (7,) for a position error (3,), with a null-space
-    pull towards q_rest."""
+    """Damped least-squares joint step (7,) for a position error (3,); in the task's null
+    space, a pull towards q_rest plus an optional secondary joint step (7,)."""
     JJt = J @ J.T + damping**2 * np.eye(3)
     dq = J.T @ np.linalg.solve(JJt, error)
     null = np.eye(7) - np.linalg.pinv(J) @ J
-    return dq + null @ (null_gain * (q_rest - q))
+    extra = null_gain * (q_rest - q)
+    if secondary is not None:
+        extra = extra + secondary
+    return dq + null @ extra
+
+
+class ArmAvoidance:
+    """Joint steps that push arm links away from the voxel spheres the planner sees: each
+    link's bounding-box centre closer than `avoid_distance` (surface to surface) to a
+    sphere gets a velocity away from it, mapped through that point's Jacobian."""
+
+    def __init__(self, spheres: np.ndarray, cfg: RolloutConfig):
+        self.cfg = cfg
+        self.spheres = np.asarray(spheres, float).reshape(-1, 4)
+        self.tree = cKDTree(self.spheres[:, :3]) if len(self.spheres) else None
+
+    def joint_step(self, world: SimWorld, q: np.ndarray) -> np.ndarray | None:
+        c = self.cfg
+        if self.tree is None or c.avoid_speed <= 0:
+            return None
+        centres = world.link_centres(c.avoid_links)
+        dist, idx = self.tree.query(centres)
+        clear = dist - self.spheres[idx, 3] - c.avoid_link_radius
+        step = np.zeros(7)
+        for k in np.flatnonzero(clear < c.avoid_distance):
+            away = centres[k] - self.spheres[idx[k], :3]
+            away /= max(np.linalg.norm(away), 1e-9)
+            speed = c.avoid_speed * min(1.0, 1.0 - clear[k] / c.avoid_distance)
+            Jk = world.point_jacobian(q, c.avoid_links[k], centres[k])
+            step += np.linalg.pinv(Jk) @ (speed * c.control_dt * away)
+        return step
 
 
 def manipulability_force_direction(world: SimWorld, q: np.ndarray, threshold: float) -> np.ndarray:
@@ -87,6 +119,7 @@ def run_rollout(
     world.set_q(q)
     ee = world.ee_position()
     planner.reset(ee)
+    avoidance = ArmAvoidance(spheres, rc)
     per_control = int(round(rc.control_dt / pc.dt))
     max_dq = rc.max_joint_speed * rc.control_dt
     ts, qs, ees, agents, leaders = [0.0], [q.copy()], [ee], [ee.copy()], [0]
@@ -98,7 +131,15 @@ def run_rollout(
         tick = planner.tick(manip)
         for target in tick.positions[per_control - 1 :: per_control]:
             J = world.jacobian(q)
-            dq = dls_step(J, target - ee, q, start_q, rc.ik_damping, rc.null_space_gain)
+            dq = dls_step(
+                J,
+                target - ee,
+                q,
+                start_q,
+                rc.ik_damping,
+                rc.null_space_gain,
+                avoidance.joint_step(world, q),
+            )
             dq = np.clip(dq, -max_dq, max_dq)
             q = np.clip(q + dq, world.q_lower, world.q_upper)
             world.set_q(q)
