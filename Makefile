@@ -31,12 +31,14 @@ lint: setup
 bench: setup
 	$(PY) scripts/bench_perception.py
 	$(PY) scripts/bench_gen_scenes.py
+	$(PY) scripts/bench_rollout.py
 
 demo: setup
 	mkdir -p $(DEMO)
 	$(VENV)/bin/cfplan gen-scenes --n 4 --seed 0 --out $(DEMO)/scenes.h5 --config configs/smoke.yaml
 	$(VENV)/bin/cfplan show-scene $(DEMO)/scenes.h5 --index 0 --out $(DEMO)/scene_0.png
-	@echo "demo outputs in $(DEMO)/"
+	$(VENV)/bin/cfplan plan --scenes $(DEMO)/scenes.h5 --index 0 --out $(DEMO)/plan_0 --config configs/smoke.yaml
+	@echo "demo outputs: $(DEMO)/scenes.h5, $(DEMO)/scene_0.png, $(DEMO)/plan_0/"
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache

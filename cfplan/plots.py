@@ -68,9 +68,13 @@ def plot_trajectory(out, rollout, voxels: np.ndarray, goal: np.ndarray, title: s
     """3D end-effector path with voxels, start and goal; clearance over time beside it."""
     fig = plt.figure(figsize=(13, 5.5))
     ax = fig.add_subplot(1, 2, 1, projection="3d")
-    near = np.linalg.norm(voxels[:, :3] - goal, axis=1) < 1.2 if len(voxels) else []
-    _scatter_voxels(ax, voxels[near] if len(voxels) else voxels)
     ee = rollout.ee
+    if len(voxels):
+        # Voxels near the path matter; colour them by their distance to it.
+        dist = np.min(np.linalg.norm(voxels[:, None, :3] - ee[None, ::5], axis=2), axis=1)
+        near = dist < 0.3
+        sc = ax.scatter(*voxels[near, :3].T, c=dist[near], cmap="autumn", s=10, alpha=0.7)
+        fig.colorbar(sc, ax=ax, fraction=0.03, pad=0.1, label="voxel distance to path [m]")
     ax.plot(ee[:, 0], ee[:, 1], ee[:, 2], c="tab:blue", lw=2, label="end effector")
     ax.plot(*rollout.agent.T, c="tab:orange", lw=1, ls="--", label="planner reference")
     ax.scatter(*ee[0], c="tab:green", s=80, label="start")
