@@ -68,6 +68,40 @@ def show_scene(
     typer.echo(f"wrote {out}")
 
 
+@app.command("label")
+def label(
+    scenes: Annotated[Path, typer.Option("--scenes", help="Scenes file to label.")],
+    out: Annotated[Path, typer.Option("--out", help="Labels file (resumed if present).")],
+    evals: Annotated[int | None, typer.Option("--evals", help="Rollouts per scene.")] = None,
+    batch: Annotated[int | None, typer.Option("--batch", help="Candidates per round.")] = None,
+    workers: Annotated[int, typer.Option("--workers", help="Parallel workers.")] = 1,
+    backend: Annotated[str, typer.Option("--backend", help="local or dask.")] = "local",
+    scheduler: Annotated[
+        str | None, typer.Option("--scheduler", help="Dask scheduler, tcp://HOST:PORT.")
+    ] = None,
+    config: ConfigOpt = None,
+    set_: SetOpt = None,
+) -> None:
+    """Find per-scene gains with HEBO over PyBullet rollouts (the training labels)."""
+    from cfplan.config import load_config
+    from cfplan.label.run import label_scenes
+
+    overrides = list(set_ or [])
+    if evals is not None:
+        overrides.append(f"label.evals={evals}")
+    if batch is not None:
+        overrides.append(f"label.batch={batch}")
+    cfg = load_config(config, overrides)
+    s = label_scenes(scenes, out, cfg, workers, backend, scheduler, progress=True)
+    total = s.labelled
+    rate = (
+        f"{s.success}/{total} best-gain successes vs {s.default_success}/{total} with default gains"
+    )
+    typer.echo(
+        f"labelled {total} scenes ({s.already} already in {out}); {rate}; {s.wall_seconds:.1f} s"
+    )
+
+
 @app.command("plan")
 def plan(
     out: Annotated[Path, typer.Option("--out", help="Output folder.")],

@@ -167,6 +167,27 @@ class CostConfig:
 
 
 @dataclass(frozen=True)
+class LabelConfig:
+    """HEBO labelling of the 36 gains per scene (bounds: README "Labelling")."""
+
+    evals: int = 56  # rollouts per scene (paper: 56)
+    batch: int = 8  # candidates per ask/tell round; the first round holds the default gains
+    space: str = "per_agent"  # "per_agent" (36-d, the paper's) or "shared" (one per group: 6-d)
+    optimizer: str = "hebo"  # "hebo" or "random" (a baseline with the same budget)
+    seed: int = 0
+    k_p: Range = (0.5, 20.0)  # log-scale bounds of each gain group
+    k_v: Range = (0.5, 20.0)
+    k_cf: Range = (0.3, 50.0)
+    k_manip: Range = (0.01, 10.0)
+    k_r: Range = (0.05, 20.0)
+    r_d: Range = (0.15, 0.6)  # metres, linear
+    gp_lr: float = 0.01
+    gp_epochs: int = 100
+    gp_noise_lb: float = 8e-4
+    gp_optimizer: str = "adam"  # HEBO's default (pSGLD) diverges in 36-d
+
+
+@dataclass(frozen=True)
 class Config:
     """The whole pipeline's settings, one section per stage."""
 
@@ -176,6 +197,7 @@ class Config:
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     rollout: RolloutConfig = field(default_factory=RolloutConfig)
     cost: CostConfig = field(default_factory=CostConfig)
+    label: LabelConfig = field(default_factory=LabelConfig)
 
 
 # --------------------------------------------------------------------------- loading

@@ -1,0 +1,89 @@
+"""The ask/tell loop for one scene: a first batch holding the default gains, then searcher
+batches until the budget is spent. The objective is any function gains (36,) -> (J, success),
+so a toy objective can drive it in tests."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from cfplan.config import LabelConfig
+from cfplan.label import space as S  # noqa: N812
+from cfplan.label.search import make_searcher
+
+Objective = Callable[[np.ndarray], tuple[float, bool]]
+
+
+@dataclass(frozen=True)
+class LabelResult:
+    """gains (36,) the best found (lowest J, successes first); history_* (E, ...) every
+    evaluation in order; default_* the config's default gains (evaluation 0)."""
+
+    index: int
+    gains: np.ndarray
+    cost: float
+    success: bool
+    history_gains: np.ndarray
+    history_cost: np.ndarray
+    history_success: np.ndarray
+    default_cost: float
+    default_success: bool
+    gp_fallbacks: int
+    search_seconds: float
+    rollout_seconds: float
+
+
+def optimise(
+    objective: Objective, cfg: LabelConfig, default: np.ndarray, seed: int, index: int = 0
+) -> LabelResult:
+    """Minimise J over the search space with cfg.evals evaluations in batches of cfg.batch."""
+    if cfg.batch < 1 or cfg.evals < cfg.batch:
+        raise ValueError(f"evals ({cfg.evals}) must be at least batch ({cfg.batch}) >= 1")
+    searcher = make_searcher(cfg, seed)
+    xs: list[np.ndarray] = []
+    costs: list[float] = []
+    succ: list[bool] = []
+    rollout_seconds = 0.0
+    first = True
+    while len(xs) < cfg.evals:
+        n = min(cfg.batch, cfg.evals - len(xs))
+        if first:  # the default gains go into the first batch: a label is never worse
+            batch = [S.from_gains(default, cfg.space)]
+            if n > 1:
+                batch.extend(searcher.suggest(n - 1))
+            X = np.array(batch)
+            first = False
+        else:
+            X = searcher.suggest(n)
+        results = []
+        t0 = time.perf_counter()
+        for x in X:
+            results.append(objective(S.to_gains(x, cfg.space)))
+        rollout_seconds += time.perf_counter() - t0
+        y = np.array([r[0] for r in results], float)
+        searcher.observe(X, y)
+        xs.extend(X)
+        costs.extend(y.tolist())
+        succ.extend(bool(r[1]) for r in results)
+    history = np.array([S.to_gains(x, cfg.space) for x in xs])
+    cost_arr, succ_arr = np.array(costs), np.array(succ)
+    # Best: the cheapest success if any succeeded, else the cheapest evaluation.
+    ranked = np.where(succ_arr, cost_arr, cost_arr + 1e9)
+    best = int(np.argmin(ranked))
+    return LabelResult(
+        index=index,
+        gains=history[best],
+        cost=float(cost_arr[best]),
+        success=bool(succ_arr[best]),
+        history_gains=history,
+        history_cost=cost_arr,
+        history_success=succ_arr,
+        default_cost=float(cost_arr[0]),
+        default_success=bool(succ_arr[0]),
+        gp_fallbacks=searcher.fallbacks,
+        search_seconds=searcher.seconds,
+        rollout_seconds=rollout_seconds,
+    )

@@ -1,0 +1,136 @@
+"""Ask/tell searchers over a box: HEBO (Bayesian optimisation) and plain random search.
+
+Both speak in gain units: suggest(n) -> (n, D) array, observe(X (n, D), y (n,)). HEBO's
+randomness (Sobol scrambling, torch GP initialisation, pymoo's NSGA-II, numpy choices) is
+pinned by reseeding numpy, random and torch from (seed, round) before every call, so a
+scene's labels depend on its seed alone, never on the worker or order that ran it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import random
+import time
+
+import numpy as np
+
+from cfplan.config import LabelConfig
+from cfplan.label import space as S  # noqa: N812
+
+# HEBO prints these (bare print) when the GP surrogate fails and it falls back to noise.
+FALLBACK_MARKERS = ("random predictions", "give up fitting GP")
+
+
+def _seed_hebo_acquisition_search() -> None:
+    """HEBO calls pymoo's minimize() without a seed, and pymoo 0.6.2 then draws OS entropy
+    (np.random.default_rng(None)): suggestions would differ run to run. Route a seed drawn
+    from numpy's global generator (which we seed before every call) into that call."""
+    from hebo.acq_optimizers import evolution_optimizer as evo
+
+    if getattr(evo.minimize, "_cfplan_seeded", False):
+        return
+    original = evo.minimize
+
+    def seeded_minimize(*args, **kwargs):
+        kwargs.setdefault("seed", int(np.random.randint(0, 2**31 - 1)))
+        return original(*args, **kwargs)
+
+    seeded_minimize._cfplan_seeded = True
+    evo.minimize = seeded_minimize
+
+
+def round_seed(seed: int, round_index: int) -> int:
+    return int(np.random.SeedSequence(seed, spawn_key=(round_index,)).generate_state(1)[0])
+
+
+class RandomSearch:
+    """Uniform sampling in the (log-scaled) box."""
+
+    def __init__(self, cfg: LabelConfig, seed: int):
+        self.lo, self.hi = S.bounds(cfg)
+        self.log = S.is_log(cfg)
+        self.rng = np.random.default_rng(seed)
+        self.seconds = 0.0
+        self.fallbacks = 0
+
+    def suggest(self, n: int) -> np.ndarray:
+        lo = np.where(self.log, np.log(self.lo), self.lo)
+        hi = np.where(self.log, np.log(self.hi), self.hi)
+        u = self.rng.uniform(lo, hi, size=(n, len(lo)))
+        return np.where(self.log, np.exp(u), u)
+
+    def observe(self, X: np.ndarray, y: np.ndarray) -> None:
+        pass
+
+
+class HeboSearch:
+    """HEBO 0.3.6 with a GP config that fits in 36-d (Adam instead of pSGLD), its prints
+    captured and counted (a fallback to random predictions is a failure to report)."""
+
+    def __init__(self, cfg: LabelConfig, seed: int):
+        import torch
+        from hebo.design_space.design_space import DesignSpace
+        from hebo.optimizers.hebo import HEBO
+
+        torch.set_num_threads(1)  # importing HEBO already does; make it explicit
+        _seed_hebo_acquisition_search()
+        self.names = S.parameter_names(cfg.space)
+        self.seed = seed
+        self.round = 0
+        self.seconds = 0.0
+        self.fallbacks = 0
+        self.log_lines: list[str] = []
+        space = DesignSpace().parse(S.hebo_params(cfg))
+        model_config = {
+            "lr": cfg.gp_lr,
+            "num_epochs": cfg.gp_epochs,
+            "verbose": False,
+            "noise_lb": cfg.gp_noise_lb,
+            "pred_likeli": False,
+            "optimizer": cfg.gp_optimizer,
+        }
+        with self._seeded():
+            self.opt = HEBO(
+                space,
+                rand_sample=cfg.batch,
+                model_config=model_config,
+                scramble_seed=round_seed(seed, 10_000) % (2**31),
+            )
+
+    @contextlib.contextmanager
+    def _seeded(self):
+        import torch
+
+        s = round_seed(self.seed, self.round)
+        np.random.seed(s % (2**32))
+        random.seed(s)
+        torch.manual_seed(s)
+        buffer = io.StringIO()
+        t0 = time.perf_counter()
+        with contextlib.redirect_stdout(buffer):
+            yield
+        self.seconds += time.perf_counter() - t0
+        self.round += 1
+        lines = [line for line in buffer.getvalue().splitlines() if line.strip()]
+        self.log_lines.extend(lines)
+        self.fallbacks += sum(any(m in line for m in FALLBACK_MARKERS) for line in lines)
+
+    def suggest(self, n: int) -> np.ndarray:
+        with self._seeded():
+            frame = self.opt.suggest(n_suggestions=n)
+        return frame[self.names].to_numpy(dtype=float)
+
+    def observe(self, X: np.ndarray, y: np.ndarray) -> None:
+        import pandas as pd
+
+        with self._seeded():
+            self.opt.observe(pd.DataFrame(X, columns=self.names), np.asarray(y).reshape(-1, 1))
+
+
+def make_searcher(cfg: LabelConfig, seed: int):
+    if cfg.optimizer == "hebo":
+        return HeboSearch(cfg, seed)
+    if cfg.optimizer == "random":
+        return RandomSearch(cfg, seed)
+    raise ValueError(f"unknown optimizer '{cfg.optimizer}' (known: hebo, random)")

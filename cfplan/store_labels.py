@@ -1,0 +1,75 @@
+"""The labels file schema: per scene the best gains, their cost and the search history."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from cfplan.config import Config, config_from_yaml
+from cfplan.errors import StoreError
+from cfplan.store import LABELS_KIND, LABELS_SCHEMA, RecordReader
+
+
+@dataclass(frozen=True)
+class LabelRecord:
+    """gains (36,), cost, success; history_gains (E, 36), history_cost (E,),
+    history_success (E,); default_cost/default_success: evaluation 0 (the default gains)."""
+
+    index: int
+    gains: np.ndarray
+    cost: float
+    success: bool
+    history_gains: np.ndarray
+    history_cost: np.ndarray
+    history_success: np.ndarray
+    default_cost: float
+    default_success: bool
+    gp_fallbacks: int
+
+
+class LabelsFile:
+    """A labels.h5 opened for reading."""
+
+    def __init__(self, path: str | Path):
+        self.reader = RecordReader(path, LABELS_KIND, LABELS_SCHEMA)
+        self.path = self.reader.path
+        self.config: Config = config_from_yaml(self.reader.attrs["config"])
+        self.scenes_fingerprint = str(self.reader.attrs["scenes_fingerprint"])
+
+    @property
+    def indices(self) -> list[int]:
+        return self.reader.indices
+
+    def check_scenes(self, fingerprint: str, scenes_path: str | Path) -> None:
+        """StoreError unless these labels were made from the scenes with `fingerprint`."""
+        if fingerprint != self.scenes_fingerprint:
+            raise StoreError(
+                f"{self.path} was labelled from other scenes than {scenes_path} "
+                f"(made from '{self.reader.attrs.get('scenes_file', '?')}')"
+            )
+
+    def read(self, index: int) -> LabelRecord:
+        g = self.reader.group(index)
+        return LabelRecord(
+            index=index,
+            gains=g["gains"][()],
+            cost=float(g["cost"][()]),
+            success=bool(g["success"][()]),
+            history_gains=g["history_gains"][()],
+            history_cost=g["history_cost"][()],
+            history_success=g["history_success"][()],
+            default_cost=float(g.attrs["default_cost"]),
+            default_success=bool(g.attrs["default_success"]),
+            gp_fallbacks=int(g.attrs["gp_fallbacks"]),
+        )
+
+    def close(self) -> None:
+        self.reader.close()
+
+    def __enter__(self) -> LabelsFile:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
