@@ -102,6 +102,38 @@ def label(
     )
 
 
+@app.command("train")
+def train(
+    scenes: Annotated[Path, typer.Option("--scenes", help="Scenes file.")],
+    labels: Annotated[Path, typer.Option("--labels", help="Labels file of those scenes.")],
+    out: Annotated[Path, typer.Option("--out", help="Best checkpoint (the last: OUT.last.pt).")],
+    epochs: Annotated[int | None, typer.Option("--epochs", help="Maximum epochs.")] = None,
+    batch: Annotated[int | None, typer.Option("--batch", help="Batch size.")] = None,
+    device: Annotated[str, typer.Option("--device", help="cpu, cuda or auto.")] = "auto",
+    config: ConfigOpt = None,
+    set_: SetOpt = None,
+) -> None:
+    """Train PointNet++ to predict the 36 gains from a scene's points and task."""
+    from cfplan.config import load_config
+    from cfplan.learn.report import format_metrics
+    from cfplan.learn.train import train_model
+
+    overrides = list(set_ or [])
+    if epochs is not None:
+        overrides.append(f"train.epochs={epochs}")
+    if batch is not None:
+        overrides.append(f"train.batch={batch}")
+    cfg = load_config(config, overrides)
+    if cfg.train.epochs < 1 or cfg.train.batch < 2:
+        _fail("--epochs must be >= 1 and --batch >= 2")
+    report = train_model(scenes, labels, out, cfg, device=device, progress=True)
+    typer.echo(format_metrics(report.metrics))
+    typer.echo(
+        f"best epoch {report.best_epoch + 1} of {report.epochs_run} (val loss "
+        f"{report.best_val:.4f}), {report.seconds_per_epoch:.1f} s/epoch; wrote {out}"
+    )
+
+
 @app.command("plan")
 def plan(
     out: Annotated[Path, typer.Option("--out", help="Output folder.")],

@@ -188,6 +188,43 @@ class LabelConfig:
 
 
 @dataclass(frozen=True)
+class NetworkConfig:
+    """PointNet++ architecture: the light single-scale variant by default (README)."""
+
+    sa1_points: int = 256
+    sa1_radii: tuple[float, ...] = (0.1,)  # one radius: single scale; several: multi-scale
+    sa1_samples: int = 32
+    sa1_mlp: tuple[int, ...] = (32, 32, 64)
+    sa2_points: int = 64
+    sa2_radii: tuple[float, ...] = (0.25,)
+    sa2_samples: int = 32
+    sa2_mlp: tuple[int, ...] = (64, 64, 128)
+    global_mlp: tuple[int, ...] = (128, 256, 512)
+    head: tuple[int, ...] = (256, 128)
+    dropout: float = 0.3
+    task_dim: int = 6
+    out_dim: int = 36
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Training of the gain predictor."""
+
+    epochs: int = 100
+    batch: int = 16
+    lr: float = 1e-3
+    weight_decay: float = 1e-4
+    patience: int = 15  # epochs without a better validation loss before stopping
+    val_fraction: float = 0.2
+    seed: int = 0
+    successful_only: bool = True
+    rotate_z: bool = True  # augmentation: rotate scene and task about the base z axis
+    jitter: float = 0.005  # m, std. dev. of point jitter (augmentation)
+    centre: Vec3 = (0.3, 0.0, 0.5)  # subtracted from points and task (base frame)
+    network: NetworkConfig = field(default_factory=NetworkConfig)
+
+
+@dataclass(frozen=True)
 class Config:
     """The whole pipeline's settings, one section per stage."""
 
@@ -198,6 +235,7 @@ class Config:
     rollout: RolloutConfig = field(default_factory=RolloutConfig)
     cost: CostConfig = field(default_factory=CostConfig)
     label: LabelConfig = field(default_factory=LabelConfig)
+    train: TrainConfig = field(default_factory=TrainConfig)
 
 
 # --------------------------------------------------------------------------- loading

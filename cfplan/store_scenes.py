@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -67,6 +68,14 @@ class ScenesFile:
     @property
     def indices(self) -> list[int]:
         return self.reader.indices
+
+    @property
+    def fingerprint(self) -> str:
+        """Identity of the file's contents (its config and root seed), not of its path."""
+        h = hashlib.sha256()
+        h.update(str(self.reader.attrs["config"]).encode())
+        h.update(str(int(self.reader.attrs["root_seed"])).encode())
+        return h.hexdigest()[:16]
 
     def __len__(self) -> int:
         return len(self.reader)

@@ -3,7 +3,6 @@ Dask distributed; results stream back to the one writer of labels.h5 (resumable)
 
 from __future__ import annotations
 
-import hashlib
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -28,14 +27,6 @@ class LabelSummary:
     success: int
     default_success: int
     wall_seconds: float
-
-
-def scenes_fingerprint(scenes: ScenesFile) -> str:
-    """Identity of a scenes file's contents (its config and root seed), not of its path."""
-    h = hashlib.sha256()
-    h.update(str(scenes.reader.attrs["config"]).encode())
-    h.update(str(int(scenes.reader.attrs["root_seed"])).encode())
-    return h.hexdigest()[:16]
 
 
 def label_seed(cfg: Config, index: int) -> int:
@@ -87,7 +78,7 @@ def label_scenes(
         indices = sf.indices
         header = {
             "config": config_to_yaml(cfg),
-            "scenes_fingerprint": scenes_fingerprint(sf),
+            "scenes_fingerprint": sf.fingerprint,
             "scenes_file": Path(scenes).name,
         }
     t0 = time.perf_counter()
@@ -159,11 +150,18 @@ class LocalPool:
 
     def run(self, scenes: str, todo: list[int], cfg: Config) -> Iterator[LabelResult]:
         from concurrent.futures import as_completed
+        from concurrent.futures.process import BrokenProcessPool
 
         futures = [self.pool.submit(label_one, scenes, k, cfg) for k in todo]
         try:
             for fut in as_completed(futures):
-                yield fut.result()
+                try:
+                    yield fut.result()
+                except BrokenProcessPool:
+                    raise CfplanError(
+                        "a labelling worker died (out of memory or killed); every scene "
+                        "written so far is kept: rerun the same command to resume"
+                    ) from None
         finally:
             for fut in futures:
                 fut.cancel()

@@ -1,0 +1,1 @@
+"""The only package that imports torch: PointNet++, dataset, training, inference."""

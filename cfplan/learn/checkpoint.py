@@ -1,0 +1,100 @@
+"""Model checkpoints: weights, normalisation, config and schema version in one file; and the
+inference API used by evaluate and plan."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from cfplan.config import Config, config_from_yaml, config_to_yaml
+from cfplan.errors import StoreError
+from cfplan.learn.pointnet import PointNet2Regressor
+from cfplan.learn.targets import GainNormaliser
+from cfplan.store import code_version
+
+MODEL_KIND = "cfplan.model"
+MODEL_SCHEMA = 1
+
+
+def save_checkpoint(
+    path: str | Path, model: torch.nn.Module, normaliser: GainNormaliser, cfg: Config, **extra
+) -> None:
+    """Write atomically (temporary file, then rename): a crash never leaves half a file."""
+    path = Path(path)
+    state = {
+        "kind": MODEL_KIND,
+        "schema_version": MODEL_SCHEMA,
+        "code_version": code_version(),
+        "config": config_to_yaml(cfg),
+        "model": {k: v.detach().cpu() for k, v in model.state_dict().items()},
+        "normaliser": normaliser.state(),
+        **extra,
+    }
+    tmp = path.with_name(path.name + ".tmp")
+    torch.save(state, tmp)
+    os.replace(tmp, path)
+
+
+def read_checkpoint(path: str | Path) -> dict:
+    path = Path(path)
+    if not path.exists():
+        raise StoreError(f"checkpoint not found: {path}")
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as exc:  # torch raises many types for a foreign or corrupt file
+        raise StoreError(
+            f"{path} is not a readable cfplan checkpoint ({type(exc).__name__})"
+        ) from None
+    if not isinstance(state, dict) or state.get("kind") != MODEL_KIND:
+        raise StoreError(f"{path} is not a cfplan model checkpoint")
+    version = state.get("schema_version")
+    if version != MODEL_SCHEMA:
+        raise StoreError(
+            f"{path} has model schema version {version}; this cfplan reads version "
+            f"{MODEL_SCHEMA}: retrain with this version"
+        )
+    return state
+
+
+class GainPredictor:
+    """A trained network with its normalisation: real gains from points and a task."""
+
+    def __init__(self, state: dict, device: str = "cpu"):
+        self.config: Config = config_from_yaml(state["config"])
+        self.model = PointNet2Regressor(self.config.train.network)
+        self.model.load_state_dict(state["model"])
+        self.model.to(device).eval()
+        self.device = device
+        self.normaliser = GainNormaliser.from_state(state["normaliser"])
+        self.centre = np.asarray(self.config.train.centre, np.float32)
+        self.metrics = state.get("metrics", {})
+
+    def predict(self, points: np.ndarray, task: np.ndarray) -> np.ndarray:
+        """points (P, 3) or (B, P, 3) base frame; task (6,) or (B, 6) = start, goal
+        -> gains (36,) or (B, 36)."""
+        single = np.ndim(points) == 2
+        pts = np.asarray(points, np.float32).reshape(-1, np.shape(points)[-2], 3)
+        tsk = np.asarray(task, np.float32).reshape(-1, 6)
+        pts, tsk = centred(pts, tsk, self.centre)
+        with torch.no_grad():
+            z = (
+                self.model(
+                    torch.from_numpy(pts).to(self.device), torch.from_numpy(tsk).to(self.device)
+                )
+                .cpu()
+                .numpy()
+            )
+        gains = self.normaliser.decode(z)
+        return gains[0] if single else gains
+
+
+def centred(points: np.ndarray, task: np.ndarray, centre: np.ndarray):
+    """Points (B, P, 3) and task (B, 6) relative to the workspace centre."""
+    return points - centre, task - np.tile(centre, 2)
+
+
+def load_model(path: str | Path, device: str = "cpu") -> GainPredictor:
+    return GainPredictor(read_checkpoint(path), device)

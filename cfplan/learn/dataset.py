@@ -1,0 +1,80 @@
+"""Scenes + labels -> arrays for training: points (S, 2500, 3), task (S, 6), gains (S, 36)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from cfplan.errors import CfplanError
+from cfplan.store_labels import LabelsFile
+from cfplan.store_scenes import ScenesFile
+
+
+@dataclass(frozen=True)
+class GainDataset:
+    """Scene indices (S,), base-frame points (S, P, 3), task (S, 6) = start_ee, goal,
+    gains (S, 36) labels."""
+
+    indices: np.ndarray
+    points: np.ndarray
+    task: np.ndarray
+    gains: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.indices)
+
+    def subset(self, rows: np.ndarray) -> GainDataset:
+        return GainDataset(self.indices[rows], self.points[rows], self.task[rows], self.gains[rows])
+
+
+def load_dataset(
+    scenes: str | Path, labels: str | Path, successful_only: bool = True
+) -> GainDataset:
+    """Pair each labelled scene with its label; refuse labels made from other scenes."""
+    with ScenesFile(scenes) as sf, LabelsFile(labels) as lf:
+        lf.check_scenes(sf.fingerprint, scenes)
+        rows = []
+        for k in lf.indices:
+            lab = lf.read(k)
+            if successful_only and not lab.success:
+                continue
+            rec = sf.read(k)
+            rows.append((k, rec.points, np.concatenate([rec.start_ee, rec.goal]), lab.gains))
+    if not rows:
+        what = "successful labels" if successful_only else "labels"
+        raise CfplanError(f"{labels} holds no {what} to train on")
+    idx, pts, task, gains = zip(*rows, strict=True)
+    return GainDataset(
+        np.array(idx),
+        np.stack(pts).astype(np.float32),
+        np.stack(task).astype(np.float32),
+        np.stack(gains),
+    )
+
+
+def split(n: int, val_fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Train and validation row indices, by scene, seeded (at least one of each if n >= 2)."""
+    order = np.random.default_rng(seed).permutation(n)
+    n_val = min(max(1, int(round(n * val_fraction))), n - 1) if n >= 2 else 0
+    return np.sort(order[n_val:]), np.sort(order[:n_val])
+
+
+def augment(
+    points: np.ndarray, task: np.ndarray, rng: np.random.Generator, rotate: bool, jitter: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Random rotation about the base z axis (scene and task together; the Panda's first
+    joint makes such a scene equivalent) and Gaussian point jitter. (B, P, 3), (B, 6)."""
+    B = points.shape[0]
+    if rotate:
+        angle = rng.uniform(-np.pi, np.pi, B)
+        c, s = np.cos(angle), np.sin(angle)
+        R = np.zeros((B, 3, 3), np.float32)
+        R[:, 0, 0], R[:, 0, 1], R[:, 1, 0], R[:, 1, 1], R[:, 2, 2] = c, -s, s, c, 1
+        points = np.einsum("bij,bpj->bpi", R, points)
+        t = task.reshape(B, 2, 3)
+        task = np.einsum("bij,bpj->bpi", R, t).reshape(B, 6)
+    if jitter > 0:
+        points = points + rng.normal(0, jitter, points.shape).astype(np.float32)
+    return points.astype(np.float32), task.astype(np.float32)

@@ -1,0 +1,30 @@
+"""Text tables of the validation metrics (no torch needed)."""
+
+from __future__ import annotations
+
+GROUP_ORDER = ("all", "k_p", "k_v", "k_cf", "k_manip", "k_r", "r_d")
+
+
+def format_metrics(metrics: dict) -> str:
+    """Normalised MSE and R^2 per gain group, methods as rows."""
+    methods = [m for m in ("model", "mean label", "default gains") if m in metrics]
+    if not methods:
+        return "no validation metrics"
+    head = f"{'validation (' + str(metrics.get('n_val', '?')) + ' scenes)':<24}" + "".join(
+        f"{g + ' mse':>11}{g + ' R2':>10}" for g in GROUP_ORDER[:3]
+    )
+    lines = [head, "-" * len(head)]
+    for m in methods:
+        row = f"{m:<24}"
+        for g in GROUP_ORDER[:3]:
+            row += f"{metrics[m][g]['mse']:>11.3f}{metrics[m][g]['r2']:>10.3f}"
+        lines.append(row)
+    lines.append(
+        "per group (model mse / mean-label mse): "
+        + ", ".join(
+            f"{g} {metrics['model'][g]['mse']:.3f}/{metrics['mean label'][g]['mse']:.3f}"
+            for g in GROUP_ORDER[1:]
+            if "model" in metrics
+        )
+    )
+    return "\n".join(lines)

@@ -1,0 +1,236 @@
+"""Training the gain predictor: Adam + cosine schedule, early stopping, best and last
+checkpoints, resume, and the validation error next to the obvious baselines."""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+from tqdm import tqdm
+
+from cfplan.config import Config
+from cfplan.errors import CfplanError
+from cfplan.learn.checkpoint import centred, read_checkpoint, save_checkpoint
+from cfplan.learn.dataset import GainDataset, augment, load_dataset, split
+from cfplan.learn.pointnet import PointNet2Regressor
+from cfplan.learn.targets import GainNormaliser
+from cfplan.planner import gains as G  # noqa: N812
+from cfplan.planner.pmaf import default_gains
+
+
+@dataclass
+class TrainReport:
+    epochs_run: int
+    best_epoch: int
+    best_val: float
+    train_loss: list[float] = field(default_factory=list)
+    val_loss: list[float] = field(default_factory=list)
+    metrics: dict = field(default_factory=dict)
+    seconds_per_epoch: float = 0.0
+
+
+def last_path(out: Path) -> Path:
+    return out.with_name(out.stem + ".last" + out.suffix)
+
+
+def resolve_device(name: str) -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name.startswith("cuda") and not torch.cuda.is_available():
+        raise CfplanError("--device cuda was asked for, but CUDA is not available here")
+    if name not in ("cpu",) and not name.startswith("cuda"):
+        raise CfplanError(f"--device must be cpu, cuda or auto, got '{name}'")
+    return torch.device(name)
+
+
+def train_model(
+    scenes: str | Path,
+    labels: str | Path,
+    out: str | Path,
+    cfg: Config,
+    device: str = "auto",
+    progress: bool = False,
+) -> TrainReport:
+    tc = cfg.train
+    dev = resolve_device(device)
+    out = Path(out)
+    if not out.parent.is_dir():
+        raise CfplanError(f"cannot write {out}: folder {out.parent} does not exist")
+    data = load_dataset(scenes, labels, tc.successful_only)
+    if len(data) < 2:
+        raise CfplanError(f"need at least 2 labelled scenes to train, found {len(data)}")
+    rank, world = _distributed_setup(dev)
+    train_rows, val_rows = split(len(data), tc.val_fraction, tc.seed)
+    train_set, val_set = data.subset(train_rows), data.subset(val_rows)
+    normaliser = GainNormaliser.fit(train_set.gains)
+    torch.manual_seed(tc.seed)
+    model = PointNet2Regressor(tc.network).to(dev)
+    opt = torch.optim.Adam(model.parameters(), lr=tc.lr, weight_decay=tc.weight_decay)
+    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(tc.epochs, 1))
+    report = TrainReport(0, -1, math.inf)
+    start_epoch, stale = 0, 0
+    resume = last_path(out)
+    if resume.exists():
+        state = read_checkpoint(resume)
+        model.load_state_dict(state["model"])
+        opt.load_state_dict(state["optimizer"])
+        sched.load_state_dict(state["scheduler"])
+        start_epoch, stale = state["epoch"] + 1, state["stale"]
+        report = TrainReport(
+            state["epoch"] + 1,
+            state["best_epoch"],
+            state["best_val"],
+            state["train_loss"],
+            state["val_loss"],
+        )
+    net = model
+    if world > 1:
+        net = nn.parallel.DistributedDataParallel(model)
+    centre = np.asarray(tc.centre, np.float32)
+    targets = normaliser.encode(train_set.gains).astype(np.float32)
+    val_targets = normaliser.encode(val_set.gains).astype(np.float32)
+    t_start = time.perf_counter()
+    epochs_now = 0
+    bar = tqdm(
+        range(start_epoch, tc.epochs),
+        desc="training",
+        unit="epoch",
+        disable=not progress or rank != 0,
+        initial=start_epoch,
+        total=tc.epochs,
+    )
+    for epoch in bar:
+        train_loss = _train_epoch(net, opt, train_set, targets, centre, tc, epoch, rank, world, dev)
+        sched.step()
+        val_loss = _mse(model, val_set, val_targets, centre, dev)
+        epochs_now += 1
+        report.train_loss.append(train_loss)
+        report.val_loss.append(val_loss)
+        report.epochs_run = epoch + 1
+        improved = val_loss < report.best_val - 1e-9
+        if improved:
+            report.best_val, report.best_epoch, stale = val_loss, epoch, 0
+        else:
+            stale += 1
+        if rank == 0:
+            if improved:
+                save_checkpoint(out, model, normaliser, cfg, epoch=epoch, best_val=val_loss)
+            save_checkpoint(
+                resume,
+                model,
+                normaliser,
+                cfg,
+                epoch=epoch,
+                stale=stale,
+                best_epoch=report.best_epoch,
+                best_val=report.best_val,
+                train_loss=report.train_loss,
+                val_loss=report.val_loss,
+                optimizer=opt.state_dict(),
+                scheduler=sched.state_dict(),
+            )
+        bar.set_postfix(train=f"{train_loss:.3f}", val=f"{val_loss:.3f}")
+        if stale >= tc.patience:
+            break
+    bar.close()
+    report.seconds_per_epoch = (time.perf_counter() - t_start) / max(epochs_now, 1)
+    if rank == 0:
+        best = read_checkpoint(out)
+        model.load_state_dict(best["model"])
+        report.metrics = evaluate_split(model, normaliser, val_set, centre, cfg, dev)
+        save_checkpoint(
+            out,
+            model,
+            normaliser,
+            cfg,
+            epoch=best["epoch"],
+            best_val=best["best_val"],
+            metrics=report.metrics,
+            train_rows=train_set.indices.tolist(),
+            val_rows=val_set.indices.tolist(),
+        )
+    return report
+
+
+def _distributed_setup(dev: torch.device) -> tuple[int, int]:
+    """(rank, world size); under torchrun, joins the process group (DDP)."""
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    if world <= 1:
+        return 0, 1
+    if not torch.distributed.is_initialized():
+        torch.distributed.init_process_group("nccl" if dev.type == "cuda" else "gloo")
+    return torch.distributed.get_rank(), world
+
+
+def _train_epoch(net, opt, data: GainDataset, targets, centre, tc, epoch, rank, world, dev):
+    net.train()
+    rng = np.random.default_rng(np.random.SeedSequence(tc.seed, spawn_key=(epoch,)))
+    order = rng.permutation(len(data))[rank::world]  # each rank its own shard
+    losses = []
+    for start in range(0, len(order), tc.batch):
+        rows = order[start : start + tc.batch]
+        if len(rows) < 2:  # batch norm needs two samples
+            continue
+        pts, task = augment(data.points[rows], data.task[rows], rng, tc.rotate_z, tc.jitter)
+        pts, task = centred(pts, task, centre)
+        pred = net(torch.from_numpy(pts).to(dev), torch.from_numpy(task).to(dev))
+        loss = ((pred - torch.from_numpy(targets[rows]).to(dev)) ** 2).mean()
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        losses.append(loss.item())
+    return float(np.mean(losses)) if losses else float("nan")
+
+
+def predict_normalised(model, data: GainDataset, centre, dev, batch: int = 32) -> np.ndarray:
+    model.eval()
+    out = []
+    with torch.no_grad():
+        for start in range(0, len(data), batch):
+            pts, task = centred(
+                data.points[start : start + batch], data.task[start : start + batch], centre
+            )
+            out.append(
+                model(torch.from_numpy(pts).to(dev), torch.from_numpy(task).to(dev)).cpu().numpy()
+            )
+    return np.concatenate(out) if out else np.zeros((0, 36))
+
+
+def _mse(model, data: GainDataset, targets, centre, dev) -> float:
+    return float(np.mean((predict_normalised(model, data, centre, dev) - targets) ** 2))
+
+
+def evaluate_split(
+    model, normaliser: GainNormaliser, data: GainDataset, centre, cfg: Config, dev
+) -> dict:
+    """Normalised MSE and R^2 per gain group on `data` for the model, the mean training label
+    (zero in normalised space) and the default gains."""
+    truth = normaliser.encode(data.gains)
+    predictions = {
+        "model": predict_normalised(model, data, centre, dev),
+        "mean label": np.zeros_like(truth),
+        "default gains": np.tile(
+            normaliser.encode(default_gains(cfg.planner)[None]), (len(data), 1)
+        ),
+    }
+    groups = {name: G.group_slice(name) for name in G.GROUPS}
+    groups["r_d"] = slice(G.R_D, G.R_D + 1)
+    groups["all"] = slice(0, G.N_GAINS)
+    metrics: dict = {"n_val": len(data)}
+    for method, pred in predictions.items():
+        rows = {}
+        for gname, sl in groups.items():
+            err = ((pred[:, sl] - truth[:, sl]) ** 2).sum()
+            tot = ((truth[:, sl] - truth[:, sl].mean(axis=0)) ** 2).sum()
+            rows[gname] = {
+                "mse": float(err / truth[:, sl].size),
+                "r2": float(1 - err / tot) if tot > 0 else float("nan"),
+            }
+        metrics[method] = rows
+    return metrics

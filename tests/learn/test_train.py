@@ -1,0 +1,140 @@
+"""Training on a tiny real dataset: smoke scenes labelled by a 2-rollout random search."""
+
+import numpy as np
+import pytest
+import torch
+
+from cfplan.config import load_config
+from cfplan.errors import CfplanError, StoreError
+from cfplan.generate import generate_scenes
+from cfplan.label.run import label_scenes
+from cfplan.learn.checkpoint import MODEL_KIND, load_model
+from cfplan.learn.dataset import load_dataset
+from cfplan.learn.train import last_path, train_model
+from cfplan.store import LABELS_KIND, LABELS_SCHEMA, RecordWriter
+from tests.conftest import SMOKE, run_cli
+
+OVERFIT = [
+    "train.rotate_z=false",
+    "train.jitter=0.0",
+    "train.network.dropout=0.0",
+    "train.lr=0.003",
+    "train.batch=8",  # one batch: batch norm over 3-4 samples leaves a noise floor
+    "train.val_fraction=0.125",
+    "train.patience=1000",
+    "train.successful_only=false",
+]
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    root = tmp_path_factory.mktemp("tiny")
+    cfg = load_config(SMOKE, ["label.evals=2", "label.batch=2", "label.optimizer=random"])
+    scenes, labels = root / "scenes.h5", root / "labels.h5"
+    generate_scenes(cfg, 8, 21, scenes)
+    label_scenes(scenes, labels, cfg, workers=1)
+    return scenes, labels
+
+
+def test_a_tiny_dataset_is_overfit(tiny, tmp_path):
+    scenes, labels = tiny
+    cfg = load_config(SMOKE, [*OVERFIT, "train.epochs=40"])
+    report = train_model(scenes, labels, tmp_path / "m.pt", cfg, device="cpu")
+    assert report.train_loss[-1] < 0.1 * report.train_loss[0], report.train_loss
+    assert set(report.metrics) >= {"model", "mean label", "default gains"}
+
+
+def test_checkpoint_round_trip_and_resume(tiny, tmp_path):
+    scenes, labels = tiny
+    out = tmp_path / "m.pt"
+    first = train_model(
+        scenes, labels, out, load_config(SMOKE, [*OVERFIT, "train.epochs=2"]), device="cpu"
+    )
+    assert first.epochs_run == 2 and last_path(out).exists()
+    resumed = train_model(
+        scenes, labels, out, load_config(SMOKE, [*OVERFIT, "train.epochs=4"]), device="cpu"
+    )
+    assert resumed.epochs_run == 4
+    assert resumed.train_loss[:2] == first.train_loss  # continued, not restarted
+    assert len(resumed.train_loss) == 4
+    data = load_dataset(scenes, labels, successful_only=False)
+    a, b = load_model(out), load_model(out)
+    pa = a.predict(data.points[:3], data.task[:3])
+    np.testing.assert_array_equal(pa, b.predict(data.points[:3], data.task[:3]))
+    assert pa.shape == (3, 36) and np.all(pa > 0)
+    np.testing.assert_allclose(a.predict(data.points[0], data.task[0]), pa[0], rtol=1e-5)
+
+
+def test_bad_inputs(tiny, tmp_path, smoke_scenes):
+    scenes, labels = tiny
+    cfg = load_config(SMOKE, ["train.epochs=1"])
+    with pytest.raises(StoreError, match="other scenes"):
+        train_model(smoke_scenes, labels, tmp_path / "m.pt", cfg, device="cpu")
+    failed = tmp_path / "failed.h5"
+    from cfplan.store_scenes import ScenesFile
+
+    with ScenesFile(scenes) as sf:
+        header = {"config": "{}", "scenes_fingerprint": sf.fingerprint, "scenes_file": "x"}
+    with RecordWriter(failed, LABELS_KIND, LABELS_SCHEMA, header) as w:
+        w.write(
+            0,
+            {
+                "gains": np.ones(36),
+                "cost": np.float64(1),
+                "success": np.bool_(False),
+                "history_gains": np.ones((1, 36)),
+                "history_cost": np.ones(1),
+                "history_success": np.zeros(1, bool),
+            },
+            {"default_cost": 1.0, "default_success": False, "gp_fallbacks": 0},
+        )
+    with pytest.raises(CfplanError, match="no successful labels"):
+        train_model(scenes, failed, tmp_path / "m.pt", cfg, device="cpu")
+    if not torch.cuda.is_available():
+        with pytest.raises(CfplanError, match="CUDA is not available"):
+            train_model(scenes, labels, tmp_path / "m.pt", cfg, device="cuda")
+    other = tmp_path / "other.pt"
+    torch.save({"kind": MODEL_KIND, "schema_version": 99}, other)
+    with pytest.raises(StoreError, match="schema version 99"):
+        load_model(other)
+
+
+def test_cli_train_reports_baselines(tiny, tmp_path):
+    scenes, labels = tiny
+    out = tmp_path / "cli.pt"
+    proc = run_cli(
+        "train",
+        "--scenes",
+        str(scenes),
+        "--labels",
+        str(labels),
+        "--out",
+        str(out),
+        "--epochs",
+        "1",
+        "--batch",
+        "4",
+        "--device",
+        "cpu",
+        "--config",
+        str(SMOKE),
+        "--set",
+        "train.successful_only=false",
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "mean label" in proc.stdout and "default gains" in proc.stdout
+    bad = run_cli(
+        "train",
+        "--scenes",
+        str(scenes),
+        "--labels",
+        str(labels),
+        "--out",
+        str(out),
+        "--device",
+        "cuda",
+        "--config",
+        str(SMOKE),
+    )
+    if not torch.cuda.is_available():
+        assert bad.returncode == 2 and "CUDA is not available" in bad.stderr
