@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 from typing import Annotated
 
+import numpy as np
 import typer
 
 from cfplan.errors import CfplanError
@@ -134,11 +135,96 @@ def train(
     )
 
 
+@app.command("tune-fixed")
+def tune_fixed_cmd(
+    scenes: Annotated[Path, typer.Option("--scenes", help="Training scenes.")],
+    out: Annotated[Path, typer.Option("--out", help="Gains YAML (reused if up to date).")],
+    evals: Annotated[int | None, typer.Option("--evals", help="Evaluations.")] = None,
+    batch: Annotated[int | None, typer.Option("--batch", help="Candidates per round.")] = None,
+    config: ConfigOpt = None,
+    set_: SetOpt = None,
+) -> None:
+    """Tune one gain vector for all scenes (HEBO on mean J): the best fixed baseline."""
+    from cfplan.config import load_config
+    from cfplan.label.fixed import tune_fixed
+
+    overrides = list(set_ or [])
+    if evals is not None:
+        overrides.append(f"label.evals={evals}")
+    if batch is not None:
+        overrides.append(f"label.batch={batch}")
+    cfg = load_config(config, overrides)
+    if cfg.label.batch < 1 or cfg.label.evals < cfg.label.batch:
+        _fail(f"--evals ({cfg.label.evals}) must be at least --batch ({cfg.label.batch})")
+    _, reused = tune_fixed(scenes, out, cfg)
+    typer.echo(f"{'reused' if reused else 'wrote'} {out}")
+
+
+@app.command("evaluate")
+def evaluate_cmd(
+    scenes: Annotated[Path, typer.Option("--scenes", help="Held-out test scenes.")],
+    model: Annotated[Path, typer.Option("--model", help="Trained checkpoint.")],
+    out: Annotated[Path, typer.Option("--out", help="Report folder.")],
+    fixed: Annotated[
+        Path | None, typer.Option("--fixed", help="Best fixed gains (cfplan tune-fixed).")
+    ] = None,
+    labels: Annotated[
+        Path | None, typer.Option("--labels", help="Labels of the test scenes: oracle row.")
+    ] = None,
+    rrt_time: Annotated[float, typer.Option("--rrt-time", help="RRT-Connect limit [s].")] = 2.0,
+    config: ConfigOpt = None,
+    set_: SetOpt = None,
+) -> None:
+    """Compare learned gains with default, mean-label, best-fixed, oracle and RRT-Connect."""
+    import shlex
+
+    from cfplan.config import load_config
+    from cfplan.evaluate import evaluate, mean_label_gains
+    from cfplan.gains_io import load_gains
+    from cfplan.learn.checkpoint import load_model
+    from cfplan.planner.pmaf import default_gains
+
+    cfg = load_config(config, set_ or [])
+    predictor = load_model(model)
+    methods: dict = {
+        "default": default_gains(cfg.planner),
+        "learned": lambda rec: predictor.predict(
+            rec.points, np.concatenate([rec.start_ee, rec.goal])
+        ),
+        "mean label": mean_label_gains(predictor),
+    }
+    if fixed is not None:
+        methods["best fixed"] = load_gains(str(fixed), cfg.planner)
+    if labels is not None:
+        from cfplan.store_labels import LabelsFile
+        from cfplan.store_scenes import ScenesFile
+
+        lf = LabelsFile(labels)
+        with ScenesFile(scenes) as sf:
+            lf.check_scenes(sf.fingerprint, scenes)
+        methods["oracle (per-scene HEBO)"] = lambda rec: lf.read(rec.index).gains
+    command = "cfplan " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+    evaluate(scenes, methods, cfg, out, rrt_time, command, progress=True)
+    typer.echo(f"wrote {out}/report.md, {out}/results.h5, success.png, cost.png, examples.png")
+
+
 @app.command("plan")
 def plan(
     out: Annotated[Path, typer.Option("--out", help="Output folder.")],
     scenes: Annotated[Path | None, typer.Option("--scenes", help="Scenes file.")] = None,
     index: Annotated[int, typer.Option("--index", help="Scene index in --scenes.")] = 0,
+    depth: Annotated[
+        Path | None, typer.Option("--depth", help="Depth image: 16-bit PNG or float .npy.")
+    ] = None,
+    camera: Annotated[Path | None, typer.Option("--camera", help="Camera YAML.")] = None,
+    goal: Annotated[
+        tuple[float, float, float] | None, typer.Option("--goal", help="Goal X Y Z [m].")
+    ] = None,
+    start_q: Annotated[
+        tuple[float, float, float, float, float, float, float] | None,
+        typer.Option("--start-q", help="Start joint angles (7) [rad]."),
+    ] = None,
+    model: Annotated[Path | None, typer.Option("--model", help="Trained checkpoint.")] = None,
     gains: Annotated[
         str, typer.Option("--gains", help="'default', a gains YAML, or a labels .h5 file.")
     ] = "default",
@@ -147,14 +233,18 @@ def plan(
     config: ConfigOpt = None,
     set_: SetOpt = None,
 ) -> None:
-    """Plan one collision-free trajectory on a stored scene and write it out."""
+    """Plan one trajectory: on a stored scene (--scenes) or from one depth image (--depth)."""
     from cfplan.config import load_config
     from cfplan.gains_io import load_gains
+
+    cfg = load_config(config, set_ or [])
+    if (scenes is None) == (depth is None):
+        _fail("give either --scenes FILE or --depth IMAGE (with --camera and --goal)")
+    if depth is not None:
+        _plan_depth(out, depth, camera, goal, start_q, model, gains, seed, cfg)
+        return
     from cfplan.plan import plan_stored_scene
 
-    if scenes is None:
-        _fail("--scenes FILE is required")
-    cfg = load_config(config, set_ or [])
     p = load_gains(gains, cfg.planner, index)
     r = plan_stored_scene(scenes, index, p, cfg, out, seed=seed, gif=gif)
     verdict = "success" if r.cost.success else ("contact" if r.contact else "goal not reached")
@@ -162,6 +252,36 @@ def plan(
         f"{verdict}: final distance {r.cost.goal_distance:.3f} m, J = {r.cost.J:.3f}, "
         f"{r.t[-1]:.2f} s simulated in {r.wall_time:.2f} s; wrote {out}/trajectory.csv, "
         "summary.json, trajectory.png"
+    )
+
+
+def _plan_depth(out, depth, camera, goal, start_q, model, gains, seed, cfg) -> None:
+    from cfplan.camera_io import read_camera, read_depth
+    from cfplan.depth_plan import plan_from_depth
+    from cfplan.gains_io import load_gains
+
+    if camera is None or goal is None:
+        _fail("--depth needs --camera FILE and --goal X Y Z")
+    cam = read_camera(camera)
+    image = read_depth(depth, cam)
+    q0 = np.asarray(start_q if start_q is not None else cfg.scenes.start_q_nominal, float)
+    if model is not None:
+        from cfplan.learn.checkpoint import load_model
+
+        predictor = load_model(model)
+        gains_fn = predictor.predict
+    else:
+        fixed = load_gains(gains, cfg.planner)
+
+        def gains_fn(points, task):
+            return fixed
+
+    r, timings = plan_from_depth(image, cam, np.asarray(goal, float), q0, gains_fn, cfg, out, seed)
+    verdict = "reached the goal" if r.reached else "goal not reached"
+    typer.echo(
+        f"{verdict}: final distance {r.cost.goal_distance:.3f} m; perception "
+        f"{timings['perception_s']:.2f} s, gains {timings['gains_s']:.3f} s, planning "
+        f"{timings['planning_s']:.2f} s; wrote {out}/trajectory.csv, summary.json, trajectory.png"
     )
 
 

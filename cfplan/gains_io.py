@@ -36,11 +36,16 @@ def load_gains(spec: str, cfg: PlannerConfig, index: int | None = None) -> np.nd
     return _checked(_from_yaml(data, path), path)
 
 
-def save_gains_yaml(path: str | Path, p: np.ndarray, note: str = "") -> None:
-    """Write a gain vector as YAML in the per-group form load_gains reads."""
+def save_gains_yaml(
+    path: str | Path, p: np.ndarray, note: str = "", meta: dict | None = None
+) -> None:
+    """Write a gain vector as YAML in the per-group form load_gains reads (full precision,
+    so a saved vector reproduces its rollouts exactly)."""
     p = G.validate(p)
-    data = {name: p[G.group_slice(name)].round(6).tolist() for name in G.GROUPS}
-    data["r_d"] = round(float(p[G.R_D]), 6)
+    data: dict = {name: [float(v) for v in p[G.group_slice(name)]] for name in G.GROUPS}
+    data["r_d"] = float(p[G.R_D])
+    if meta:
+        data["meta"] = meta
     text = (f"# {note}\n" if note else "") + yaml.safe_dump(data, sort_keys=False)
     Path(path).write_text(text)
 
@@ -49,6 +54,7 @@ def _from_yaml(data, path: Path) -> np.ndarray:
     if isinstance(data, dict) and "gains" in data:
         return np.asarray(data["gains"], dtype=object)
     if isinstance(data, dict):
+        data = {k: v for k, v in data.items() if k != "meta"}  # provenance, not gains
         missing = [k for k in (*G.GROUPS, "r_d") if k not in data]
         unknown = sorted(set(data) - {*G.GROUPS, "r_d"})
         if unknown:

@@ -31,7 +31,7 @@ def plan_stored_scene(
 ) -> Rollout:
     """Roll out `gains` on scene `index` and write trajectory.csv, summary.json and
     trajectory.png (and trajectory.gif) into the folder `out`."""
-    out = _prepare_out(out)
+    out = prepare_out(out)
     with ScenesFile(scenes) as f:
         rec = f.read(index)
         camera = Camera.from_config(f.config.camera)
@@ -56,7 +56,7 @@ def plan_stored_scene(
     return result
 
 
-def _prepare_out(out: str | Path) -> Path:
+def prepare_out(out: str | Path) -> Path:
     out = Path(out)
     try:
         out.mkdir(parents=True, exist_ok=True)

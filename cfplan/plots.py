@@ -99,3 +99,51 @@ def plot_trajectory(out, rollout, voxels: np.ndarray, goal: np.ndarray, title: s
     fig.tight_layout()
     fig.savefig(out, dpi=90)
     plt.close(fig)
+
+
+def plot_evaluation(out, arrays: dict, metrics: tuple, examples: list) -> None:
+    """success.png (success and contact rate per method), cost.png (J distributions) and
+    examples.png (end-effector paths of every method on a few scenes)."""
+    from pathlib import Path
+
+    out = Path(out)
+    names = list(arrays)
+    col = {m: i for i, m in enumerate(metrics)}
+    fig, ax = plt.subplots(figsize=(1.4 * len(names) + 2, 4))
+    x = np.arange(len(names))
+    ax.bar(x - 0.2, [arrays[n][:, col["success"]].mean() for n in names], 0.4, label="success")
+    ax.bar(x + 0.2, [arrays[n][:, col["contact"]].mean() for n in names], 0.4, label="contact")
+    ax.set_xticks(x, names, rotation=20)
+    ax.set_ylim(0, 1)
+    ax.set_ylabel("rate over scenes")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / "success.png", dpi=90)
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(1.4 * len(names) + 2, 4))
+    ax.boxplot([arrays[n][:, col["J"]] for n in names])
+    ax.set_xticks(np.arange(1, len(names) + 1), names, rotation=20)
+    ax.set_yscale("log")
+    ax.set_ylabel("trajectory cost J (log)")
+    fig.tight_layout()
+    fig.savefig(out / "cost.png", dpi=90)
+    plt.close(fig)
+    if not examples:
+        return
+    fig = plt.figure(figsize=(5 * len(examples), 5))
+    for i, (rec, paths) in enumerate(examples):
+        ax = fig.add_subplot(1, len(examples), i + 1, projection="3d")
+        for name, ee in paths.items():
+            ax.plot(*ee.T, lw=1.5, label=name)
+        v = rec.voxels
+        if len(v):
+            d = np.min(np.linalg.norm(v[:, None, :3] - rec.goal[None, None], axis=2), axis=1)
+            near = d < 0.6
+            ax.scatter(*v[near, :3].T, s=3, c="grey", alpha=0.3)
+        ax.scatter(*rec.goal, c="red", marker="*", s=100)
+        ax.set_title(f"scene {rec.index}")
+        if i == 0:
+            ax.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    fig.savefig(out / "examples.png", dpi=80)
+    plt.close(fig)

@@ -145,7 +145,10 @@ class SimWorld:
         return values
 
     def inverse_kinematics(self, target: np.ndarray, rest_q: np.ndarray) -> np.ndarray:
-        """PyBullet's damped IK for the end-effector point, biased towards rest_q."""
+        """PyBullet's damped IK for the end-effector point, biased towards rest_q. PyBullet
+        iterates from the current joint state, so start from rest_q: the answer is then a
+        function of (target, rest_q) alone. Leaves the arm at rest_q."""
+        self.set_q(rest_q)
         n = len(self._movable)
         lower = list(self.q_lower) + [0.0] * (n - 7)
         upper = list(self.q_upper) + [0.04] * (n - 7)
