@@ -32,13 +32,34 @@ bench: setup
 	$(PY) scripts/bench_perception.py
 	$(PY) scripts/bench_gen_scenes.py
 	$(PY) scripts/bench_rollout.py
+	$(PY) scripts/bench_train.py
+	$(PY) scripts/bench_plan.py
+	$(PY) scripts/bench_label.py
+
+CF := $(VENV)/bin/cfplan
+SMOKE := --config configs/smoke.yaml
+EX := data/examples
 
 demo: setup
 	mkdir -p $(DEMO)
-	$(VENV)/bin/cfplan gen-scenes --n 4 --seed 0 --out $(DEMO)/scenes.h5 --config configs/smoke.yaml
-	$(VENV)/bin/cfplan show-scene $(DEMO)/scenes.h5 --index 0 --out $(DEMO)/scene_0.png
-	$(VENV)/bin/cfplan plan --scenes $(DEMO)/scenes.h5 --index 0 --out $(DEMO)/plan_0 --config configs/smoke.yaml
-	@echo "demo outputs: $(DEMO)/scenes.h5, $(DEMO)/scene_0.png, $(DEMO)/plan_0/"
+	$(CF) gen-scenes --n 8 --seed 0 --out $(DEMO)/train.h5 $(SMOKE)
+	$(CF) gen-scenes --n 3 --seed 1 --out $(DEMO)/test.h5 $(SMOKE)
+	$(CF) show-scene $(DEMO)/train.h5 --index 0 --out $(DEMO)/scene_0.png
+	$(CF) label --scenes $(DEMO)/train.h5 --out $(DEMO)/labels.h5 --evals 16 --batch 8 --workers 2 $(SMOKE)
+	$(CF) label --scenes $(DEMO)/test.h5 --out $(DEMO)/test_labels.h5 --evals 16 --batch 8 --workers 2 $(SMOKE)
+	$(CF) train --scenes $(DEMO)/train.h5 --labels $(DEMO)/labels.h5 --out $(DEMO)/model.pt --epochs 30 --batch 4 --device cpu $(SMOKE)
+	$(CF) tune-fixed --scenes $(DEMO)/train.h5 --out $(DEMO)/fixed.yaml --evals 16 --batch 8 $(SMOKE)
+	$(CF) evaluate --scenes $(DEMO)/test.h5 --model $(DEMO)/model.pt --fixed $(DEMO)/fixed.yaml --labels $(DEMO)/test_labels.h5 --out $(DEMO)/report $(SMOKE)
+	$(CF) plan --depth $(EX)/depth_0.png --camera $(EX)/camera_0.yaml --model $(DEMO)/model.pt --out $(DEMO)/plan_depth_0 \
+	  --goal $$($(PY) -c "import yaml; print(*yaml.safe_load(open('$(EX)/task_0.yaml'))['goal'])") \
+	  --start-q $$($(PY) -c "import yaml; print(*yaml.safe_load(open('$(EX)/task_0.yaml'))['start_q'])")
+	@echo
+	@echo "demo outputs in $(DEMO)/:"
+	@echo "  scenes      train.h5, test.h5 (picture: scene_0.png)"
+	@echo "  labels      labels.h5, test_labels.h5"
+	@echo "  checkpoint  model.pt (last epoch: model.last.pt); best fixed gains: fixed.yaml"
+	@echo "  report      report/report.md, report/results.h5, report/*.png"
+	@echo "  trajectory  plan_depth_0/trajectory.csv, summary.json, trajectory.png"
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache

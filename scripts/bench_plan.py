@@ -1,0 +1,92 @@
+"""Time of `plan --depth` on a shipped example: after loading (perception incl. the robot
+mask, gain inference, planning) and the whole process.
+
+    python scripts/bench_plan.py [--model model.pt] [--repeats 5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from cfplan.camera_io import read_camera, read_depth
+from cfplan.config import load_config
+from cfplan.depth_plan import plan_from_depth
+from cfplan.planner.pmaf import default_gains
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "data" / "examples"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--model", default=None)
+    parser.add_argument("--repeats", type=int, default=5)
+    args = parser.parse_args()
+    cfg = load_config()
+    cam = read_camera(EXAMPLES / "camera_0.yaml")
+    depth = read_depth(EXAMPLES / "depth_0.png", cam)
+    task = yaml.safe_load((EXAMPLES / "task_0.yaml").read_text())
+    goal, q0 = np.array(task["goal"]), np.array(task["start_q"])
+    if args.model:
+        from cfplan.learn.checkpoint import load_model
+
+        gains_fn = load_model(args.model).predict
+    else:
+        fixed = default_gains(cfg.planner)
+
+        def gains_fn(points, task_vec):
+            return fixed
+
+    rows = {"perception (incl. robot mask)": [], "gains": [], "planning": [], "total": []}
+    with tempfile.TemporaryDirectory() as tmp:
+        plan_from_depth(depth, cam, goal, q0, gains_fn, cfg, tmp)  # warm-up
+        for _ in range(args.repeats):
+            t0 = time.perf_counter()
+            _, t = plan_from_depth(depth, cam, goal, q0, gains_fn, cfg, tmp)
+            rows["total"].append(time.perf_counter() - t0)
+            rows["perception (incl. robot mask)"].append(t["perception_s"])
+            rows["gains"].append(t["gains_s"])
+            rows["planning"].append(t["planning_s"])
+        cmd = [
+            sys.executable,
+            "-c",
+            "from cfplan.cli import main; main()",
+            "plan",
+            "--depth",
+            str(EXAMPLES / "depth_0.png"),
+            "--camera",
+            str(EXAMPLES / "camera_0.yaml"),
+            "--goal",
+            *map(str, goal),
+            "--start-q",
+            *map(str, q0),
+            "--out",
+            tmp,
+        ]
+        if args.model:
+            cmd += ["--model", args.model]
+        t0 = time.perf_counter()
+        subprocess.run(cmd, check=True, capture_output=True)
+        whole = time.perf_counter() - t0
+    print(
+        f"plan --depth on data/examples/depth_0.png ({'learned' if args.model else 'default'} "
+        "gains)"
+    )
+    for name, v in rows.items():
+        print(f"  {name:<30} median {np.median(v) * 1e3:8.1f} ms")
+    print(
+        f"  {'after loading, incl. writing':<30} median {np.median(rows['total']):8.2f} s "
+        "(target <= 1 s)"
+    )
+    print(f"  {'whole process (cfplan plan)':<30} {whole:8.2f} s")
+
+
+if __name__ == "__main__":
+    main()
