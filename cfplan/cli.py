@@ -30,6 +30,16 @@ SetOpt = Annotated[
 ]
 
 
+def _budget(set_: list[str] | None, evals: int | None, batch: int | None) -> list[str]:
+    """--set overrides plus the --evals/--batch search budget options."""
+    overrides = list(set_ or [])
+    if evals is not None:
+        overrides.append(f"label.evals={evals}")
+    if batch is not None:
+        overrides.append(f"label.batch={batch}")
+    return overrides
+
+
 def _fail(message: str) -> None:
     typer.echo(f"error: {message}", err=True)
     raise typer.Exit(code=2)
@@ -87,12 +97,7 @@ def label(
     from cfplan.config import load_config
     from cfplan.label.run import label_scenes
 
-    overrides = list(set_ or [])
-    if evals is not None:
-        overrides.append(f"label.evals={evals}")
-    if batch is not None:
-        overrides.append(f"label.batch={batch}")
-    cfg = load_config(config, overrides)
+    cfg = load_config(config, _budget(set_, evals, batch))
     s = label_scenes(scenes, out, cfg, workers, backend, scheduler, progress=True)
     total = s.labelled
     rate = (
@@ -148,12 +153,7 @@ def tune_fixed_cmd(
     from cfplan.config import load_config
     from cfplan.label.fixed import tune_fixed
 
-    overrides = list(set_ or [])
-    if evals is not None:
-        overrides.append(f"label.evals={evals}")
-    if batch is not None:
-        overrides.append(f"label.batch={batch}")
-    cfg = load_config(config, overrides)
+    cfg = load_config(config, _budget(set_, evals, batch))
     if cfg.label.batch < 1 or cfg.label.evals < cfg.label.batch:
         _fail(f"--evals ({cfg.label.evals}) must be at least --batch ({cfg.label.batch})")
     _, reused = tune_fixed(scenes, out, cfg)

@@ -18,10 +18,9 @@ from tqdm import tqdm
 from cfplan.config import Config, config_to_yaml
 from cfplan.errors import CfplanError
 from cfplan.geometry import clearance
-from cfplan.planner.cost import trajectory_cost
 from cfplan.planner.pmaf import default_gains
 from cfplan.rrt import plan_rrt_connect
-from cfplan.sim.rollout import run_rollout
+from cfplan.sim.rollout import path_cost, run_rollout
 from cfplan.sim.world import SimWorld, arm_in_contact
 from cfplan.store import RecordWriter
 from cfplan.store_scenes import SceneRecord, ScenesFile
@@ -70,17 +69,7 @@ def recheck_contact(world: SimWorld, q_path: np.ndarray, step: float = RECHECK_S
 
 
 def _metrics(ee, clear, goal, contact, cfg: Config, wall: float, solved: bool = True):
-    cc = cfg.cost
-    cost = trajectory_cost(
-        ee,
-        clear,
-        goal,
-        contact,
-        (cc.w_cl, cc.w_pl, cc.w_sm, cc.w_gd),
-        cc.contact_penalty,
-        cc.success_distance,
-        cfg.rollout.clearance_cap,
-    )
+    cost = path_cost(ee, clear, goal, contact, cfg)
     success = cost.success and solved
     return np.array(
         [

@@ -99,6 +99,24 @@ def manipulability_force_direction(world: SimWorld, q: np.ndarray, threshold: fl
     return manipulability_direction(J, plus, minus, threshold)
 
 
+def path_cost(
+    ee: np.ndarray, clear: np.ndarray, goal: np.ndarray, contact: bool, cfg: Config
+) -> CostTerms:
+    """The configured trajectory cost of an end-effector path (T, 3) with clearances (T,)."""
+    cc = cfg.cost
+    weights = (cc.w_cl, cc.w_pl, cc.w_sm, cc.w_gd)
+    return trajectory_cost(
+        ee,
+        clear,
+        goal,
+        contact,
+        weights,
+        cc.contact_penalty,
+        cc.success_distance,
+        cfg.rollout.clearance_cap,
+    )
+
+
 def run_rollout(
     world: SimWorld,
     primitives: Primitives,
@@ -160,17 +178,7 @@ def run_rollout(
             break
     ee_arr = np.array(ees)
     clear = clearance(ee_arr, primitives)
-    cc = cfg.cost
-    cost = trajectory_cost(
-        ee_arr,
-        clear,
-        goal,
-        contact,
-        (cc.w_cl, cc.w_pl, cc.w_sm, cc.w_gd),
-        cc.contact_penalty,
-        cc.success_distance,
-        rc.clearance_cap,
-    )
+    cost = path_cost(ee_arr, clear, goal, contact, cfg)
     return Rollout(
         t=np.array(ts),
         q=np.array(qs),
