@@ -5,6 +5,7 @@ Every error a user can cause ends as one line on stderr and exit code 2.
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 from typing import Annotated
@@ -133,6 +134,8 @@ def train(
     if cfg.train.epochs < 1 or cfg.train.batch < 2:
         _fail("--epochs must be >= 1 and --batch >= 2")
     report = train_model(scenes, labels, out, cfg, device=device, progress=True)
+    if int(os.environ.get("RANK", "0")) != 0:  # under torchrun, rank 0 reports
+        return
     typer.echo(format_metrics(report.metrics))
     typer.echo(
         f"best epoch {report.best_epoch + 1} of {report.epochs_run} (val loss "

@@ -109,6 +109,10 @@ def train_model(
         train_loss = _train_epoch(net, opt, train_set, targets, centre, tc, epoch, rank, world, dev)
         sched.step()
         val_loss = _mse(model, val_set, val_targets, centre, dev)
+        if world > 1:  # every rank must take rank 0's early-stopping decision
+            shared = torch.tensor([val_loss], device=dev)
+            torch.distributed.broadcast(shared, 0)
+            val_loss = float(shared.item())
         epochs_now += 1
         report.train_loss.append(train_loss)
         report.val_loss.append(val_loss)

@@ -138,3 +138,46 @@ def test_cli_train_reports_baselines(tiny, tmp_path):
     )
     if not torch.cuda.is_available():
         assert bad.returncode == 2 and "CUDA is not available" in bad.stderr
+
+
+def test_torchrun_ddp_on_cpu(tiny, tmp_path):
+    """The same command under torchrun (2 CPU ranks, gloo): one checkpoint, one report."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    scenes, labels = tiny
+    out = tmp_path / "ddp.pt"
+    torchrun = Path(sys.executable).parent / "torchrun"
+    cfplan = Path(sys.executable).parent / "cfplan"
+    proc = subprocess.run(
+        [
+            str(torchrun),
+            "--nproc_per_node",
+            "2",
+            str(cfplan),
+            "train",
+            "--scenes",
+            str(scenes),
+            "--labels",
+            str(labels),
+            "--out",
+            str(out),
+            "--epochs",
+            "2",
+            "--batch",
+            "4",
+            "--device",
+            "cpu",
+            "--config",
+            str(SMOKE),
+            "--set",
+            "train.successful_only=false",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.count("best epoch") == 1  # rank 0 alone reports
+    assert load_model(out).predict(np.zeros((2500, 3)), np.zeros(6)).shape == (36,)
