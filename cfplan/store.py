@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import os
 import subprocess
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -204,7 +203,3 @@ def _same(a: Any, b: Any) -> bool:
         return bool(np.array_equal(np.asarray(a), np.asarray(b)))
     return a == b
 
-
-def iter_groups(reader: RecordReader) -> Iterator[tuple[int, h5py.Group]]:
-    for index in reader.indices:
-        yield index, reader.group(index)
