@@ -289,15 +289,23 @@ def _plan_depth(out, depth, camera, goal, start_q, model, gains, seed, cfg) -> N
 
 
 def main() -> None:
-    """Console entry point: run the app, turning CfplanError into one line and exit 2."""
+    """Console entry point: usage errors and CfplanError become one line and exit code 2."""
+    from typer.exceptions import TyperException
+
     try:
-        app()
+        code = app(standalone_mode=False)
+    except TyperException as exc:  # usage errors: missing or malformed options
+        message = exc.format_message() if hasattr(exc, "format_message") else str(exc)
+        if message:  # empty when the help text was shown instead
+            typer.echo(f"error: {message} (see --help)", err=True)
+        sys.exit(2)
     except CfplanError as exc:
         typer.echo(f"error: {exc}", err=True)
         sys.exit(2)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, typer.Abort):
         typer.echo("interrupted; rerun the same command to resume", err=True)
         sys.exit(130)
+    sys.exit(code if isinstance(code, int) else 0)
 
 
 if __name__ == "__main__":

@@ -48,6 +48,18 @@ def test_gen_scenes_bad_input(tmp_path, args, needle):
     assert_one_line_error(proc, needle)
 
 
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["gen-scenes"], "Missing option '--n'"),
+        (["gen-scenes", "--n", "x", "--out", "x.h5"], "Invalid value for '--n'"),
+        (["nosuch"], "No such command"),
+    ],
+)
+def test_usage_errors_are_one_line(args, needle):
+    assert_one_line_error(run_cli(*args), needle)
+
+
 def test_show_scene_bad_input(tmp_path, smoke_scenes):
     plain = tmp_path / "plain.h5"
     with h5py.File(plain, "w") as f:
