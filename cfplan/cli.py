@@ -149,6 +149,7 @@ def tune_fixed_cmd(
     out: Annotated[Path, typer.Option("--out", help="Gains YAML (reused if up to date).")],
     evals: Annotated[int | None, typer.Option("--evals", help="Evaluations.")] = None,
     batch: Annotated[int | None, typer.Option("--batch", help="Candidates per round.")] = None,
+    workers: Annotated[int, typer.Option("--workers", help="Parallel workers.")] = 1,
     config: ConfigOpt = None,
     set_: SetOpt = None,
 ) -> None:
@@ -159,7 +160,9 @@ def tune_fixed_cmd(
     cfg = load_config(config, _budget(set_, evals, batch))
     if cfg.label.batch < 1 or cfg.label.evals < cfg.label.batch:
         _fail(f"--evals ({cfg.label.evals}) must be at least --batch ({cfg.label.batch})")
-    _, reused = tune_fixed(scenes, out, cfg)
+    if workers < 1:
+        _fail(f"--workers must be at least 1, got {workers}")
+    _, reused = tune_fixed(scenes, out, cfg, workers)
     typer.echo(f"{'reused' if reused else 'wrote'} {out}")
 
 

@@ -202,4 +202,3 @@ def _same(a: Any, b: Any) -> bool:
     if isinstance(a, np.ndarray | np.generic) or isinstance(b, np.ndarray):
         return bool(np.array_equal(np.asarray(a), np.asarray(b)))
     return a == b
-

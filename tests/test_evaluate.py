@@ -59,6 +59,23 @@ def test_evaluate_writes_every_method_row(tmp_path, smoke_scenes):
         assert proc.returncode == 0, (args[0], proc.stderr)
     again = run_cli(*steps[2])
     assert again.returncode == 0 and "reused" in again.stdout  # cached
+    pooled = tmp_path / "fixed2.yaml"
+    proc = run_cli(
+        "tune-fixed",
+        "--scenes",
+        str(smoke_scenes),
+        "--out",
+        str(pooled),
+        "--evals",
+        "2",
+        "--batch",
+        "2",
+        "--workers",
+        "2",
+        *FAST,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert pooled.read_text().split("meta")[0] == fixed.read_text().split("meta")[0]
     report = tmp_path / "report"
     proc = run_cli(
         "evaluate",

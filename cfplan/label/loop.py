@@ -37,9 +37,16 @@ class LabelResult:
 
 
 def optimise(
-    objective: Objective, cfg: LabelConfig, default: np.ndarray, seed: int, index: int = 0
+    objective: Objective | None,
+    cfg: LabelConfig,
+    default: np.ndarray,
+    seed: int,
+    index: int = 0,
+    evaluate_batch: Callable[[list[np.ndarray]], list[tuple[float, bool]]] | None = None,
 ) -> LabelResult:
-    """Minimise J over the search space with cfg.evals evaluations in batches of cfg.batch."""
+    """Minimise J over the search space with cfg.evals evaluations in batches of cfg.batch.
+    evaluate_batch, if given, evaluates one batch of gain vectors at once (e.g. in parallel)
+    in place of calling `objective` on each."""
     if cfg.batch < 1 or cfg.evals < cfg.batch:
         raise ValueError(f"evals ({cfg.evals}) must be at least batch ({cfg.batch}) >= 1")
     searcher = make_searcher(cfg, seed)
@@ -58,10 +65,12 @@ def optimise(
             first = False
         else:
             X = searcher.suggest(n)
-        results = []
         t0 = time.perf_counter()
-        for x in X:
-            results.append(objective(S.to_gains(x, cfg.space)))
+        candidates = [S.to_gains(x, cfg.space) for x in X]
+        if evaluate_batch is not None:
+            results = evaluate_batch(candidates)
+        else:
+            results = [objective(p) for p in candidates]
         rollout_seconds += time.perf_counter() - t0
         y = np.array([r[0] for r in results], float)
         searcher.observe(X, y)
