@@ -14,7 +14,7 @@ $CF gen-scenes --n "$N_TRAIN" --seed 100 --out "$OUT/train.h5"
 $CF gen-scenes --n "$N_TEST" --seed 200 --out "$OUT/test.h5"
 $CF label --scenes "$OUT/train.h5" --out "$OUT/labels.h5" --workers "$WORKERS"
 $CF label --scenes "$OUT/test.h5" --out "$OUT/test_labels.h5" --workers "$WORKERS"
-$CF tune-fixed --scenes "$OUT/train.h5" --out "$OUT/fixed.yaml"
+$CF tune-fixed --scenes "$OUT/train.h5" --out "$OUT/fixed.yaml" --workers "$WORKERS"
 $CF train --scenes "$OUT/train.h5" --labels "$OUT/labels.h5" --out "$OUT/model.pt" --device auto
 $CF evaluate --scenes "$OUT/test.h5" --model "$OUT/model.pt" --fixed "$OUT/fixed.yaml" \
   --labels "$OUT/test_labels.h5" --out "$OUT/report"
