@@ -8,7 +8,6 @@ samples is caught."""
 from __future__ import annotations
 
 import json
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -16,8 +15,8 @@ import numpy as np
 from tqdm import tqdm
 
 from cfplan.config import Config, config_to_yaml
-from cfplan.errors import CfplanError
 from cfplan.geometry import clearance
+from cfplan.plan import prepare_out
 from cfplan.planner.pmaf import default_gains
 from cfplan.rrt import plan_rrt_connect
 from cfplan.sim.rollout import path_cost, run_rollout
@@ -117,13 +116,7 @@ def evaluate(
 ) -> dict[str, np.ndarray]:
     """Evaluate every method on every scene. gain_methods: name -> gains (36,) or a callable
     (SceneRecord) -> gains. Writes results.h5, report.md and plots into `out`."""
-    out = Path(out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise CfplanError(f"cannot create report folder {out}: {exc.strerror}") from None
-    if not os.access(out, os.W_OK):
-        raise CfplanError(f"report folder {out} is not writable")
+    out = prepare_out(out)
     names = [*gain_methods, "rrt-connect"]
     table = {m: [] for m in names}
     examples: list[tuple[SceneRecord, dict[str, np.ndarray]]] = []
