@@ -14,8 +14,10 @@ from cfplan.store import LABELS_KIND, LABELS_SCHEMA, RecordReader
 
 @dataclass(frozen=True)
 class LabelRecord:
-    """gains (36,), cost, success; history_gains (E, 36), history_cost (E,),
-    history_success (E,); default_cost/default_success: evaluation 0 (the default gains)."""
+    """One scene's label: gains (36,) the best found (lowest J, successes first), its cost and
+    success; history_* (E, ...) every evaluation in order; default_*: evaluation 0 (the
+    config's default gains); gp_fallbacks: HEBO surrogate failures; seconds spent searching
+    and rolling out. Written by the label stage, read back by training and evaluation."""
 
     index: int
     gains: np.ndarray
@@ -27,6 +29,28 @@ class LabelRecord:
     default_cost: float
     default_success: bool
     gp_fallbacks: int
+    search_seconds: float = 0.0
+    rollout_seconds: float = 0.0
+
+    def to_h5(self) -> tuple[dict[str, np.ndarray], dict]:
+        """Datasets and attributes of this record's group in labels.h5."""
+        datasets = {
+            "gains": self.gains,
+            "cost": np.float64(self.cost),
+            "success": np.bool_(self.success),
+            "history_gains": self.history_gains,
+            "history_cost": self.history_cost,
+            "history_success": self.history_success,
+        }
+        attrs = {
+            "index": self.index,
+            "default_cost": self.default_cost,
+            "default_success": self.default_success,
+            "gp_fallbacks": self.gp_fallbacks,
+            "search_seconds": self.search_seconds,
+            "rollout_seconds": self.rollout_seconds,
+        }
+        return datasets, attrs
 
 
 class LabelsFile:
@@ -63,6 +87,8 @@ class LabelsFile:
             default_cost=float(g.attrs["default_cost"]),
             default_success=bool(g.attrs["default_success"]),
             gp_fallbacks=int(g.attrs["gp_fallbacks"]),
+            search_seconds=float(g.attrs.get("search_seconds", 0.0)),
+            rollout_seconds=float(g.attrs.get("rollout_seconds", 0.0)),
         )
 
     def close(self) -> None:

@@ -22,7 +22,6 @@ import numpy as np
 from cfplan.config import load_config
 from cfplan.generate import generate_scenes
 from cfplan.label.run import label_scenes
-from cfplan.store import RecordReader
 from cfplan.store_labels import LabelsFile
 
 
@@ -42,10 +41,9 @@ def run(scenes: Path, out: Path, args, space: str, optimizer: str, seed: int = 0
     wall = time.perf_counter() - t0
     with LabelsFile(out) as f:
         recs = [f.read(k) for k in f.indices]
-    with RecordReader(out, "cfplan.labels", 1) as r:
-        search = [float(r.group(k).attrs["search_seconds"]) for k in r.indices]
-        rollout = [float(r.group(k).attrs["rollout_seconds"]) for k in r.indices]
-    return recs, wall, np.array(search), np.array(rollout)
+    search = np.array([r.search_seconds for r in recs])
+    rollout = np.array([r.rollout_seconds for r in recs])
+    return recs, wall, search, rollout
 
 
 def main() -> None:

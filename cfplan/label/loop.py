@@ -6,34 +6,15 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
 
 from cfplan.config import LabelConfig
 from cfplan.label import space as S  # noqa: N812
 from cfplan.label.search import make_searcher
+from cfplan.store_labels import LabelRecord
 
 Objective = Callable[[np.ndarray], tuple[float, bool]]
-
-
-@dataclass(frozen=True)
-class LabelResult:
-    """gains (36,) the best found (lowest J, successes first); history_* (E, ...) every
-    evaluation in order; default_* the config's default gains (evaluation 0)."""
-
-    index: int
-    gains: np.ndarray
-    cost: float
-    success: bool
-    history_gains: np.ndarray
-    history_cost: np.ndarray
-    history_success: np.ndarray
-    default_cost: float
-    default_success: bool
-    gp_fallbacks: int
-    search_seconds: float
-    rollout_seconds: float
 
 
 def optimise(
@@ -43,7 +24,7 @@ def optimise(
     seed: int,
     index: int = 0,
     evaluate_batch: Callable[[list[np.ndarray]], list[tuple[float, bool]]] | None = None,
-) -> LabelResult:
+) -> LabelRecord:
     """Minimise J over the search space with cfg.evals evaluations in batches of cfg.batch.
     evaluate_batch, if given, evaluates one batch of gain vectors at once (e.g. in parallel)
     in place of calling `objective` on each."""
@@ -82,7 +63,7 @@ def optimise(
     # Best: the cheapest success if any succeeded, else the cheapest evaluation.
     ranked = np.where(succ_arr, cost_arr, cost_arr + 1e9)
     best = int(np.argmin(ranked))
-    return LabelResult(
+    return LabelRecord(
         index=index,
         gains=history[best],
         cost=float(cost_arr[best]),

@@ -14,9 +14,10 @@ from tqdm import tqdm
 from cfplan.config import Config, config_to_yaml
 from cfplan.errors import CfplanError
 from cfplan.label import space as S  # noqa: N812
-from cfplan.label.loop import LabelResult, optimise
+from cfplan.label.loop import optimise
 from cfplan.planner.pmaf import default_gains
 from cfplan.store import LABELS_KIND, LABELS_SCHEMA, RecordWriter
+from cfplan.store_labels import LabelRecord
 from cfplan.store_scenes import ScenesFile
 
 
@@ -34,7 +35,7 @@ def label_seed(cfg: Config, index: int) -> int:
     return int(seq.generate_state(1)[0])
 
 
-def label_one(scenes_path: str, index: int, cfg: Config) -> LabelResult:
+def label_one(scenes_path: str, index: int, cfg: Config) -> LabelRecord:
     """Worker entry point: the whole loop for one scene (a function of its inputs alone)."""
     import torch
 
@@ -101,7 +102,7 @@ def label_scenes(
         )
         try:
             for result in pool.run(str(scenes), todo, cfg) if todo else ():
-                writer.write(result.index, *label_record(result))
+                writer.write(result.index, *result.to_h5())
                 counts["n"] += 1
                 counts["success"] += result.success
                 counts["default"] += result.default_success
@@ -119,26 +120,6 @@ def label_scenes(
     )
 
 
-def label_record(r: LabelResult) -> tuple[dict, dict]:
-    datasets = {
-        "gains": r.gains,
-        "cost": np.float64(r.cost),
-        "success": np.bool_(r.success),
-        "history_gains": r.history_gains,
-        "history_cost": r.history_cost,
-        "history_success": r.history_success,
-    }
-    attrs = {
-        "index": r.index,
-        "default_cost": r.default_cost,
-        "default_success": r.default_success,
-        "gp_fallbacks": r.gp_fallbacks,
-        "search_seconds": r.search_seconds,
-        "rollout_seconds": r.rollout_seconds,
-    }
-    return datasets, attrs
-
-
 class LocalPool:
     """A process pool over this machine's cores (spawn: each worker its own interpreter)."""
 
@@ -148,7 +129,7 @@ class LocalPool:
 
         self.pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"))
 
-    def run(self, scenes: str, todo: list[int], cfg: Config) -> Iterator[LabelResult]:
+    def run(self, scenes: str, todo: list[int], cfg: Config) -> Iterator[LabelRecord]:
         from concurrent.futures import as_completed
         from concurrent.futures.process import BrokenProcessPool
 
@@ -191,7 +172,7 @@ class DaskPool:
             )
             self.client = Client(self.cluster)
 
-    def run(self, scenes: str, todo: list[int], cfg: Config) -> Iterator[LabelResult]:
+    def run(self, scenes: str, todo: list[int], cfg: Config) -> Iterator[LabelRecord]:
         from distributed import as_completed
 
         futures = [
