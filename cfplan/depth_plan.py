@@ -3,7 +3,6 @@ given), a PMAF trajectory with the voxel spheres as the only obstacles."""
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
@@ -15,8 +14,7 @@ from cfplan.config import Config
 from cfplan.errors import CfplanError
 from cfplan.geometry import SPHERE, Primitives
 from cfplan.perception import perceive
-from cfplan.plan import prepare_out, summarise, write_trajectory_csv
-from cfplan.plots import plot_trajectory
+from cfplan.plan import prepare_out, write_plan_outputs
 from cfplan.sim.camera import Camera
 from cfplan.sim.rollout import Rollout, run_rollout
 from cfplan.sim.world import SimWorld
@@ -90,22 +88,15 @@ def plan_from_depth(
         obstacles = spheres_as_primitives(seen.voxels)  # the only geometry known here
         result = run_rollout(world, obstacles, seen.voxels, start_q, goal, gains, cfg, seed)
         timings["planning_s"] = result.wall_time
-    write_trajectory_csv(out / "trajectory.csv", result)
-    summary = summarise(result, gains, cfg)
-    summary.update(
-        {
-            "source": "depth image",
-            "timings": timings,
-            "contact_note": "no true geometry: contact is not checked, clearance is "
-            "to the voxel spheres",
-        }
-    )
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    plot_trajectory(
-        out / "trajectory.png",
+    note = "no true geometry: contact is not checked, clearance is to the voxel spheres"
+    write_plan_outputs(
+        out,
         result,
+        gains,
+        cfg,
         seen.voxels,
         goal,
         f"from depth: {'reached' if result.reached else 'goal not reached'}",
+        {"source": "depth image", "timings": timings, "contact_note": note},
     )
     return result, timings

@@ -42,18 +42,35 @@ def plan_stored_scene(
         )
         if gif:
             write_gif(world, camera, result, out / "trajectory.gif")
-    write_trajectory_csv(out / "trajectory.csv", result)
-    summary = summarise(result, gains, cfg)
-    summary.update({"scenes": str(scenes), "index": index, "seed": seed})
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    plot_trajectory(
-        out / "trajectory.png",
+    write_plan_outputs(
+        out,
         result,
+        gains,
+        cfg,
         rec.voxels,
         rec.goal,
         f"scene {index}: {'success' if result.cost.success else 'failure'}",
+        {"scenes": str(scenes), "index": index, "seed": seed},
     )
     return result
+
+
+def write_plan_outputs(
+    out: Path,
+    result: Rollout,
+    gains: np.ndarray,
+    cfg: Config,
+    voxels: np.ndarray,
+    goal: np.ndarray,
+    title: str,
+    extra: dict,
+) -> None:
+    """trajectory.csv, summary.json (with `extra` merged in) and trajectory.png in `out`."""
+    write_trajectory_csv(out / "trajectory.csv", result)
+    summary = summarise(result, gains, cfg)
+    summary.update(extra)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    plot_trajectory(out / "trajectory.png", result, voxels, goal, title)
 
 
 def prepare_out(out: str | Path) -> Path:
