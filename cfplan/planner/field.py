@@ -189,14 +189,7 @@ def steering(
     r_d,
     rand_vec,
     manip,
-    centres,
-    radii,
-    topology,
-    cell_start,
-    cell_order,
-    grid_lo,
-    dims,
-    cell_size,
+    obstacles,
     axes,
     has_axis,
     freeze,
@@ -205,9 +198,11 @@ def steering(
     """Acceleration (3,) of one agent and its clearance to the nearest sphere (capped at r_d).
 
     k (5,): k_p, k_v, k_cf, k_manip, k_r. manip (3,): the unscaled manipulability direction.
-    topology (N, 6): see new_axis. axes (N, 3) / has_axis (N,): the agent's obstacle
-    memory; with freeze, axis-based heuristics store the axis of each sphere they meet
-    for the first time."""
+    obstacles: ObstacleSet.kernel_args(), the spheres and their culling grid (see
+    obstacles.py; topology (N, 6): see new_axis). axes (N, 3) / has_axis (N,): the agent's
+    obstacle memory; with freeze, axis-based heuristics store the axis of each sphere they
+    meet for the first time."""
+    centres, radii, topology, cell_start, cell_order, grid_lo, dims, cell_size = obstacles
     agent_r, v_max, a_max = params[P_AGENT_RADIUS], params[P_VMAX], params[P_AMAX]
     d_ref, d_floor = params[P_DREF], params[P_DFLOOR]
     acc = attractor(x, v, goal, k[K_P], k[K_V], v_max)
@@ -344,14 +339,7 @@ def predict_agents(
     owner,
     mem_axes,
     mem_has,
-    centres,
-    radii,
-    topology,
-    cell_start,
-    cell_order,
-    grid_lo,
-    dims,
-    cell_size,
+    obstacles,
     n_steps,
     dt,
     params,
@@ -362,7 +350,8 @@ def predict_agents(
     """Cost (A,) and predicted path (A, n_steps + 1, 3) of each agent.
 
     x0, v0 (A, 3): start states; heuristics (A,) ids; gains (A, 5); r_d (A,); rand_vecs,
-    manip (A, 3); owner (A,) row of mem_axes (R, N, 3) / mem_has (R, N) to start from.
+    manip (A, 3); owner (A,) row of mem_axes (R, N, 3) / mem_has (R, N) to start from;
+    obstacles: ObstacleSet.kernel_args().
     Cost: w_path * path length + w_goal * final goal distance + w_clear / min clearance
     + w_ws * sum of squared workspace violations + w_contact if the agent touched a sphere."""
     n_agents = x0.shape[0]
@@ -384,14 +373,7 @@ def predict_agents(
                 r_d[a],
                 rand_vecs[a],
                 manip[a],
-                centres,
-                radii,
-                topology,
-                cell_start,
-                cell_order,
-                grid_lo,
-                dims,
-                cell_size,
+                obstacles,
                 axes,
                 has_axis,
                 True,
@@ -420,14 +402,7 @@ def predict_agents(
             r_d[a],
             rand_vecs[a],
             manip[a],
-            centres,
-            radii,
-            topology,
-            cell_start,
-            cell_order,
-            grid_lo,
-            dims,
-            cell_size,
+            obstacles,
             axes,
             has_axis,
             False,
@@ -454,14 +429,7 @@ def advance_real_agent(
     manip,
     axes,
     has_axis,
-    centres,
-    radii,
-    topology,
-    cell_start,
-    cell_order,
-    grid_lo,
-    dims,
-    cell_size,
+    obstacles,
     n_steps,
     dt,
     params,
@@ -481,14 +449,7 @@ def advance_real_agent(
             r_d,
             rand_vec,
             manip,
-            centres,
-            radii,
-            topology,
-            cell_start,
-            cell_order,
-            grid_lo,
-            dims,
-            cell_size,
+            obstacles,
             axes,
             has_axis,
             True,

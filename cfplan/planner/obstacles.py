@@ -35,6 +35,19 @@ class ObstacleSet:
     def __len__(self) -> int:
         return int(self.centres.shape[0])
 
+    def kernel_args(self) -> tuple:
+        """The arrays as one tuple, the form the field kernels take them in."""
+        return (
+            self.centres,
+            self.radii,
+            self.topology,
+            self.cell_start,
+            self.cell_order,
+            self.grid_lo,
+            self.dims,
+            self.cell_size,
+        )
+
     @property
     def max_radius(self) -> float:
         return float(self.radii.max()) if len(self) else 0.0

@@ -126,19 +126,6 @@ class PMAF:
         self.mem_has[:] = False
         self.leader = 0
 
-    def _obstacle_args(self):
-        o = self.obstacles
-        return (
-            o.centres,
-            o.radii,
-            o.topology,
-            o.cell_start,
-            o.cell_order,
-            o.grid_lo,
-            o.dims,
-            o.cell_size,
-        )
-
     def predict(self, manip: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Costs (7,) and paths (7, steps + 1, 3) of all agents from the real state."""
         A = G.N_AGENTS
@@ -154,7 +141,7 @@ class PMAF:
             np.zeros(A, np.int64),
             self.mem_axes,
             self.mem_has,
-            *self._obstacle_args(),
+            self.obstacles.kernel_args(),
             self.cfg.prediction_steps,
             self.cfg.prediction_dt,
             self.params,
@@ -182,7 +169,7 @@ class PMAF:
             manip,
             self.mem_axes[0],
             self.mem_has[0],
-            *self._obstacle_args(),
+            self.obstacles.kernel_args(),
             self.substeps,
             self.cfg.dt,
             self.params,
