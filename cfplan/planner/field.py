@@ -363,7 +363,9 @@ def predict_agents(
         x, v = x0[a].copy(), v0[a].copy()
         paths[a, 0] = x
         length, ws, min_clear = 0.0, 0.0, np.inf
-        for s in range(n_steps):
+        arrived = False
+        # n_steps moves, and one more look at the clearance of the final position.
+        for s in range(n_steps + 1):
             acc, clear = steering(
                 x,
                 v,
@@ -380,6 +382,9 @@ def predict_agents(
                 params,
             )
             min_clear = min(min_clear, clear)
+            if arrived or s == n_steps:
+                paths[a, s + 1 :] = x  # arrived: the rest of the horizon stays put
+                break
             x_new, v = integrate(x, v, acc, dt, params[1])
             length += np.sqrt(np.sum((x_new - x) ** 2))
             x = x_new
@@ -389,26 +394,7 @@ def predict_agents(
                     ws += (x[k] - ws_hi[k]) ** 2
                 elif x[k] < ws_lo[k]:
                     ws += (x[k] - ws_lo[k]) ** 2
-            if np.sqrt(np.sum((goal - x) ** 2)) < 0.5 * params[P_AGENT_RADIUS]:
-                paths[a, s + 2 :] = x  # arrived: the rest of the horizon stays put
-                break
-        # One more look at the final position's clearance.
-        _, clear = steering(
-            x,
-            v,
-            goal,
-            heuristics[a],
-            gains[a],
-            r_d[a],
-            rand_vecs[a],
-            manip[a],
-            obstacles,
-            axes,
-            has_axis,
-            False,
-            params,
-        )
-        min_clear = min(min_clear, clear)
+            arrived = np.sqrt(np.sum((goal - x) ** 2)) < 0.5 * params[P_AGENT_RADIUS]
         cost = weights[C_PATH] * length + weights[C_GOAL] * np.sqrt(np.sum((goal - x) ** 2))
         cost += weights[C_CLEARANCE] / max(min_clear, 1e-3) + weights[C_WORKSPACE] * ws
         if min_clear <= 0.0:
