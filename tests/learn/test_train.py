@@ -36,6 +36,23 @@ def tiny(tmp_path_factory):
     return scenes, labels
 
 
+def train_args(tiny, out, *extra: str) -> list[str]:
+    """`cfplan train` arguments on the tiny dataset, CPU, smoke config."""
+    scenes, labels = tiny
+    return [
+        "train",
+        "--scenes",
+        str(scenes),
+        "--labels",
+        str(labels),
+        "--out",
+        str(out),
+        "--config",
+        str(SMOKE),
+        *extra,
+    ]
+
+
 def test_a_tiny_dataset_is_overfit(tiny, tmp_path):
     scenes, labels = tiny
     cfg = load_config(SMOKE, [*OVERFIT, "train.epochs=40"])
@@ -100,42 +117,24 @@ def test_bad_inputs(tiny, tmp_path, smoke_scenes):
 
 
 def test_cli_train_reports_baselines(tiny, tmp_path):
-    scenes, labels = tiny
     out = tmp_path / "cli.pt"
     proc = run_cli(
-        "train",
-        "--scenes",
-        str(scenes),
-        "--labels",
-        str(labels),
-        "--out",
-        str(out),
-        "--epochs",
-        "1",
-        "--batch",
-        "4",
-        "--device",
-        "cpu",
-        "--config",
-        str(SMOKE),
-        "--set",
-        "train.successful_only=false",
+        *train_args(
+            tiny,
+            out,
+            "--epochs",
+            "1",
+            "--batch",
+            "4",
+            "--device",
+            "cpu",
+            "--set",
+            "train.successful_only=false",
+        )
     )
     assert proc.returncode == 0, proc.stderr
     assert "mean label" in proc.stdout and "default gains" in proc.stdout
-    bad = run_cli(
-        "train",
-        "--scenes",
-        str(scenes),
-        "--labels",
-        str(labels),
-        "--out",
-        str(out),
-        "--device",
-        "cuda",
-        "--config",
-        str(SMOKE),
-    )
+    bad = run_cli(*train_args(tiny, out, "--device", "cuda"))
     if not torch.cuda.is_available():
         assert bad.returncode == 2 and "CUDA is not available" in bad.stderr
 
@@ -146,7 +145,6 @@ def test_torchrun_ddp_on_cpu(tiny, tmp_path):
     import sys
     from pathlib import Path
 
-    scenes, labels = tiny
     out = tmp_path / "ddp.pt"
     torchrun = Path(sys.executable).parent / "torchrun"
     cfplan = Path(sys.executable).parent / "cfplan"
@@ -156,23 +154,18 @@ def test_torchrun_ddp_on_cpu(tiny, tmp_path):
             "--nproc_per_node",
             "2",
             str(cfplan),
-            "train",
-            "--scenes",
-            str(scenes),
-            "--labels",
-            str(labels),
-            "--out",
-            str(out),
-            "--epochs",
-            "2",
-            "--batch",
-            "4",
-            "--device",
-            "cpu",
-            "--config",
-            str(SMOKE),
-            "--set",
-            "train.successful_only=false",
+            *train_args(
+                tiny,
+                out,
+                "--epochs",
+                "2",
+                "--batch",
+                "4",
+                "--device",
+                "cpu",
+                "--set",
+                "train.successful_only=false",
+            ),
         ],
         capture_output=True,
         text=True,
