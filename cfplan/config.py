@@ -318,15 +318,23 @@ def _build(cls: type, data: Any, prefix: str, base: Any) -> Any:
     return dataclasses.replace(base, **kwargs)
 
 
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
 def _coerce(tp: Any, value: Any, key: str, default: Any = None) -> Any:
     if dataclasses.is_dataclass(tp):
         return _build(tp, value, prefix=f"{key}.", base=default)
     origin = typing.get_origin(tp)
     if origin is tuple:
         args = typing.get_args(tp)
+        homogeneous = len(args) == 2 and args[1] is Ellipsis
+        if homogeneous and _is_number(value) and isinstance(default, tuple) and default:
+            # One number for a list of numbers fills every entry (e.g. all 7 agents' k_cf).
+            value = [value] * len(default)
         if not isinstance(value, list | tuple):
             raise ConfigError(f"config key '{key}' must be a list, got {value!r}")
-        if len(args) == 2 and args[1] is Ellipsis:
+        if homogeneous:
             return tuple(_coerce(args[0], v, key) for v in value)
         if len(value) != len(args):
             raise ConfigError(f"config key '{key}' must have {len(args)} entries, got {len(value)}")

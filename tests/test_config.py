@@ -56,3 +56,11 @@ def test_wrong_types_are_rejected(override):
 def test_malformed_override_is_rejected():
     with pytest.raises(ConfigError, match="section.key=value"):
         load_config(None, ["camera.width"])
+
+
+def test_one_number_fills_a_per_agent_list():
+    cfg = load_config(None, ["planner.gains.k_cf=20"])
+    assert cfg.planner.gains.k_cf == (20.0,) * 7
+    assert cfg.planner.gains.k_r == load_config().planner.gains.k_r
+    with pytest.raises(ConfigError, match="must be a list"):
+        load_config(None, ["planner.gains.k_cf=high"])
