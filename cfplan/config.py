@@ -185,6 +185,9 @@ class LabelConfig:
     gp_epochs: int = 100
     gp_noise_lb: float = 8e-4
     gp_optimizer: str = "adam"  # HEBO's default (pSGLD) diverges in 36-d
+    # The searcher is told min(J, fit_cap): the contact penalty (+10) would otherwise swamp
+    # the GP's view of the small differences between successes. 0 = tell the raw J.
+    fit_cap: float = 0.0
 
 
 @dataclass(frozen=True)

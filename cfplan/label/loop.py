@@ -17,6 +17,11 @@ from cfplan.store_labels import LabelRecord
 Objective = Callable[[np.ndarray], tuple[float, bool]]
 
 
+def searcher_targets(costs: np.ndarray, cap: float) -> np.ndarray:
+    """What the searcher is told for costs (n,): min(J, cap), or J itself when cap <= 0."""
+    return np.minimum(costs, cap) if cap > 0 else costs
+
+
 def optimise(
     objective: Objective | None,
     cfg: LabelConfig,
@@ -54,7 +59,7 @@ def optimise(
             results = [objective(p) for p in candidates]
         rollout_seconds += time.perf_counter() - t0
         y = np.array([r[0] for r in results], float)
-        searcher.observe(X, y)
+        searcher.observe(X, searcher_targets(y, cfg.fit_cap))
         xs.extend(X)
         costs.extend(y.tolist())
         succ.extend(bool(r[1]) for r in results)

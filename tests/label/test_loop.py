@@ -4,7 +4,9 @@ import numpy as np
 import pytest
 
 from cfplan.config import load_config, replace_section
-from cfplan.label.loop import optimise
+from cfplan.label import loop
+from cfplan.label.loop import optimise, searcher_targets
+from cfplan.label.search import RandomSearch
 from cfplan.planner.pmaf import default_gains
 
 CFG = load_config()
@@ -67,3 +69,24 @@ def test_same_seed_same_labels():
 def test_budget_smaller_than_a_batch_is_refused():
     with pytest.raises(ValueError, match="at least batch"):
         optimise(bowl(0.0), label_cfg(evals=4, batch=8), DEFAULT, seed=0)
+
+
+def test_the_searcher_is_told_capped_costs_and_the_record_keeps_the_real_ones(monkeypatch):
+    np.testing.assert_array_equal(searcher_targets(np.array([0.5, 12.0]), 2.0), [0.5, 2.0])
+    np.testing.assert_array_equal(searcher_targets(np.array([0.5, 12.0]), 0.0), [0.5, 12.0])
+    told = []
+
+    class Recording(RandomSearch):
+        def observe(self, X, y):
+            told.extend(np.asarray(y).tolist())
+
+    monkeypatch.setattr(loop, "make_searcher", Recording)
+    calls = iter([(0.5, True), (12.0, False), (0.7, True), (3.0, False)])
+    r = optimise(
+        lambda p: next(calls),
+        label_cfg(evals=4, batch=4, optimizer="random", fit_cap=2.0),
+        DEFAULT,
+        seed=0,
+    )
+    np.testing.assert_array_equal(r.history_cost, [0.5, 12.0, 0.7, 3.0])
+    assert told == [0.5, 2.0, 0.7, 2.0]
