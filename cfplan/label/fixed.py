@@ -4,11 +4,13 @@ strongest baseline a learned predictor has to beat."""
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
 import yaml
+from tqdm import tqdm
 
 from cfplan.config import Config
 from cfplan.gains_io import load_gains, save_gains_yaml
@@ -33,37 +35,81 @@ def scene_costs(scenes: str, index: int, candidates: list[np.ndarray], cfg: Conf
     return out
 
 
+class EvaluationCache:
+    """Finished batches of a tuning run, kept on disk so that a killed run resumes: the
+    search is deterministic, so a rerun proposes the same candidates and finds their
+    results here instead of rolling them out again."""
+
+    def __init__(self, path: Path, key: str):
+        self.path, self.key = path, key
+        self.results: dict[bytes, tuple[float, bool]] = {}
+        if path.exists():
+            try:
+                with np.load(path) as data:
+                    if str(data["key"]) == key:
+                        for x, c, ok in zip(data["gains"], data["cost"], data["ok"], strict=True):
+                            self.results[x.tobytes()] = (float(c), bool(ok))
+            except (OSError, ValueError, KeyError):
+                self.results = {}  # unreadable leftovers: start over
+
+    def lookup(self, candidates: list[np.ndarray]) -> list[tuple[float, bool]] | None:
+        found = [self.results.get(np.asarray(p, float).tobytes()) for p in candidates]
+        return None if any(r is None for r in found) else found
+
+    def add(self, candidates: list[np.ndarray], results: list[tuple[float, bool]]) -> None:
+        for p, r in zip(candidates, results, strict=True):
+            self.results[np.asarray(p, float).tobytes()] = r
+        gains = np.array([np.frombuffer(b) for b in self.results])
+        cost = np.array([c for c, _ in self.results.values()])
+        ok = np.array([s for _, s in self.results.values()])
+        tmp = self.path.with_name(self.path.name + ".tmp.npz")
+        np.savez(tmp, key=self.key, gains=gains, cost=cost, ok=ok)
+        os.replace(tmp, self.path)  # atomic: a kill leaves the old or the new cache
+
+    def remove(self) -> None:
+        self.path.unlink(missing_ok=True)
+
+
 def tune_fixed(
-    scenes: str | Path, out: str | Path, cfg: Config, workers: int = 1
+    scenes: str | Path, out: str | Path, cfg: Config, workers: int = 1, progress: bool = True
 ) -> tuple[np.ndarray, bool]:
     """Tune (or reuse, if `out` was tuned on the same scenes and settings) one 36-vector.
-    A candidate's cost is its mean J over the scenes. Returns (gains, reused)."""
+    A candidate's cost is its mean J over the scenes; a killed run resumes from
+    OUT.partial.npz. Returns (gains, reused)."""
     out = Path(out)
     with ScenesFile(scenes) as sf:
         key = f"{sf.fingerprint}-{cfg.label.evals}-{cfg.label.batch}-{cfg.label.space}"
+        key += f"-{cfg.label.seed}-{cfg.label.optimizer}-{cfg.label.fit_cap}"
         indices = sf.indices
     if out.exists():
         meta = (yaml.safe_load(out.read_text()) or {}).get("meta", {})
         if meta.get("key") == key:
             return load_gains(str(out), cfg.planner), True
-    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
+    cache = EvaluationCache(out.with_name(out.name + ".partial.npz"), key)
+    bar = tqdm(total=cfg.label.evals, desc="tuning", unit="eval", disable=not progress, leave=False)
+    with bar, ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
 
         def evaluate_batch(candidates: list[np.ndarray]) -> list[tuple[float, bool]]:
-            per_scene = list(
-                pool.map(
-                    scene_costs,
-                    [str(scenes)] * len(indices),
-                    indices,
-                    [candidates] * len(indices),
-                    [cfg] * len(indices),
+            results = cache.lookup(candidates)
+            if results is None:
+                per_scene = list(
+                    pool.map(
+                        scene_costs,
+                        [str(scenes)] * len(indices),
+                        indices,
+                        [candidates] * len(indices),
+                        [cfg] * len(indices),
+                    )
                 )
-            )
-            costs = np.array([[c for c, _ in row] for row in per_scene])  # (scenes, batch)
-            ok = np.array([[s for _, s in row] for row in per_scene])
-            return [
-                (float(costs[:, i].mean()), bool(ok[:, i].mean() >= 0.5))
-                for i in range(len(candidates))
-            ]
+                costs = np.array([[c for c, _ in row] for row in per_scene])  # (scenes, batch)
+                ok = np.array([[s for _, s in row] for row in per_scene])
+                results = [
+                    (float(costs[:, i].mean()), bool(ok[:, i].mean() >= 0.5))
+                    for i in range(len(candidates))
+                ]
+                cache.add(candidates, results)
+            bar.update(len(candidates))
+            return results
 
         result = optimise(
             None,
@@ -79,4 +125,5 @@ def tune_fixed(
         f"{len(indices)} scenes of {Path(scenes).name}",
         meta={"key": key},
     )
+    cache.remove()
     return result.gains, False

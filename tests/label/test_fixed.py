@@ -1,0 +1,60 @@
+"""tune-fixed on smoke scenes: a killed run resumes from its cache of finished batches."""
+
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+import pytest
+
+from cfplan.config import load_config
+from cfplan.label import fixed
+from cfplan.label.fixed import tune_fixed
+from tests.conftest import SMOKE
+
+
+def killed(*args, **kwargs):
+    """Stands in for the last write of a run killed after its last rollout."""
+    raise KeyboardInterrupt
+
+
+CFG = load_config(SMOKE, ["label.optimizer=random", "label.evals=4", "label.batch=2"])
+
+
+def test_a_killed_tuning_run_resumes_without_rolling_out_again(tmp_path, smoke_scenes, monkeypatch):
+    reference, _ = tune_fixed(smoke_scenes, tmp_path / "ref.yaml", CFG, progress=False)
+    out = tmp_path / "fixed.yaml"
+    partial = tmp_path / "fixed.yaml.partial.npz"
+
+    monkeypatch.setattr(fixed, "save_gains_yaml", killed)
+    with pytest.raises(KeyboardInterrupt):
+        tune_fixed(smoke_scenes, out, CFG, progress=False)
+    monkeypatch.undo()
+    assert partial.exists() and not out.exists()
+
+    class NoRollouts(ProcessPoolExecutor):
+        def map(self, *args, **kwargs):
+            raise AssertionError("a cached batch was rolled out again")
+
+    monkeypatch.setattr(fixed, "ProcessPoolExecutor", NoRollouts)
+    gains, reused = tune_fixed(smoke_scenes, out, CFG, progress=False)
+    assert not reused
+    np.testing.assert_array_equal(gains, reference)
+    assert out.exists() and not partial.exists()
+
+
+def test_a_cache_of_other_settings_is_ignored(tmp_path, smoke_scenes, monkeypatch):
+    reference, _ = tune_fixed(smoke_scenes, tmp_path / "ref.yaml", CFG, progress=False)
+    out = tmp_path / "fixed.yaml"
+    partial = tmp_path / "fixed.yaml.partial.npz"
+    monkeypatch.setattr(fixed, "save_gains_yaml", killed)
+    with pytest.raises(KeyboardInterrupt):
+        tune_fixed(smoke_scenes, out, CFG, progress=False)
+    monkeypatch.undo()
+    with np.load(partial) as data:
+        gains = data["gains"]
+    # The same candidates with doctored results under another key: the last one would win.
+    cost = np.full(len(gains), 9.0)
+    cost[-1] = -1.0
+    np.savez(partial, key="other settings", gains=gains, cost=cost, ok=np.ones(len(gains), bool))
+    again, _ = tune_fixed(smoke_scenes, out, CFG, progress=False)
+    np.testing.assert_array_equal(again, reference)
+    assert not np.array_equal(reference, gains[-1])
