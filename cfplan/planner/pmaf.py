@@ -178,6 +178,52 @@ class PMAF:
         return TickResult(positions, a, costs, paths)
 
 
+def predict_together(
+    planners: list[PMAF], manips: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The predictions of several planners (e.g. gain vectors of one HEBO batch) on the
+    same spheres and goal, in one kernel call over all their agents.
+
+    manips (P, 3) or None: each planner's manipulability direction. Returns costs (P, A) and
+    paths (P, A, steps + 1, 3), bit for bit those of each planner's own predict().
+    The planners must share the culling grid, i.e. r_d: the grid's pitch follows r_d, the
+    pitch sets the order in which spheres are summed, and near obstacles the look-ahead
+    amplifies the last-digit differences of another order (0.6 % in a cost in the test)."""
+    first = planners[0]
+    for p in planners[1:]:
+        if p.cfg != first.cfg or not np.array_equal(p.goal, first.goal):
+            raise ValueError("planners predicted together need the same config and goal")
+        if not np.array_equal(p.obstacles.centres, first.obstacles.centres) or not (
+            np.array_equal(p.obstacles.radii, first.obstacles.radii)
+        ):
+            raise ValueError("planners predicted together need the same spheres")
+        if p.obstacles.cell_size != first.obstacles.cell_size:
+            raise ValueError("planners predicted together need the same r_d (culling grid)")
+    n_planners, n_agents = len(planners), G.N_AGENTS
+    manips = np.zeros((n_planners, 3)) if manips is None else np.asarray(manips, float)
+    costs, paths = predict_agents(
+        np.repeat(np.array([p.x for p in planners]), n_agents, axis=0),
+        np.repeat(np.array([p.v for p in planners]), n_agents, axis=0),
+        first.goal,
+        np.concatenate([p.heuristics for p in planners]),
+        np.concatenate([p.table for p in planners]),
+        np.repeat([p.r_d for p in planners], n_agents),
+        np.concatenate([p.rand_vecs for p in planners]),
+        np.repeat(manips, n_agents, axis=0),
+        np.repeat(np.arange(n_planners), n_agents),
+        np.concatenate([p.mem_axes for p in planners]),
+        np.concatenate([p.mem_has for p in planners]),
+        first.obstacles.kernel_args(),
+        first.cfg.prediction_steps,
+        first.cfg.prediction_dt,
+        first.params,
+        first.ws_lo,
+        first.ws_hi,
+        first.weights,
+    )
+    return costs.reshape(n_planners, n_agents), paths.reshape(n_planners, n_agents, -1, 3)
+
+
 def simulate_point(
     planner: PMAF, x0: np.ndarray, time_limit: float, stop_distance: float
 ) -> tuple[np.ndarray, np.ndarray]:

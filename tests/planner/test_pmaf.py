@@ -7,7 +7,7 @@ import pytest
 
 from cfplan.config import load_config
 from cfplan.planner import gains as G  # noqa: N812
-from cfplan.planner.pmaf import PMAF, default_gains, simulate_point
+from cfplan.planner.pmaf import PMAF, default_gains, predict_together, simulate_point
 
 CFG = load_config().planner
 START = np.array([0.1, 0.0, 0.5])
@@ -98,3 +98,28 @@ def test_gain_vector_validation():
     assert table.shape == (7, 5)
     np.testing.assert_array_equal(table[:, 2], p[G.group_slice("k_cf")])
     assert G.names()[14] == "k_cf[0]" and G.names()[-1] == "r_d"
+
+
+def test_several_gain_vectors_predict_together_as_they_do_alone():
+    spheres = cup()
+    goal = np.array([0.8, 0.0, 0.5])
+    base = default_gains(CFG)
+    stronger_field = base.copy()
+    stronger_field[G.group_slice("k_cf")] *= 3.0
+    wider_shell = base.copy()
+    wider_shell[-1] = 0.5
+    planners = [PMAF(spheres, goal, g, CFG, seed=1) for g in (base, stronger_field, wider_shell)]
+    for planner in planners:  # distinct states and frozen axes
+        planner.reset(START)
+        for _ in range(8):
+            planner.tick()
+    alone = [planner.predict(np.zeros(3)) for planner in planners[:2]]
+    costs, paths = predict_together(planners[:2])
+    for i in range(2):
+        np.testing.assert_array_equal(costs[i], alone[i][0])
+        np.testing.assert_array_equal(paths[i], alone[i][1])
+    assert not np.allclose(costs[0], costs[1])  # the gains did change the predictions
+    with pytest.raises(ValueError, match="same r_d"):
+        predict_together(planners)
+    with pytest.raises(ValueError, match="same spheres"):
+        predict_together([planners[0], PMAF(spheres[:-1], goal, base, CFG)])
