@@ -19,15 +19,20 @@ def killed(*args, **kwargs):
 CFG = load_config(SMOKE, ["label.optimizer=random", "label.evals=4", "label.batch=2"])
 
 
-def test_a_killed_tuning_run_resumes_without_rolling_out_again(tmp_path, smoke_scenes, monkeypatch):
-    reference, _ = tune_fixed(smoke_scenes, tmp_path / "ref.yaml", CFG, progress=False)
+def killed_run(tmp_path, scenes, monkeypatch):
+    """An uninterrupted run's gains, and a run killed before its final write: (reference
+    gains, the killed run's output path, its cache path)."""
+    reference, _ = tune_fixed(scenes, tmp_path / "ref.yaml", CFG, progress=False)
     out = tmp_path / "fixed.yaml"
-    partial = tmp_path / "fixed.yaml.partial.npz"
-
     monkeypatch.setattr(fixed, "save_gains_yaml", killed)
     with pytest.raises(KeyboardInterrupt):
-        tune_fixed(smoke_scenes, out, CFG, progress=False)
+        tune_fixed(scenes, out, CFG, progress=False)
     monkeypatch.undo()
+    return reference, out, tmp_path / "fixed.yaml.partial.npz"
+
+
+def test_a_killed_tuning_run_resumes_without_rolling_out_again(tmp_path, smoke_scenes, monkeypatch):
+    reference, out, partial = killed_run(tmp_path, smoke_scenes, monkeypatch)
     assert partial.exists() and not out.exists()
 
     class NoRollouts(ProcessPoolExecutor):
@@ -42,13 +47,7 @@ def test_a_killed_tuning_run_resumes_without_rolling_out_again(tmp_path, smoke_s
 
 
 def test_a_cache_of_other_settings_is_ignored(tmp_path, smoke_scenes, monkeypatch):
-    reference, _ = tune_fixed(smoke_scenes, tmp_path / "ref.yaml", CFG, progress=False)
-    out = tmp_path / "fixed.yaml"
-    partial = tmp_path / "fixed.yaml.partial.npz"
-    monkeypatch.setattr(fixed, "save_gains_yaml", killed)
-    with pytest.raises(KeyboardInterrupt):
-        tune_fixed(smoke_scenes, out, CFG, progress=False)
-    monkeypatch.undo()
+    reference, out, partial = killed_run(tmp_path, smoke_scenes, monkeypatch)
     with np.load(partial) as data:
         gains = data["gains"]
     # The same candidates with doctored results under another key: the last one would win.

@@ -36,6 +36,9 @@ def tiny(tmp_path_factory):
     return scenes, labels
 
 
+QUICK = ["--batch", "4", "--device", "cpu", "--set", "train.successful_only=false"]
+
+
 def train_args(tiny, out, *extra: str) -> list[str]:
     """`cfplan train` arguments on the tiny dataset, CPU, smoke config."""
     scenes, labels = tiny
@@ -118,20 +121,7 @@ def test_bad_inputs(tiny, tmp_path, smoke_scenes):
 
 def test_cli_train_reports_baselines(tiny, tmp_path):
     out = tmp_path / "cli.pt"
-    proc = run_cli(
-        *train_args(
-            tiny,
-            out,
-            "--epochs",
-            "1",
-            "--batch",
-            "4",
-            "--device",
-            "cpu",
-            "--set",
-            "train.successful_only=false",
-        )
-    )
+    proc = run_cli(*train_args(tiny, out, "--epochs", "1", *QUICK))
     assert proc.returncode == 0, proc.stderr
     assert "mean label" in proc.stdout and "default gains" in proc.stdout
     bad = run_cli(*train_args(tiny, out, "--device", "cuda"))
@@ -154,18 +144,7 @@ def test_torchrun_ddp_on_cpu(tiny, tmp_path):
             "--nproc_per_node",
             "2",
             str(cfplan),
-            *train_args(
-                tiny,
-                out,
-                "--epochs",
-                "2",
-                "--batch",
-                "4",
-                "--device",
-                "cpu",
-                "--set",
-                "train.successful_only=false",
-            ),
+            *train_args(tiny, out, "--epochs", "2", *QUICK),
         ],
         capture_output=True,
         text=True,
