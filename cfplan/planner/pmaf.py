@@ -188,7 +188,7 @@ def predict_together(
     paths (P, A, steps + 1, 3), bit for bit those of each planner's own predict().
     The planners must share the culling grid, i.e. r_d: the grid's pitch follows r_d, the
     pitch sets the order in which spheres are summed, and near obstacles the look-ahead
-    amplifies the last-digit differences of another order (0.6 % in a cost in the test)."""
+    amplifies the last-digit differences of another order well past rounding."""
     first = planners[0]
     for p in planners[1:]:
         if p.cfg != first.cfg or not np.array_equal(p.goal, first.goal):
