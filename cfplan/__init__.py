@@ -1,3 +1,59 @@
-"""cfplan: learning-based collision-free motion planning with circular fields (PMAF)."""
+"""cfplan: learning-based collision-free motion planning with circular fields (PMAF).
+
+The public Python API; scripts and robot programs use these names, not the modules behind
+them. They load on first use, so `import cfplan` stays light.
+
+    import cfplan
+    cfg = cfplan.load_config("configs/smoke.yaml")
+    camera = cfplan.read_camera("camera.yaml")
+    depth = cfplan.read_depth("depth.png", camera)
+    result, gains, voxels, timings = cfplan.plan_from_depth(
+        depth, camera, goal, start_q, cfplan.fixed_gains(cfplan.default_gains(cfg.planner)), cfg
+    )
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
 
 __version__ = "0.1.0"
+
+_EXPORTS = {
+    "CfplanError": "cfplan.errors",
+    "Config": "cfplan.config",
+    "load_config": "cfplan.config",
+    "replace_section": "cfplan.config",
+    "default_gains": "cfplan.planner.gains",
+    "perceive": "cfplan.core.perception",
+    "read_camera": "cfplan.storage.camera",
+    "read_depth": "cfplan.storage.camera",
+    "write_camera": "cfplan.storage.camera",
+    "write_depth_png": "cfplan.storage.camera",
+    "load_gains": "cfplan.storage.gains",
+    "ScenesFile": "cfplan.storage.scenes",
+    "LabelsFile": "cfplan.storage.labels",
+    "load_model": "cfplan.learn.checkpoint",
+    "plan_from_depth": "cfplan.stages.plan_depth",
+    "fixed_gains": "cfplan.stages.plan_depth",
+    "run_rollout": "cfplan.sim.rollout",
+    "SimWorld": "cfplan.sim.world",
+    "Camera": "cfplan.sim.camera",
+}
+_STAGES = {
+    "generate_scenes": "cfplan.stages.gen_scenes",
+    "label_scenes": "cfplan.stages.label",
+    "train_model": "cfplan.stages.train",
+    "tune_fixed": "cfplan.stages.tune_fixed",
+    "evaluate": "cfplan.stages.evaluate",
+    "plan_scene": "cfplan.stages.plan_scene",
+}
+__all__ = sorted([*_EXPORTS, *_STAGES, "__version__"])
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(_EXPORTS[name]), name)
+    if name in _STAGES:  # each stage's entry point is its module's run()
+        return importlib.import_module(_STAGES[name]).run
+    raise AttributeError(f"module 'cfplan' has no attribute '{name}'")

@@ -1,19 +1,21 @@
-"""The command line: thin wrappers that parse, load the config, call a stage, report errors.
+"""The command line: parse, load the config, call stages.X.run, map outcomes to exit codes.
 
-Every error a user can cause ends as one line on stderr and exit code 2.
+Exit codes: 0 success; 1 ran but did not succeed (goal missed, unsafe plan); 2 user error
+(one line on stderr, never a traceback).
 """
 
 from __future__ import annotations
 
-import os
+import shlex
 import sys
 from pathlib import Path
 from typing import Annotated
 
-import numpy as np
 import typer
 
 from cfplan.errors import CfplanError
+
+EXIT_OK, EXIT_FAILED, EXIT_USER_ERROR = 0, 1, 2
 
 app = typer.Typer(
     add_completion=False,
@@ -29,21 +31,15 @@ SetOpt = Annotated[
     list[str] | None,
     typer.Option("--set", help="Override one config key: section.key=value (repeatable)."),
 ]
+WorkersOpt = Annotated[int, typer.Option("--workers", help="Parallel worker processes.", min=1)]
 
 
-def _budget(set_: list[str] | None, evals: int | None, batch: int | None) -> list[str]:
-    """--set overrides plus the --evals/--batch search budget options."""
-    overrides = list(set_ or [])
-    if evals is not None:
-        overrides.append(f"label.evals={evals}")
-    if batch is not None:
-        overrides.append(f"label.batch={batch}")
-    return overrides
+def _config(path: Path | None, overrides: list[str] | None, **options):
+    """The typed config: defaults, then the YAML file, then --set, then named options."""
+    from cfplan.config import load_config
 
-
-def _fail(message: str) -> None:
-    typer.echo(f"error: {message}", err=True)
-    raise typer.Exit(code=2)
+    extra = [f"{key}={value}" for key, value in options.items() if value is not None]
+    return load_config(path, [*(overrides or []), *extra])
 
 
 @app.command("gen-scenes")
@@ -57,13 +53,9 @@ def gen_scenes(
     set_: SetOpt = None,
 ) -> None:
     """Generate randomized cluttered scenes with depth images, point clouds and voxels."""
-    from cfplan.config import load_config
-    from cfplan.generate import generate_scenes
+    from cfplan.stages import gen_scenes as stage
 
-    cfg = load_config(config, set_ or [])
-    if n < 1:
-        _fail(f"--n must be at least 1, got {n}")
-    made, present = generate_scenes(cfg, n, seed, out, progress=True)
+    made, present = stage.run(_config(config, set_), n, seed, out, progress=True)
     typer.echo(f"wrote {made} scenes to {out} ({present} were already there)")
 
 
@@ -74,10 +66,9 @@ def show_scene(
     out: Annotated[Path, typer.Option("--out", help="PNG to write.")] = Path("scene.png"),
 ) -> None:
     """Draw one scene: rendered view, depth image, voxels, start and goal."""
-    from cfplan.show import show_scene as draw
+    from cfplan.stages import show_scene as stage
 
-    draw(scenes, index, out)
-    typer.echo(f"wrote {out}")
+    typer.echo(f"wrote {stage.run(scenes, index, out)}")
 
 
 @app.command("label")
@@ -86,7 +77,7 @@ def label(
     out: Annotated[Path, typer.Option("--out", help="Labels file (resumed if present).")],
     evals: Annotated[int | None, typer.Option("--evals", help="Rollouts per scene.")] = None,
     batch: Annotated[int | None, typer.Option("--batch", help="Candidates per round.")] = None,
-    workers: Annotated[int, typer.Option("--workers", help="Parallel workers.")] = 1,
+    workers: WorkersOpt = 1,
     backend: Annotated[str, typer.Option("--backend", help="local or dask.")] = "local",
     scheduler: Annotated[
         str | None, typer.Option("--scheduler", help="Dask scheduler, tcp://HOST:PORT.")
@@ -95,17 +86,14 @@ def label(
     set_: SetOpt = None,
 ) -> None:
     """Find per-scene gains with HEBO over PyBullet rollouts (the training labels)."""
-    from cfplan.config import load_config
-    from cfplan.label.run import label_scenes
+    from cfplan.stages import label as stage
 
-    cfg = load_config(config, _budget(set_, evals, batch))
-    s = label_scenes(scenes, out, cfg, workers, backend, scheduler, progress=True)
-    total = s.labelled
-    rate = (
-        f"{s.success}/{total} best-gain successes vs {s.default_success}/{total} with default gains"
-    )
+    cfg = _config(config, set_, **{"label.evals": evals, "label.batch": batch})
+    s = stage.run(scenes, out, cfg, workers, backend, scheduler, progress=True)
+    n = s.labelled
     typer.echo(
-        f"labelled {total} scenes ({s.already} already in {out}); {rate}; {s.wall_seconds:.1f} s"
+        f"labelled {n} scenes ({s.already} already in {out}); {s.success}/{n} best-gain "
+        f"successes vs {s.default_success}/{n} with default gains; {s.wall_seconds:.1f} s"
     )
 
 
@@ -113,7 +101,9 @@ def label(
 def train(
     scenes: Annotated[Path, typer.Option("--scenes", help="Scenes file.")],
     labels: Annotated[Path, typer.Option("--labels", help="Labels file of those scenes.")],
-    out: Annotated[Path, typer.Option("--out", help="Best checkpoint (the last: OUT.last.pt).")],
+    out: Annotated[
+        Path, typer.Option("--out", help="Best checkpoint (the last: STEM.last.SUFFIX).")
+    ],
     epochs: Annotated[int | None, typer.Option("--epochs", help="Maximum epochs.")] = None,
     batch: Annotated[int | None, typer.Option("--batch", help="Batch size.")] = None,
     device: Annotated[str, typer.Option("--device", help="cpu, cuda or auto.")] = "auto",
@@ -121,26 +111,17 @@ def train(
     set_: SetOpt = None,
 ) -> None:
     """Train PointNet++ to predict the 36 gains from a scene's points and task."""
-    from cfplan.config import load_config
     from cfplan.learn.report import format_metrics
-    from cfplan.learn.train import train_model
+    from cfplan.stages import train as stage
 
-    overrides = list(set_ or [])
-    if epochs is not None:
-        overrides.append(f"train.epochs={epochs}")
-    if batch is not None:
-        overrides.append(f"train.batch={batch}")
-    cfg = load_config(config, overrides)
-    if cfg.train.epochs < 1 or cfg.train.batch < 2:
-        _fail("--epochs must be >= 1 and --batch >= 2")
-    report = train_model(scenes, labels, out, cfg, device=device, progress=True)
-    if int(os.environ.get("RANK", "0")) != 0:  # under torchrun, rank 0 reports
-        return
-    typer.echo(format_metrics(report.metrics))
-    typer.echo(
-        f"best epoch {report.best_epoch + 1} of {report.epochs_run} (val loss "
-        f"{report.best_val:.4f}), {report.seconds_per_epoch:.1f} s/epoch; wrote {out}"
-    )
+    cfg = _config(config, set_, **{"train.epochs": epochs, "train.batch": batch})
+    report = stage.run(scenes, labels, out, cfg, device=device, progress=True)
+    if report.is_main:  # under torchrun, rank 0 reports
+        typer.echo(format_metrics(report.metrics))
+        typer.echo(
+            f"best epoch {report.best_epoch + 1} of {report.epochs_run} (val loss "
+            f"{report.best_val:.4f}), {report.seconds_per_epoch:.1f} s/epoch; wrote {out}"
+        )
 
 
 @app.command("tune-fixed")
@@ -149,68 +130,62 @@ def tune_fixed_cmd(
     out: Annotated[Path, typer.Option("--out", help="Gains YAML (reused if up to date).")],
     evals: Annotated[int | None, typer.Option("--evals", help="Evaluations.")] = None,
     batch: Annotated[int | None, typer.Option("--batch", help="Candidates per round.")] = None,
-    workers: Annotated[int, typer.Option("--workers", help="Parallel workers.")] = 1,
+    workers: WorkersOpt = 1,
     config: ConfigOpt = None,
     set_: SetOpt = None,
 ) -> None:
     """Tune one gain vector for all scenes (HEBO on mean J): the best fixed baseline."""
-    from cfplan.config import load_config
-    from cfplan.label.fixed import tune_fixed
+    from cfplan.stages import tune_fixed as stage
 
-    cfg = load_config(config, _budget(set_, evals, batch))
-    if cfg.label.batch < 1 or cfg.label.evals < cfg.label.batch:
-        _fail(f"--evals ({cfg.label.evals}) must be at least --batch ({cfg.label.batch})")
-    if workers < 1:
-        _fail(f"--workers must be at least 1, got {workers}")
-    _, reused = tune_fixed(scenes, out, cfg, workers)
+    cfg = _config(config, set_, **{"label.evals": evals, "label.batch": batch})
+    _, reused = stage.run(scenes, out, cfg, workers)
     typer.echo(f"{'reused' if reused else 'wrote'} {out}")
 
 
 @app.command("evaluate")
 def evaluate_cmd(
     scenes: Annotated[Path, typer.Option("--scenes", help="Held-out test scenes.")],
-    model: Annotated[Path, typer.Option("--model", help="Trained checkpoint.")],
     out: Annotated[Path, typer.Option("--out", help="Report folder.")],
+    model: Annotated[
+        Path | None, typer.Option("--model", help="Trained checkpoint: learned, mean label.")
+    ] = None,
     fixed: Annotated[
         Path | None, typer.Option("--fixed", help="Best fixed gains (cfplan tune-fixed).")
     ] = None,
     labels: Annotated[
         Path | None, typer.Option("--labels", help="Labels of the test scenes: oracle row.")
     ] = None,
-    rrt_time: Annotated[float, typer.Option("--rrt-time", help="RRT-Connect limit [s].")] = 2.0,
+    methods: Annotated[
+        str | None,
+        typer.Option(
+            "--methods",
+            help="Comma-separated: default, learned, mean label, best fixed, oracle, rrt "
+            "(default: every method whose input is given).",
+        ),
+    ] = None,
+    rrt_time: Annotated[
+        float, typer.Option("--rrt-time", help="RRT-Connect limit [s].", min=0.001)
+    ] = 2.0,
     config: ConfigOpt = None,
     set_: SetOpt = None,
 ) -> None:
-    """Compare learned gains with default, mean-label, best-fixed, oracle and RRT-Connect."""
-    import shlex
+    """Compare gain methods (default, learned, mean label, best fixed, oracle) and
+    RRT-Connect on held-out scenes."""
+    from cfplan.stages import evaluate as stage
 
-    from cfplan.config import load_config
-    from cfplan.evaluate import evaluate, mean_label_gains
-    from cfplan.gains_io import load_gains
-    from cfplan.learn.checkpoint import load_model
-    from cfplan.planner.pmaf import default_gains
-
-    cfg = load_config(config, set_ or [])
-    predictor = load_model(model)
-    methods: dict = {
-        "default": default_gains(cfg.planner),
-        "learned": lambda rec: predictor.predict(
-            rec.points, np.concatenate([rec.start_ee, rec.goal])
-        ),
-        "mean label": mean_label_gains(predictor),
-    }
-    if fixed is not None:
-        methods["best fixed"] = load_gains(str(fixed), cfg.planner)
-    if labels is not None:
-        from cfplan.store_labels import LabelsFile
-        from cfplan.store_scenes import ScenesFile
-
-        lf = LabelsFile(labels)
-        with ScenesFile(scenes) as sf:
-            lf.check_scenes(sf.fingerprint, scenes)
-        methods["oracle (per-scene HEBO)"] = lambda rec: lf.read(rec.index).gains
     command = "cfplan " + " ".join(shlex.quote(a) for a in sys.argv[1:])
-    evaluate(scenes, methods, cfg, out, rrt_time, command, progress=True)
+    stage.run(
+        scenes,
+        _config(config, set_),
+        out,
+        methods,
+        model,
+        fixed,
+        labels,
+        rrt_time,
+        command,
+        progress=True,
+    )
     typer.echo(f"wrote {out}/report.md, {out}/results.h5, success.png, cost.png, examples.png")
 
 
@@ -228,7 +203,7 @@ def plan(
     ] = None,
     start_q: Annotated[
         tuple[float, float, float, float, float, float, float] | None,
-        typer.Option("--start-q", help="Start joint angles (7) [rad]."),
+        typer.Option("--start-q", help="Start joint angles (7) [rad] (default: robot.home_q)."),
     ] = None,
     model: Annotated[Path | None, typer.Option("--model", help="Trained checkpoint.")] = None,
     gains: Annotated[
@@ -240,75 +215,60 @@ def plan(
     set_: SetOpt = None,
 ) -> None:
     """Plan one trajectory: on a stored scene (--scenes) or from one depth image (--depth)."""
-    from cfplan.config import load_config
-    from cfplan.gains_io import load_gains
-
-    cfg = load_config(config, set_ or [])
+    cfg = _config(config, set_)
     if (scenes is None) == (depth is None):
-        _fail("give either --scenes FILE or --depth IMAGE (with --camera and --goal)")
+        raise CfplanError("give either --scenes FILE or --depth IMAGE (with --camera and --goal)")
     if depth is not None:
-        _plan_depth(out, depth, camera, goal, start_q, model, gains, seed, cfg)
-        return
-    from cfplan.plan import plan_stored_scene
+        from cfplan.stages import plan_depth as stage
 
-    p = load_gains(gains, cfg.planner, index)
-    r = plan_stored_scene(scenes, index, p, cfg, out, seed=seed, gif=gif)
+        if camera is None or goal is None:
+            raise CfplanError("--depth needs --camera FILE and --goal X Y Z")
+        r, timings = stage.run(depth, camera, goal, start_q, cfg, out, model, gains, seed)
+        typer.echo(
+            f"{'reached the goal' if r.reached else 'goal not reached'}: final distance "
+            f"{r.cost.goal_distance:.3f} m; perception {timings['perception_s']:.2f} s, gains "
+            f"{timings['gains_s']:.3f} s, planning {timings['planning_s']:.2f} s; wrote "
+            f"{out}/trajectory.csv, summary.json, trajectory.png"
+        )
+        if not r.reached:
+            raise typer.Exit(EXIT_FAILED)
+        return
+    from cfplan.stages import plan_scene as stage
+    from cfplan.storage.gains import load_gains
+
+    if model is not None:
+        raise CfplanError("plan --scenes takes --gains, not --model")
+    r = stage.run(scenes, index, load_gains(gains, cfg.planner, index), cfg, out, seed, gif)
     verdict = "success" if r.cost.success else ("contact" if r.contact else "goal not reached")
     typer.echo(
         f"{verdict}: final distance {r.cost.goal_distance:.3f} m, J = {r.cost.J:.3f}, "
         f"{r.t[-1]:.2f} s simulated in {r.wall_time:.2f} s; wrote {out}/trajectory.csv, "
         "summary.json, trajectory.png"
     )
-
-
-def _plan_depth(out, depth, camera, goal, start_q, model, gains, seed, cfg) -> None:
-    from cfplan.camera_io import read_camera, read_depth
-    from cfplan.depth_plan import plan_from_depth
-    from cfplan.gains_io import load_gains
-
-    if camera is None or goal is None:
-        _fail("--depth needs --camera FILE and --goal X Y Z")
-    cam = read_camera(camera)
-    image = read_depth(depth, cam)
-    q0 = np.asarray(start_q if start_q is not None else cfg.scenes.start_q_nominal, float)
-    if model is not None:
-        from cfplan.learn.checkpoint import load_model
-
-        predictor = load_model(model)
-        gains_fn = predictor.predict
-    else:
-        fixed = load_gains(gains, cfg.planner)
-
-        def gains_fn(points, task):
-            return fixed
-
-    r, timings = plan_from_depth(image, cam, np.asarray(goal, float), q0, gains_fn, cfg, out, seed)
-    verdict = "reached the goal" if r.reached else "goal not reached"
-    typer.echo(
-        f"{verdict}: final distance {r.cost.goal_distance:.3f} m; perception "
-        f"{timings['perception_s']:.2f} s, gains {timings['gains_s']:.3f} s, planning "
-        f"{timings['planning_s']:.2f} s; wrote {out}/trajectory.csv, summary.json, trajectory.png"
-    )
+    if not r.cost.success:
+        raise typer.Exit(EXIT_FAILED)
 
 
 def main() -> None:
     """Console entry point: usage errors and CfplanError become one line and exit code 2."""
     from typer.exceptions import TyperException
 
+    if len(sys.argv) == 1:  # no command: the overview, as a request for help
+        sys.argv.append("--help")
     try:
         code = app(standalone_mode=False)
     except TyperException as exc:  # usage errors: missing or malformed options
         message = exc.format_message() if hasattr(exc, "format_message") else str(exc)
         if message:  # empty when the help text was shown instead
-            typer.echo(f"error: {message} (see --help)", err=True)
-        sys.exit(2)
+            typer.echo(f"error: {' '.join(message.split())} (see --help)", err=True)
+        sys.exit(EXIT_USER_ERROR)
     except CfplanError as exc:
-        typer.echo(f"error: {exc}", err=True)
-        sys.exit(2)
+        typer.echo(f"error: {' '.join(str(exc).split())}", err=True)
+        sys.exit(EXIT_USER_ERROR)
     except (KeyboardInterrupt, typer.Abort):
         typer.echo("interrupted; rerun the same command to resume", err=True)
         sys.exit(130)
-    sys.exit(code if isinstance(code, int) else 0)
+    sys.exit(code if isinstance(code, int) else EXIT_OK)
 
 
 if __name__ == "__main__":

@@ -1,8 +1,9 @@
 """One typed config, loaded from YAML and overridden from the command line.
 
 Every section is a frozen dataclass; a key that is not a field is rejected with its dotted
-name, so a typo never silently becomes a new setting. The resolved config is stored (as YAML)
-inside every output file.
+name, so a typo never silently becomes a new setting. Choices are `Literal` types; every
+section checks its own ranges (`problems()`) when it is built, so a bad value is refused once,
+at load, with the key named. The resolved config is stored (as YAML) inside every output file.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import types
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import yaml
 
@@ -20,6 +21,33 @@ from cfplan.errors import ConfigError
 
 Vec3 = tuple[float, float, float]
 Range = tuple[float, float]
+Heuristic = Literal["had", "goal", "obstacle", "goal_obstacle", "velocity", "random"]
+Problems = list[tuple[str, str]]  # (key within the section, what is wrong)
+N_AGENTS = 7
+
+
+def _check(problems: Problems, ok: bool, key: str, message: str) -> None:
+    if not ok:
+        problems.append((key, message))
+
+
+def _positive(obj: Any, problems: Problems, *names: str) -> None:
+    for name in names:
+        _check(problems, getattr(obj, name) > 0, name, "must be positive")
+
+
+def _non_negative(obj: Any, problems: Problems, *names: str) -> None:
+    for name in names:
+        _check(problems, getattr(obj, name) >= 0, name, "must be zero or positive")
+
+
+def _ordered(obj: Any, problems: Problems, *names: str, low: float | None = 0.0) -> None:
+    """[lo, hi] ranges with lo <= hi (and lo >= low unless low is None)."""
+    for name in names:
+        lo, hi = getattr(obj, name)
+        _check(problems, lo <= hi, name, f"must be an ordered [lo, hi] range, got [{lo}, {hi}]")
+        if low is not None:
+            _check(problems, lo >= low, name, f"must not go below {low}, got [{lo}, {hi}]")
 
 
 @dataclass(frozen=True)
@@ -28,6 +56,12 @@ class BoxRegion:
 
     lo: Vec3
     hi: Vec3
+
+    def problems(self) -> Problems:
+        out: Problems = []
+        ok = all(a < b for a, b in zip(self.lo, self.hi, strict=True))
+        _check(out, ok, "lo", f"must lie below hi in x, y and z (lo {self.lo}, hi {self.hi})")
+        return out
 
 
 @dataclass(frozen=True)
@@ -52,11 +86,45 @@ class ScenesConfig:
     goal_region: BoxRegion = BoxRegion((0.3, -0.45, 0.2), (0.75, 0.45, 0.75))
     goal_clearance: float = 0.1
     goal_min_distance: float = 0.35
-    start_q_nominal: tuple[float, ...] = (0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785)
-    start_q_noise: float = 0.35
+    start_q_noise: float = 0.35  # rad, uniform around robot.home_q
     start_clearance: float = 0.05
     arm_clearance: float = 0.05  # m, every arm link to every obstacle at the start and goal poses
     max_attempts: int = 200
+
+    def problems(self) -> Problems:
+        out: Problems = []
+        _ordered(self, out, "n_floating", "floating_half_extent", "floating_radius")
+        _ordered(self, out, "floating_cylinder_half_length", "pillar_radius", "pillar_distance")
+        _ordered(self, out, "wall_distance", "desk_front")
+        _ordered(self, out, "desk_top", low=None)
+        _positive(self, out, "pillar_height", "max_attempts")
+        _non_negative(self, out, "blockers", "blocker_offset", "goal_clearance")
+        _non_negative(self, out, "goal_min_distance", "start_q_noise", "start_clearance")
+        _non_negative(self, out, "arm_clearance")
+        for name in ("wall_size", "desk_size"):
+            _check(out, min(getattr(self, name)) > 0, name, "sizes must be positive")
+        return out
+
+
+MAX_IMAGE_SIDE = 8192  # pixels; a renderer buffer beyond this is a typo, not a camera
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """The Panda: its home pose (the start of `plan --depth` unless --start-q is given, and
+    the centre of the scenes' random starts)."""
+
+    home_q: tuple[float, ...] = (0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785)
+
+    def problems(self) -> Problems:
+        from cfplan.robot.panda import Q_LOWER, Q_UPPER
+
+        out: Problems = []
+        if len(self.home_q) != N_AGENTS:
+            return [("home_q", f"must hold 7 joint angles, got {len(self.home_q)}")]
+        inside = all(lo <= q <= hi for q, lo, hi in zip(self.home_q, Q_LOWER, Q_UPPER, strict=True))
+        _check(out, inside, "home_q", "must lie within the Panda's joint limits")
+        return out
 
 
 @dataclass(frozen=True)
@@ -72,6 +140,17 @@ class CameraConfig:
     target: Vec3 = (0.3, 0.0, 0.35)
     up: Vec3 = (0.0, 0.0, 1.0)
 
+    def problems(self) -> Problems:
+        out: Problems = []
+        for name in ("width", "height"):
+            size = getattr(self, name)
+            _check(out, 1 <= size <= MAX_IMAGE_SIDE, name, f"must be 1..{MAX_IMAGE_SIDE} pixels")
+        _check(out, 0 < self.fov_deg < 180, "fov_deg", "must lie strictly between 0 and 180")
+        _positive(self, out, "near")
+        _check(out, self.far > self.near, "far", "must be greater than near")
+        _check(out, self.eye != self.target, "eye", "must differ from target")
+        return out
+
 
 @dataclass(frozen=True)
 class PerceptionConfig:
@@ -85,6 +164,14 @@ class PerceptionConfig:
     voxel_radius: float = 0.03
     min_points_per_voxel: int = 3
     occlusion_depth: float = 0.0  # m of assumed-occupied space behind each seen voxel
+
+    def problems(self) -> Problems:
+        out: Problems = []
+        _positive(self, out, "max_depth", "downsample_pitch", "n_points", "voxel_pitch")
+        _positive(self, out, "voxel_radius", "min_points_per_voxel")
+        _non_negative(self, out, "occlusion_depth")
+        _check(out, self.n_points <= 100_000, "n_points", "must be at most 100,000")
+        return out
 
 
 @dataclass(frozen=True)
@@ -100,12 +187,23 @@ class GainsConfig:
     k_r: tuple[float, ...] = (1.0,) * 7
     r_d: float = 0.35
 
+    def problems(self) -> Problems:
+        out: Problems = []
+        for name in ("k_p", "k_v", "k_cf", "k_manip", "k_r"):
+            values = getattr(self, name)
+            if len(values) != N_AGENTS:
+                out.append((name, f"must hold 7 values (one per agent), got {len(values)}"))
+            elif min(values) < 0 or (name == "k_v" and min(values) <= 0):
+                out.append((name, "must be positive" if name == "k_v" else "must be >= 0"))
+        _positive(self, out, "r_d")
+        return out
+
 
 @dataclass(frozen=True)
 class PlannerConfig:
     """PMAF planner: point mass, field laws, predictive agents (simulated time, seconds)."""
 
-    heuristics: tuple[str, ...] = (
+    heuristics: tuple[Heuristic, ...] = (
         "had",
         "goal",
         "obstacle",
@@ -134,6 +232,18 @@ class PlannerConfig:
     manip_sigma: float = 0.25  # sigma_min (m/rad) below which the manipulability force acts
     gains: GainsConfig = field(default_factory=GainsConfig)
 
+    def problems(self) -> Problems:
+        out: Problems = []
+        n = len(self.heuristics)
+        _check(out, n == N_AGENTS, "heuristics", "must name 7 heuristics (one per agent)")
+        _positive(self, out, "agent_radius", "max_speed", "max_accel", "reference_distance")
+        _positive(self, out, "distance_floor", "dt", "tick", "prediction_dt", "prediction_steps")
+        _non_negative(self, out, "approach_distance", "w_path", "w_goal", "w_clearance")
+        _non_negative(self, out, "w_workspace", "w_contact", "manip_sigma")
+        _check(out, 0 < self.hysteresis <= 1, "hysteresis", "must lie in (0, 1]")
+        _check(out, self.tick >= self.dt, "tick", "must be at least dt")
+        return out
+
 
 @dataclass(frozen=True)
 class RolloutConfig:
@@ -153,6 +263,14 @@ class RolloutConfig:
     avoid_distance: float = 0.12  # m of clearance below which a link is pushed away
     avoid_speed: float = 0.0  # m/s at contact (linear in clearance); 0 = off (README)
 
+    def problems(self) -> Problems:
+        out: Problems = []
+        _positive(self, out, "control_dt", "time_limit", "stop_distance", "max_joint_speed")
+        _positive(self, out, "clearance_cap")
+        _non_negative(self, out, "ik_damping", "null_space_gain", "avoid_link_radius")
+        _non_negative(self, out, "avoid_distance", "avoid_speed")
+        return out
+
 
 @dataclass(frozen=True)
 class CostConfig:
@@ -165,6 +283,12 @@ class CostConfig:
     contact_penalty: float = 10.0
     success_distance: float = 0.03
 
+    def problems(self) -> Problems:
+        out: Problems = []
+        _non_negative(self, out, "w_cl", "w_pl", "w_sm", "w_gd", "contact_penalty")
+        _positive(self, out, "success_distance")
+        return out
+
 
 @dataclass(frozen=True)
 class LabelConfig:
@@ -172,8 +296,8 @@ class LabelConfig:
 
     evals: int = 56  # rollouts per scene (paper: 56)
     batch: int = 8  # candidates per ask/tell round; the first round holds the default gains
-    space: str = "per_agent"  # "per_agent" (36-d, the paper's) or "shared" (one per group: 6-d)
-    optimizer: str = "hebo"  # "hebo" or "random" (a baseline with the same budget)
+    space: Literal["per_agent", "shared"] = "per_agent"  # 36-d (the paper's) or one per group
+    optimizer: Literal["hebo", "random"] = "hebo"  # random: a baseline with the same budget
     seed: int = 0
     k_p: Range = (0.5, 20.0)  # log-scale bounds of each gain group
     k_v: Range = (0.5, 20.0)
@@ -184,10 +308,19 @@ class LabelConfig:
     gp_lr: float = 0.01
     gp_epochs: int = 100
     gp_noise_lb: float = 8e-4
-    gp_optimizer: str = "adam"  # HEBO's default (pSGLD) diverges in 36-d
+    gp_optimizer: Literal["adam", "lbfgs", "psgld"] = "adam"  # HEBO's psgld diverges in 36-d
     # The searcher is told min(J, fit_cap): the contact penalty (+10) would otherwise swamp
     # the GP's view of the small differences between successes. 0 = tell the raw J.
     fit_cap: float = 0.0
+
+    def problems(self) -> Problems:
+        out: Problems = []
+        _positive(self, out, "batch", "gp_lr", "gp_epochs", "gp_noise_lb")
+        _check(out, self.evals >= self.batch, "evals", f"must be at least batch ({self.batch})")
+        _check(out, self.evals <= 100_000, "evals", "must be at most 100,000")
+        _ordered(self, out, "k_p", "k_v", "k_cf", "k_manip", "k_r", "r_d", low=1e-9)
+        _non_negative(self, out, "fit_cap")
+        return out
 
 
 @dataclass(frozen=True)
@@ -208,6 +341,17 @@ class NetworkConfig:
     task_dim: int = 6
     out_dim: int = 36
 
+    def problems(self) -> Problems:
+        out: Problems = []
+        _positive(self, out, "sa1_points", "sa1_samples", "sa2_points", "sa2_samples")
+        for name in ("sa1_radii", "sa2_radii", "sa1_mlp", "sa2_mlp", "global_mlp", "head"):
+            values = getattr(self, name)
+            _check(out, len(values) > 0 and min(values) > 0, name, "must be positive, not empty")
+        _check(out, 0 <= self.dropout < 1, "dropout", "must lie in [0, 1)")
+        _check(out, self.task_dim == 6, "task_dim", "must be 6 (start and goal positions)")
+        _check(out, self.out_dim == 36, "out_dim", "must be 36 (the planner's gains)")
+        return out
+
 
 @dataclass(frozen=True)
 class TrainConfig:
@@ -226,11 +370,20 @@ class TrainConfig:
     centre: Vec3 = (0.3, 0.0, 0.5)  # subtracted from points and task (base frame)
     network: NetworkConfig = field(default_factory=NetworkConfig)
 
+    def problems(self) -> Problems:
+        out: Problems = []
+        _positive(self, out, "epochs", "lr", "patience")
+        _check(out, self.batch >= 2, "batch", "must be at least 2 (batch norm)")
+        _non_negative(self, out, "weight_decay", "jitter")
+        _check(out, 0 < self.val_fraction < 1, "val_fraction", "must lie strictly in (0, 1)")
+        return out
+
 
 @dataclass(frozen=True)
 class Config:
     """The whole pipeline's settings, one section per stage."""
 
+    robot: RobotConfig = field(default_factory=RobotConfig)
     scenes: ScenesConfig = field(default_factory=ScenesConfig)
     camera: CameraConfig = field(default_factory=CameraConfig)
     perception: PerceptionConfig = field(default_factory=PerceptionConfig)
@@ -268,9 +421,10 @@ def config_to_yaml(cfg: Config) -> str:
 
 
 def replace_section(cfg: Config, section: str, **changes: Any) -> Config:
-    """A copy of `cfg` with some fields of one section changed (for code and tests)."""
+    """A copy of `cfg` with some fields of one section changed, checked like a loaded one."""
     sub = getattr(cfg, section)
-    return dataclasses.replace(cfg, **{section: dataclasses.replace(sub, **changes)})
+    changed = _build(type(sub), changes, prefix=f"{section}.", base=sub)
+    return dataclasses.replace(cfg, **{section: changed})
 
 
 def _read_yaml(path: Path) -> dict[str, Any]:
@@ -318,7 +472,13 @@ def _build(cls: type, data: Any, prefix: str, base: Any) -> Any:
         name: _coerce(hints[name], data[name], f"{prefix}{name}", getattr(base, name))
         for name in data
     }
-    return dataclasses.replace(base, **kwargs)
+    built = dataclasses.replace(base, **kwargs)
+    check = getattr(built, "problems", None)
+    for key, message in check() if check else []:
+        value = getattr(built, key)
+        shown = list(value) if isinstance(value, tuple) else value
+        raise ConfigError(f"config key '{prefix}{key}' {message} (got {shown!r})")
+    return built
 
 
 def _is_number(value: Any) -> bool:
@@ -342,6 +502,12 @@ def _coerce(tp: Any, value: Any, key: str, default: Any = None) -> Any:
         if len(value) != len(args):
             raise ConfigError(f"config key '{key}' must have {len(args)} entries, got {len(value)}")
         return tuple(_coerce(a, v, key) for a, v in zip(args, value, strict=True))
+    if origin is Literal:
+        choices = typing.get_args(tp)
+        if value not in choices:
+            known = ", ".join(str(c) for c in choices)
+            raise ConfigError(f"config key '{key}' must be one of {known}, got {value!r}")
+        return value
     if origin in (typing.Union, types.UnionType):
         args = [a for a in typing.get_args(tp) if a is not type(None)]
         if value is None:

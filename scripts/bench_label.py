@@ -21,9 +21,9 @@ from pathlib import Path
 import numpy as np
 
 from cfplan.config import load_config
-from cfplan.generate import generate_scenes
 from cfplan.label.run import label_scenes
-from cfplan.store_labels import LabelsFile
+from cfplan.stages.gen_scenes import run as generate_scenes
+from cfplan.storage.labels import LabelsFile
 
 
 def run(scenes: Path, out: Path, args, space: str, optimizer: str, seed: int = 0):

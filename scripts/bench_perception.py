@@ -15,10 +15,10 @@ pin_one_core()
 import numpy as np  # noqa: E402
 
 from cfplan.config import load_config  # noqa: E402
-from cfplan.generate import generate_one  # noqa: E402
-from cfplan.perception import cell_centroids, depth_to_points, perceive, sample_points  # noqa: E402
+from cfplan.core.perception import cell_centroids, depth_to_points, perceive, sample_points  # noqa: E402
 from cfplan.sim.camera import Camera  # noqa: E402
 from cfplan.sim.world import SimWorld  # noqa: E402
+from cfplan.stages.gen_scenes import generate_one  # noqa: E402
 
 
 def main() -> None:

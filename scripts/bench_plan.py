@@ -16,10 +16,10 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from cfplan.camera_io import read_camera, read_depth
 from cfplan.config import load_config
-from cfplan.depth_plan import plan_from_depth
-from cfplan.planner.pmaf import default_gains
+from cfplan.planner.gains import default_gains
+from cfplan.stages.plan_depth import plan_from_depth
+from cfplan.storage.camera import read_camera, read_depth
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "data" / "examples"
 

@@ -25,13 +25,13 @@ pin_one_core()
 import numpy as np  # noqa: E402
 
 from cfplan.config import load_config  # noqa: E402
-from cfplan.generate import generate_scenes  # noqa: E402
-from cfplan.plan import summarise  # noqa: E402
 from cfplan.planner import gains as G  # noqa: E402, N812
-from cfplan.planner.pmaf import default_gains  # noqa: E402
+from cfplan.planner.gains import default_gains  # noqa: E402
 from cfplan.sim.rollout import run_rollout  # noqa: E402
 from cfplan.sim.world import SimWorld  # noqa: E402
-from cfplan.store_scenes import ScenesFile  # noqa: E402
+from cfplan.stages.gen_scenes import run as generate_scenes  # noqa: E402
+from cfplan.stages.plan_scene import summarise  # noqa: E402
+from cfplan.storage.scenes import ScenesFile  # noqa: E402
 
 
 def gain_variants(cfg) -> dict[str, np.ndarray]:

@@ -16,13 +16,13 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from cfplan.camera_io import write_camera, write_depth_png
 from cfplan.config import load_config
-from cfplan.generate import generate_one
-from cfplan.planner.pmaf import default_gains
+from cfplan.planner.gains import default_gains
 from cfplan.sim.camera import Camera
 from cfplan.sim.rollout import run_rollout
 from cfplan.sim.world import SimWorld
+from cfplan.stages.gen_scenes import generate_one
+from cfplan.storage.camera import write_camera, write_depth_png
 
 OUT = Path(__file__).resolve().parent.parent / "data" / "examples"
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from cfplan.config import load_config
-from cfplan.generate import generate_scenes
+from cfplan.stages.gen_scenes import run as generate_scenes
 
 ROOT = Path(__file__).resolve().parent.parent
 SMOKE = ROOT / "configs" / "smoke.yaml"

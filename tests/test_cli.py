@@ -34,7 +34,8 @@ def test_gen_scenes_and_show_scene(tmp_path):
     "args, needle",
     [
         (["--set", "camera.widht=3"], "unknown config key 'camera.widht'"),
-        (["--n", "0"], "--n must be at least 1"),
+        (["--n", "0"], "--n must be between 1 and"),
+        (["--n", "99999999999999999999"], "--n must be between 1 and"),
         (["--out", "/nonexistent_dir/x.h5"], "does not exist"),
     ],
 )
@@ -79,7 +80,7 @@ def test_gen_scenes_does_not_clobber_a_foreign_file(tmp_path):
     with h5py.File(foreign, "w") as f:
         f["precious"] = [1, 2, 3]
     proc = run_cli("gen-scenes", "--n", "1", "--out", str(foreign), "--config", str(SMOKE))
-    assert_one_line_error(proc, "not a cfplan file")
+    assert_one_line_error(proc, "HDF5 file of another program")
     with h5py.File(foreign, "r") as f:
         assert list(f["precious"][()]) == [1, 2, 3]
 

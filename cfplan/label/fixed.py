@@ -3,9 +3,6 @@ strongest baseline a learned predictor has to beat."""
 
 from __future__ import annotations
 
-import multiprocessing as mp
-import os
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -13,10 +10,12 @@ import yaml
 from tqdm import tqdm
 
 from cfplan.config import Config
-from cfplan.gains_io import load_gains, save_gains_yaml
 from cfplan.label.loop import optimise
-from cfplan.planner.pmaf import default_gains
-from cfplan.store_scenes import ScenesFile
+from cfplan.label.pool import LocalPool
+from cfplan.planner.gains import default_gains
+from cfplan.storage.atomic import atomic_write
+from cfplan.storage.gains import load_gains, save_gains_yaml
+from cfplan.storage.scenes import ScenesFile
 
 
 def scene_costs(scenes: str, index: int, candidates: list[np.ndarray], cfg: Config):
@@ -62,12 +61,18 @@ class EvaluationCache:
         gains = np.array([np.frombuffer(b) for b in self.results])
         cost = np.array([c for c, _ in self.results.values()])
         ok = np.array([s for _, s in self.results.values()])
-        tmp = self.path.with_name(self.path.name + ".tmp.npz")
-        np.savez(tmp, key=self.key, gains=gains, cost=cost, ok=ok)
-        os.replace(tmp, self.path)  # atomic: a kill leaves the old or the new cache
+        # atomic: a kill leaves the old or the new cache
+        atomic_write(
+            self.path, lambda tmp: _savez(tmp, key=self.key, gains=gains, cost=cost, ok=ok)
+        )
 
     def remove(self) -> None:
         self.path.unlink(missing_ok=True)
+
+
+def _savez(path: Path, **arrays) -> None:
+    with open(path, "wb") as f:  # a file object: np.savez would append .npz to a name
+        np.savez(f, **arrays)
 
 
 def tune_fixed(
@@ -87,7 +92,7 @@ def tune_fixed(
             return load_gains(str(out), cfg.planner), True
     cache = EvaluationCache(out.with_name(out.name + ".partial.npz"), key)
     bar = tqdm(total=cfg.label.evals, desc="tuning", unit="eval", disable=not progress, leave=False)
-    with bar, ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
+    with bar, LocalPool(workers) as pool:
 
         def evaluate_batch(candidates: list[np.ndarray]) -> list[tuple[float, bool]]:
             results = cache.lookup(candidates)

@@ -10,9 +10,9 @@ from collections.abc import Callable
 import numpy as np
 
 from cfplan.config import LabelConfig
+from cfplan.core.labels import LabelRecord
 from cfplan.label import space as S  # noqa: N812
 from cfplan.label.search import make_searcher
-from cfplan.store_labels import LabelRecord
 
 Objective = Callable[[np.ndarray], tuple[float, bool]]
 
@@ -33,8 +33,6 @@ def optimise(
     """Minimise J over the search space with cfg.evals evaluations in batches of cfg.batch.
     evaluate_batch, if given, evaluates one batch of gain vectors at once (e.g. in parallel)
     in place of calling `objective` on each."""
-    if cfg.batch < 1 or cfg.evals < cfg.batch:
-        raise ValueError(f"evals ({cfg.evals}) must be at least batch ({cfg.batch}) >= 1")
     searcher = make_searcher(cfg, seed)
     xs: list[np.ndarray] = []
     costs: list[float] = []

@@ -7,7 +7,7 @@ import numpy as np
 from cfplan.config import Config
 from cfplan.sim.rollout import run_rollout
 from cfplan.sim.world import SimWorld
-from cfplan.store_scenes import SceneRecord
+from cfplan.storage.scenes import SceneRecord
 
 
 class RolloutObjective:

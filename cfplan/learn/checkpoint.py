@@ -3,7 +3,6 @@ inference API used by evaluate and plan."""
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +12,8 @@ from cfplan.config import Config, config_from_yaml, config_to_yaml
 from cfplan.errors import StoreError
 from cfplan.learn.pointnet import PointNet2Regressor
 from cfplan.learn.targets import GainNormaliser
-from cfplan.store import code_version
+from cfplan.storage.atomic import atomic_write
+from cfplan.storage.records import code_version
 
 MODEL_KIND = "cfplan.model"
 MODEL_SCHEMA = 1
@@ -33,9 +33,7 @@ def save_checkpoint(
         "normaliser": normaliser.state(),
         **extra,
     }
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save(state, tmp)
-    os.replace(tmp, path)
+    atomic_write(path, lambda tmp: torch.save(state, tmp))
 
 
 def read_checkpoint(path: str | Path) -> dict:
@@ -70,7 +68,11 @@ class GainPredictor:
         self.device = device
         self.normaliser = GainNormaliser.from_state(state["normaliser"])
         self.centre = np.asarray(self.config.train.centre, np.float32)
-        self.metrics = state.get("metrics", {})
+
+    def mean_label(self) -> np.ndarray:
+        """The mean training label (36,): the centre of the normalised (log) space, i.e. the
+        geometric mean of the labels."""
+        return self.normaliser.decode(np.zeros((1, len(self.normaliser.mean))))[0]
 
     def predict(self, points: np.ndarray, task: np.ndarray) -> np.ndarray:
         """points (P, 3) or (B, P, 3) base frame; task (6,) or (B, 6) = start, goal

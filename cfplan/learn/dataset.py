@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from cfplan.errors import CfplanError
-from cfplan.store_labels import LabelsFile
-from cfplan.store_scenes import ScenesFile
+from cfplan.storage.labels import LabelsFile
+from cfplan.storage.scenes import ScenesFile
 
 
 @dataclass(frozen=True)

@@ -14,14 +14,14 @@ import torch
 from torch import nn
 from tqdm import tqdm
 
-from cfplan.config import Config
+from cfplan.config import Config, config_from_yaml, replace_section
 from cfplan.errors import CfplanError
 from cfplan.learn.checkpoint import centred, read_checkpoint, save_checkpoint
 from cfplan.learn.dataset import GainDataset, augment, load_dataset, split
 from cfplan.learn.pointnet import PointNet2Regressor
 from cfplan.learn.targets import GainNormaliser
 from cfplan.planner import gains as G  # noqa: N812
-from cfplan.planner.pmaf import default_gains
+from cfplan.planner.gains import default_gains
 
 
 @dataclass
@@ -33,6 +33,7 @@ class TrainReport:
     val_loss: list[float] = field(default_factory=list)
     metrics: dict = field(default_factory=dict)
     seconds_per_epoch: float = 0.0
+    is_main: bool = True  # rank 0 (the only rank that writes and reports under torchrun)
 
 
 def last_path(out: Path) -> Path:
@@ -76,8 +77,12 @@ def train_model(
     report = TrainReport(0, -1, math.inf)
     start_epoch, stale = 0, 0
     resume = last_path(out)
+    for existing in (out, resume):
+        if existing.exists():
+            _check_same_settings(existing, cfg)
     if resume.exists():
         state = read_checkpoint(resume)
+        torch.set_rng_state(state["torch_rng"])
         model.load_state_dict(state["model"])
         opt.load_state_dict(state["optimizer"])
         sched.load_state_dict(state["scheduler"])
@@ -138,12 +143,14 @@ def train_model(
                 val_loss=report.val_loss,
                 optimizer=opt.state_dict(),
                 scheduler=sched.state_dict(),
+                torch_rng=torch.get_rng_state(),
             )
         bar.set_postfix(train=f"{train_loss:.3f}", val=f"{val_loss:.3f}")
         if stale >= tc.patience:
             break
     bar.close()
     report.seconds_per_epoch = (time.perf_counter() - t_start) / max(epochs_now, 1)
+    report.is_main = rank == 0
     if rank == 0:
         best = read_checkpoint(out)
         model.load_state_dict(best["model"])
@@ -160,6 +167,20 @@ def train_model(
             val_rows=val_set.indices.tolist(),
         )
     return report
+
+
+def _check_same_settings(path: Path, cfg: Config) -> None:
+    """Refuse to resume or replace a checkpoint made with other settings (more epochs, or
+    another patience, extend the same run)."""
+    stored = config_from_yaml(read_checkpoint(path)["config"])
+    budget = {"epochs": cfg.train.epochs, "patience": cfg.train.patience}
+    stored = replace_section(stored, "train", **budget)
+    for section in ("train", "planner", "perception"):
+        if getattr(stored, section) != getattr(cfg, section):
+            raise CfplanError(
+                f"{path} was trained with other '{section}' settings; rerun with the settings "
+                "it was made with to resume, or choose another --out"
+            )
 
 
 def _distributed_setup(dev: torch.device) -> tuple[int, int]:

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from cfplan.config import PlannerConfig
+
 N_AGENTS = 7
 GROUPS = ("k_p", "k_v", "k_cf", "k_manip", "k_r")
 N_GAINS = len(GROUPS) * N_AGENTS + 1  # 36
@@ -57,3 +59,10 @@ def validate(p: np.ndarray) -> np.ndarray:
 def names() -> list[str]:
     """Human-readable names of the 36 entries, e.g. 'k_cf[3]' and 'r_d'."""
     return [f"{g}[{a}]" for g in GROUPS for a in range(N_AGENTS)] + ["r_d"]
+
+
+def default_gains(cfg: PlannerConfig) -> np.ndarray:
+    """The default 36-vector of the config's planner section."""
+    g = cfg.gains
+    groups = {"k_p": g.k_p, "k_v": g.k_v, "k_cf": g.k_cf, "k_manip": g.k_manip, "k_r": g.k_r}
+    return validate(from_groups(groups, g.r_d))

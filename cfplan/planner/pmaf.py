@@ -40,17 +40,6 @@ def heuristic_ids(names: tuple[str, ...]) -> np.ndarray:
     return np.array(out, np.int64)
 
 
-def default_gains(cfg: PlannerConfig) -> np.ndarray:
-    """The default 36-vector from the config."""
-    g = cfg.gains
-    return G.validate(
-        G.from_groups(
-            {"k_p": g.k_p, "k_v": g.k_v, "k_cf": g.k_cf, "k_manip": g.k_manip, "k_r": g.k_r},
-            g.r_d,
-        )
-    )
-
-
 def kernel_params(cfg: PlannerConfig, max_radius: float = 0.0) -> np.ndarray:
     """The kernels' scalar settings; max_radius: the largest obstacle sphere radius."""
     p = np.empty(N_PARAMS)

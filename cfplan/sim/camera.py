@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cfplan.config import CameraConfig
-from cfplan.geometry import look_at
+from cfplan.core.geometry import look_at
 from cfplan.sim.world import SimWorld
 
 # OpenGL cameras look down -z with y up; the optical frame looks down +z with y down.

@@ -11,8 +11,8 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from cfplan.config import Config, RolloutConfig
-from cfplan.geometry import Primitives, clearance
-from cfplan.planner.cost import CostTerms, trajectory_cost
+from cfplan.core.cost import CostTerms, trajectory_cost
+from cfplan.core.geometry import Primitives, clearance
 from cfplan.planner.manipulability import (
     joint_step_along,
     manipulability_direction,
@@ -39,6 +39,29 @@ class Rollout:
     reached: bool
     cost: CostTerms
     wall_time: float
+
+    def summary(self) -> dict:
+        """The rollout's outcome and cost terms as plain numbers (summary.json)."""
+        c = self.cost
+        return {
+            "success": c.success,
+            "contact": c.contact,
+            "reached": self.reached,
+            "final_distance": c.goal_distance,
+            "J": c.J,
+            "cost_terms": {
+                "C_cl": c.clearance,
+                "C_pl": c.path_length,
+                "C_sm": c.smoothness,
+                "C_gd": c.goal_distance,
+            },
+            "path_length": c.path_length,
+            "min_clearance": float(self.clearance.min()),
+            "duration_s": float(self.t[-1]),
+            "steps": int(len(self.t)),
+            "planning_wall_time_s": self.wall_time,
+            "leader_share": np.bincount(self.leader, minlength=7).tolist(),
+        }
 
 
 def dls_step(

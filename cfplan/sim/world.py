@@ -12,7 +12,7 @@ import pybullet
 import pybullet_data
 from pybullet_utils import bullet_client
 
-from cfplan.geometry import BOX, CYLINDER, SPHERE, Primitives
+from cfplan.core.geometry import BOX, CYLINDER, SPHERE, Primitives
 from cfplan.sim import quiet_c_output
 
 ARM_JOINTS = tuple(range(7))

@@ -1,13 +1,12 @@
 """tune-fixed on smoke scenes: a killed run resumes from its cache of finished batches."""
 
-from concurrent.futures import ProcessPoolExecutor
-
 import numpy as np
 import pytest
 
 from cfplan.config import load_config
 from cfplan.label import fixed
 from cfplan.label.fixed import tune_fixed
+from cfplan.label.pool import LocalPool
 from tests.conftest import SMOKE
 
 
@@ -35,11 +34,11 @@ def test_a_killed_tuning_run_resumes_without_rolling_out_again(tmp_path, smoke_s
     reference, out, partial = killed_run(tmp_path, smoke_scenes, monkeypatch)
     assert partial.exists() and not out.exists()
 
-    class NoRollouts(ProcessPoolExecutor):
+    class NoRollouts(LocalPool):
         def map(self, *args, **kwargs):
             raise AssertionError("a cached batch was rolled out again")
 
-    monkeypatch.setattr(fixed, "ProcessPoolExecutor", NoRollouts)
+    monkeypatch.setattr(fixed, "LocalPool", NoRollouts)
     gains, reused = tune_fixed(smoke_scenes, out, CFG, progress=False)
     assert not reused
     np.testing.assert_array_equal(gains, reference)

@@ -1,13 +1,12 @@
 """The ask/tell loop against toy objectives (no robot)."""
 
 import numpy as np
-import pytest
 
 from cfplan.config import load_config, replace_section
 from cfplan.label import loop
 from cfplan.label.loop import optimise, searcher_targets
 from cfplan.label.search import RandomSearch
-from cfplan.planner.pmaf import default_gains
+from cfplan.planner.gains import default_gains
 
 CFG = load_config()
 DEFAULT = default_gains(CFG.planner)
@@ -64,11 +63,6 @@ def test_same_seed_same_labels():
     a = optimise(objective, cfg, DEFAULT, seed=5)
     b = optimise(objective, cfg, DEFAULT, seed=5)
     np.testing.assert_array_equal(a.history_gains, b.history_gains)
-
-
-def test_budget_smaller_than_a_batch_is_refused():
-    with pytest.raises(ValueError, match="at least batch"):
-        optimise(bowl(0.0), label_cfg(evals=4, batch=8), DEFAULT, seed=0)
 
 
 def test_the_searcher_is_told_capped_costs_and_the_record_keeps_the_real_ones(monkeypatch):

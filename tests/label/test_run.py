@@ -5,6 +5,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,7 +13,8 @@ import pytest
 from cfplan.config import load_config
 from cfplan.errors import CfplanError, StoreError
 from cfplan.label.run import label_scenes
-from cfplan.store_labels import LabelsFile
+from cfplan.storage.labels import LabelsFile
+from cfplan.storage.records import partial_path
 from tests.conftest import ROOT, SMOKE, run_cli
 
 ARGS = ["--evals", "16", "--batch", "8", "--config", str(SMOKE)]
@@ -62,6 +64,28 @@ def test_two_workers_and_dask_give_the_same_labels(tmp_path, smoke_scenes, seria
     assert_same_labels(read_labels(serial_labels), read_labels(dask))
 
 
+def session_members(session: int) -> list[int]:
+    """Pids of the live processes in a session (children keep it when reparented)."""
+    pids = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if fields[0] != "Z" and int(fields[3]) == session:
+            pids.append(int(stat.parent.name))
+    return pids
+
+
+def no_process_left(session: int, within: float) -> bool:
+    deadline = time.time() + within
+    while session_members(session):
+        if time.time() > deadline:
+            return False
+        time.sleep(0.1)
+    return True
+
+
 def test_killed_run_resumes_to_the_uninterrupted_result(tmp_path, smoke_scenes, serial_labels):
     out = tmp_path / "killed.h5"
     cmd = [
@@ -87,9 +111,10 @@ def test_killed_run_resumes_to_the_uninterrupted_result(tmp_path, smoke_scenes, 
         if not chunk:
             break
         seen += chunk
-    os.killpg(proc.pid, signal.SIGKILL)  # kill -9 the writer and its workers, mid-run
+    os.kill(proc.pid, signal.SIGKILL)  # kill -9 the writer alone, mid-run
     proc.wait()
-    partial = read_labels(out)
+    assert no_process_left(session=proc.pid, within=5.0), "a worker outlived its parent"
+    partial = read_labels(partial_path(out))
     assert 1 <= len(partial) < 4
     done = run_cli("label", "--scenes", str(smoke_scenes), "--out", str(out), *ARGS)
     assert done.returncode == 0, done.stderr
@@ -107,7 +132,7 @@ def test_bad_input(tmp_path, smoke_scenes, smoke_cfg, serial_labels):
 
     out = str(tmp_path / "l.h5")
     assert "not found" in err("--scenes", str(tmp_path / "none.h5"), "--out", out, *ARGS)
-    assert "at least --batch" in err(
+    assert "must be at least batch" in err(
         "--scenes",
         str(smoke_scenes),
         "--out",
@@ -131,7 +156,7 @@ def test_bad_input(tmp_path, smoke_scenes, smoke_cfg, serial_labels):
         *ARGS,
     )
     # Labels of other scenes: a resume into them is refused, and the file is untouched.
-    from cfplan.generate import generate_scenes
+    from cfplan.stages.gen_scenes import run as generate_scenes
 
     other = tmp_path / "other.h5"
     generate_scenes(smoke_cfg, 1, 999, other)
@@ -146,8 +171,7 @@ def test_bad_input(tmp_path, smoke_scenes, smoke_cfg, serial_labels):
 
 
 def test_config_errors_are_user_errors(smoke_scenes, tmp_path):
-    cfg = load_config(SMOKE, ["label.space=wide"])
     with pytest.raises(CfplanError, match="label.space"):
-        label_scenes(smoke_scenes, tmp_path / "x.h5", cfg)
+        load_config(SMOKE, ["label.space=wide"])
     with pytest.raises(StoreError):
         label_scenes(tmp_path / "missing.h5", tmp_path / "x.h5", smoke_label_cfg())

@@ -3,7 +3,7 @@ import pytest
 
 from cfplan.config import load_config, replace_section
 from cfplan.label import space as S  # noqa: N812
-from cfplan.planner.pmaf import default_gains
+from cfplan.planner.gains import default_gains
 
 CFG = load_config()
 

@@ -6,12 +6,12 @@ import torch
 
 from cfplan.config import load_config
 from cfplan.errors import CfplanError, StoreError
-from cfplan.generate import generate_scenes
 from cfplan.label.run import label_scenes
 from cfplan.learn.checkpoint import MODEL_KIND, load_model
 from cfplan.learn.dataset import load_dataset
 from cfplan.learn.train import last_path, train_model
-from cfplan.store import LABELS_KIND, LABELS_SCHEMA, RecordWriter
+from cfplan.stages.gen_scenes import run as generate_scenes
+from cfplan.storage.records import LABELS_KIND, LABELS_SCHEMA, RecordWriter
 from tests.conftest import SMOKE, run_cli
 
 OVERFIT = [
@@ -91,7 +91,7 @@ def test_bad_inputs(tiny, tmp_path, smoke_scenes):
     with pytest.raises(StoreError, match="other scenes"):
         train_model(smoke_scenes, labels, tmp_path / "m.pt", cfg, device="cpu")
     failed = tmp_path / "failed.h5"
-    from cfplan.store_scenes import ScenesFile
+    from cfplan.storage.scenes import ScenesFile
 
     with ScenesFile(scenes) as sf:
         header = {"config": "{}", "scenes_fingerprint": sf.fingerprint, "scenes_file": "x"}

@@ -7,7 +7,8 @@ import pytest
 
 from cfplan.config import load_config
 from cfplan.planner import gains as G  # noqa: N812
-from cfplan.planner.pmaf import PMAF, default_gains, predict_together, simulate_point
+from cfplan.planner.gains import default_gains
+from cfplan.planner.pmaf import PMAF, predict_together, simulate_point
 
 CFG = load_config().planner
 START = np.array([0.1, 0.0, 0.5])

@@ -4,13 +4,13 @@ import numpy as np
 import pytest
 
 from cfplan.config import load_config, replace_section
-from cfplan.geometry import BOX, Primitives, make_primitive
+from cfplan.core.geometry import BOX, Primitives, make_primitive
 from cfplan.planner import gains as G  # noqa: N812
+from cfplan.planner.gains import default_gains
 from cfplan.planner.manipulability import smallest_singular
-from cfplan.planner.pmaf import default_gains
 from cfplan.sim.rollout import dls_step, manipulability_force_direction, run_rollout
 from cfplan.sim.world import SimWorld
-from cfplan.store_scenes import ScenesFile
+from cfplan.storage.scenes import ScenesFile
 
 CFG = load_config()
 Q_READY = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785])

@@ -1,0 +1,34 @@
+"""The fine contact re-check of a joint path against the true obstacles in the simulator."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cfplan.sim.world import SimWorld, arm_in_contact
+
+RECHECK_STEP = 0.01  # m of end-effector travel between two contact checks
+
+
+def recheck_contact(
+    world: SimWorld, q_path: np.ndarray, step: float = RECHECK_STEP
+) -> tuple[bool, np.ndarray, np.ndarray]:
+    """Densify a joint path (T, 7) so the end effector moves <= step between checks; return
+    (contact anywhere, the dense joint path (D, 7), its end-effector path (D, 3))."""
+    dense_q, dense_ee = [], []
+    world.set_q(q_path[0])
+    prev_ee = world.ee_position()
+    dense_q.append(q_path[0])
+    dense_ee.append(prev_ee)
+    contact = arm_in_contact(world)
+    for a, b in zip(q_path[:-1], q_path[1:], strict=True):
+        world.set_q(b)
+        travel = np.linalg.norm(world.ee_position() - prev_ee)
+        n = max(1, int(np.ceil(travel / step)))
+        for s in np.linspace(0, 1, n + 1)[1:]:
+            q = a + s * (b - a)
+            world.set_q(q)
+            contact = contact or arm_in_contact(world)
+            dense_q.append(q)
+            dense_ee.append(world.ee_position())
+        prev_ee = dense_ee[-1]
+    return contact, np.array(dense_q), np.array(dense_ee)

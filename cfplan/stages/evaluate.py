@@ -1,0 +1,265 @@
+"""evaluate: gain methods (default, learned, mean label, best fixed, per-scene oracle) and
+OMPL's RRT-Connect on held-out scenes.
+
+Every method's joint path is re-checked for contact at <= 1 cm of end-effector travel per
+check with the same PyBullet checker, so a planner that steps over an obstacle between two
+samples is caught. The report (results.h5, report.md, plots) is built whole under temporary
+names and replaces an earlier report only once it is complete."""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from cfplan.baselines.rrt import plan_rrt_connect
+from cfplan.config import Config, config_to_yaml
+from cfplan.core.geometry import clearance
+from cfplan.errors import CfplanError
+from cfplan.planner.gains import default_gains
+from cfplan.sim.check import recheck_contact
+from cfplan.sim.rollout import path_cost, run_rollout
+from cfplan.sim.world import SimWorld
+from cfplan.storage.atomic import atomic_write_text
+from cfplan.storage.gains import load_gains
+from cfplan.storage.labels import LabelsFile
+from cfplan.storage.results import METRICS, ResultsWriter
+from cfplan.storage.run_outputs import prepare_out
+from cfplan.storage.scenes import SceneRecord, ScenesFile
+
+GainSource = Callable[[SceneRecord], np.ndarray]
+METHOD_NAMES = ("default", "learned", "mean label", "best fixed", "oracle", "rrt")
+
+
+@dataclass(frozen=True)
+class MethodRun:
+    metrics: dict[str, float]  # one value per name in METRICS
+    ee: np.ndarray  # (T, 3) end-effector path
+
+
+def parse_methods(text: str | None, have_model: bool, have_fixed: bool, have_labels: bool):
+    """The methods to run, from --methods (comma-separated METHOD_NAMES) or, when it is
+    not given, every method whose input was given (plus default and rrt)."""
+    if text is None:
+        wanted = ["default"]
+        wanted += ["learned", "mean label"] if have_model else []
+        wanted += ["best fixed"] if have_fixed else []
+        wanted += ["oracle"] if have_labels else []
+        return [*wanted, "rrt"]
+    wanted = [m.strip() for m in text.split(",") if m.strip()]
+    unknown = [m for m in wanted if m not in METHOD_NAMES]
+    if unknown or not wanted:
+        raise CfplanError(
+            f"--methods: unknown method '{unknown[0] if unknown else text}' "
+            f"(known: {', '.join(METHOD_NAMES)})"
+        )
+    needs = {
+        "learned": (have_model, "--model"),
+        "mean label": (have_model, "--model"),
+        "best fixed": (have_fixed, "--fixed"),
+        "oracle": (have_labels, "--labels"),
+    }
+    for m in wanted:
+        if m in needs and not needs[m][0]:
+            raise CfplanError(f"--methods {m} needs {needs[m][1]}")
+    return list(dict.fromkeys(wanted))
+
+
+def gain_sources(
+    names: list[str],
+    cfg: Config,
+    scenes: Path,
+    model: Path | None,
+    fixed: Path | None,
+    labels: Path | None,
+    stack: contextlib.ExitStack,
+) -> dict[str, np.ndarray | GainSource]:
+    """The gain methods among `names`: name -> a gain vector (36,) or a function of the scene.
+    Files opened here are closed by `stack`."""
+    sources: dict[str, np.ndarray | GainSource] = {}
+    predictor = None
+    if "learned" in names or "mean label" in names:
+        from cfplan.learn.checkpoint import load_model
+
+        predictor = load_model(model)
+    for name in names:
+        if name == "default":
+            sources[name] = default_gains(cfg.planner)
+        elif name == "learned":
+            sources[name] = _learned(predictor)
+        elif name == "mean label":
+            sources[name] = predictor.mean_label()
+        elif name == "best fixed":
+            sources[name] = load_gains(str(fixed), cfg.planner)
+        elif name == "oracle":
+            lf = stack.enter_context(LabelsFile(labels))
+            with ScenesFile(scenes) as sf:
+                lf.check_scenes(sf.fingerprint, scenes)
+            sources["oracle (per-scene HEBO)"] = _labelled(lf)
+    return sources
+
+
+def _labelled(labels: LabelsFile) -> GainSource:
+    def read(rec: SceneRecord) -> np.ndarray:
+        return labels.read(rec.index).gains
+
+    return read
+
+
+def _learned(predictor) -> GainSource:
+    def predict(rec: SceneRecord) -> np.ndarray:
+        return predictor.predict(rec.points, np.concatenate([rec.start_ee, rec.goal]))
+
+    return predict
+
+
+def run(
+    scenes: str | Path,
+    cfg: Config,
+    out: str | Path,
+    methods: str | None = None,
+    model: Path | None = None,
+    fixed: Path | None = None,
+    labels: Path | None = None,
+    rrt_time_limit: float = 2.0,
+    command: str = "",
+    progress: bool = False,
+) -> dict[str, dict[str, np.ndarray]]:
+    """The evaluate command: resolve the methods, evaluate, write the report into `out`."""
+    scenes = Path(scenes)
+    names = parse_methods(methods, model is not None, fixed is not None, labels is not None)
+    with contextlib.ExitStack() as stack:
+        sources = gain_sources(names, cfg, scenes, model, fixed, labels, stack)
+        return evaluate(
+            scenes,
+            sources,
+            cfg,
+            out,
+            rrt_time_limit if "rrt" in names else None,
+            command,
+            progress,
+        )
+
+
+def _recheck(world: SimWorld, q_path: np.ndarray) -> tuple[bool, np.ndarray]:
+    contact, _, ee = recheck_contact(world, q_path)
+    return contact, ee
+
+
+def _metrics(ee, clear, goal, contact, cfg: Config, wall: float, solved: bool = True):
+    cost = path_cost(ee, clear, goal, contact, cfg)
+    values = (
+        cost.success and solved,
+        cost.contact,
+        cost.goal_distance,
+        cost.path_length,
+        float(np.min(clear)),
+        cost.smoothness,
+        cost.J,
+        wall,
+    )
+    return dict(zip(METRICS, (float(v) for v in values), strict=True))
+
+
+def run_gains(world: SimWorld, rec: SceneRecord, gains: np.ndarray, cfg: Config) -> MethodRun:
+    r = run_rollout(world, rec.primitives, rec.voxels, rec.start_q, rec.goal, gains, cfg)
+    fine_contact, _ = _recheck(world, r.q)
+    return MethodRun(
+        _metrics(r.ee, r.clearance, rec.goal, r.contact or fine_contact, cfg, r.wall_time), r.ee
+    )
+
+
+def run_rrt(world: SimWorld, rec: SceneRecord, cfg: Config, time_limit: float) -> MethodRun:
+    q_goal = world.inverse_kinematics(rec.goal, rec.start_q)
+    res = plan_rrt_connect(world, rec.start_q, q_goal, time_limit=time_limit)
+    contact, ee = _recheck(world, res.q)
+    return MethodRun(
+        _metrics(
+            ee, clearance(ee, rec.primitives), rec.goal, contact, cfg, res.wall_time, res.solved
+        ),
+        ee,
+    )
+
+
+def evaluate(
+    scenes: str | Path,
+    gain_methods: dict[str, np.ndarray | GainSource],
+    cfg: Config,
+    out: str | Path,
+    rrt_time_limit: float | None = 2.0,
+    command: str = "",
+    progress: bool = False,
+) -> dict[str, dict[str, np.ndarray]]:
+    """Evaluate every method on every scene (RRT-Connect too unless rrt_time_limit is None).
+    Returns method -> metric -> values (S,); writes results.h5, report.md and plots."""
+    names = [*gain_methods] + (["rrt-connect"] if rrt_time_limit is not None else [])
+    table: dict[str, list[dict[str, float]]] = {m: [] for m in names}
+    examples: list[tuple[SceneRecord, dict[str, np.ndarray]]] = []
+    with ScenesFile(scenes) as sf:
+        if not sf.indices:
+            raise CfplanError(f"{scenes} holds no scenes to evaluate")
+        out = prepare_out(out)
+        header = {"config": config_to_yaml(cfg), "scenes_file": str(scenes)}
+        with SimWorld() as world, ResultsWriter(out / "results.h5", names, header) as writer:
+            _warm_up(world, sf.read(sf.indices[0]), cfg)
+            for k in tqdm(sf.indices, desc="evaluating", unit="scene", disable=not progress):
+                rec = sf.read(k)
+                world.set_obstacles(rec.primitives)
+                runs = {}
+                for name, spec in gain_methods.items():
+                    gains = spec(rec) if callable(spec) else spec
+                    runs[name] = run_gains(world, rec, np.asarray(gains, float), cfg)
+                if rrt_time_limit is not None:
+                    runs["rrt-connect"] = run_rrt(world, rec, cfg, rrt_time_limit)
+                for name, r in runs.items():
+                    table[name].append(r.metrics)
+                writer.write(k, {name: r.metrics for name, r in runs.items()}, {"index": k})
+                if len(examples) < 3:
+                    examples.append((rec, {name: r.ee for name, r in runs.items()}))
+        n_scenes = len(sf.indices)
+    arrays = {
+        m: {k: np.array([row[k] for row in rows]) for k in METRICS} for m, rows in table.items()
+    }
+    atomic_write_text(out / "report.md", report_markdown(arrays, n_scenes, command))
+    from cfplan.viz.plots import plot_evaluation
+
+    plot_evaluation(out, arrays, examples)
+    return arrays
+
+
+def _warm_up(world: SimWorld, rec: SceneRecord, cfg: Config) -> None:
+    """One untimed rollout, so no method's wall time includes loading compiled kernels."""
+    world.set_obstacles(rec.primitives)
+    run_rollout(
+        world, rec.primitives, rec.voxels, rec.start_q, rec.goal, default_gains(cfg.planner), cfg
+    )
+
+
+def report_markdown(arrays: dict[str, dict[str, np.ndarray]], n_scenes: int, command: str) -> str:
+    lines = [
+        "# cfplan evaluation",
+        "",
+        f"{n_scenes} held-out scenes. Made by: `{command}`" if command else f"{n_scenes} scenes.",
+        "",
+        "Success: no contact (re-checked every <= 1 cm of end-effector travel) and final "
+        "distance <= 0.03 m. Medians over scenes unless marked.",
+        "",
+        "| method | success | contact | final dist [m] | path length [m] | min clearance [m] "
+        "| smoothness | J | wall time p50 [s] | wall time p90 [s] |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for name, a in arrays.items():
+        med = {k: float(np.median(v)) for k, v in a.items()}
+        lines.append(
+            f"| {name} | {a['success'].mean():.0%} | {a['contact'].mean():.0%} "
+            f"| {med['final_distance']:.3f} | {med['path_length']:.3f} "
+            f"| {med['min_clearance']:.3f} | {med['smoothness']:.2e} "
+            f"| {med['J']:.3f} | {med['wall_time']:.3f} "
+            f"| {np.percentile(a['wall_time'], 90):.3f} |"
+        )
+    lines += ["", "Plots: `success.png`, `cost.png`, `examples.png`.", ""]
+    return "\n".join(lines)

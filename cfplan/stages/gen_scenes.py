@@ -1,0 +1,172 @@
+"""The gen-scenes stage: sample scenes until they are valid, render them, perceive them."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from cfplan.config import Config, ScenesConfig, config_to_yaml
+from cfplan.core import scenes as sampling
+from cfplan.core.geometry import Primitives, clearance
+from cfplan.core.perception import Perception, perceive
+from cfplan.core.scenes import Scene, scene_rng
+from cfplan.errors import CfplanError
+from cfplan.sim.camera import Camera, CameraImage
+from cfplan.sim.world import SimWorld
+from cfplan.storage.guard import check_output
+from cfplan.storage.records import SCENES_KIND, SCENES_SCHEMA, RecordWriter
+from cfplan.storage.scenes import scene_record
+
+IK_TOLERANCE = 0.01  # m: a goal counts as reachable if IK puts the end effector this close
+MAX_SCENES = 1_000_000  # per file: ~0.1 MB each at the smoke size, far more at full size
+
+
+@dataclass(frozen=True)
+class GeneratedScene:
+    scene: Scene
+    start_ee: np.ndarray
+    image: CameraImage
+    perception: Perception
+
+
+def run(
+    cfg: Config,
+    n: int,
+    seed: int,
+    out: str | Path,
+    progress: bool = False,
+) -> tuple[int, int]:
+    """Generate scenes 0..n-1 into `out`, skipping those already committed there (resume).
+    Returns (generated now, already present)."""
+    if not 1 <= n <= MAX_SCENES:
+        raise CfplanError(f"--n must be between 1 and {MAX_SCENES:,}, got {n}")
+    check_output(Path(out), SCENES_KIND, {})
+    header = {"config": config_to_yaml(cfg), "root_seed": int(seed)}
+    with RecordWriter(out, SCENES_KIND, SCENES_SCHEMA, header) as writer:
+        done = writer.committed()
+        todo = [k for k in range(n) if k not in done]
+        camera = Camera.from_config(cfg.camera)
+        bar = tqdm(
+            total=n, initial=n - len(todo), desc="scenes", unit="scene", disable=not progress
+        )
+        with SimWorld() as world, bar:
+            for k in todo:
+                generated = generate_one(world, camera, cfg, seed, k)
+                datasets, attrs = scene_record(
+                    generated.scene,
+                    generated.start_ee,
+                    generated.image.depth,
+                    camera.K,
+                    camera.base_T_camera,
+                    generated.perception,
+                )
+                writer.write(k, datasets, attrs)
+                bar.update(1)
+    return len(todo), n - len(todo)
+
+
+def generate_one(
+    world: SimWorld, camera: Camera, cfg: Config, seed: int, index: int
+) -> GeneratedScene:
+    """Scene `index` of the run with root `seed`: a function of (cfg, seed, index) alone."""
+    rng = scene_rng(seed, index)
+    sc = cfg.scenes
+    for _ in range(sc.max_attempts):
+        scene = _try_scene(world, rng, cfg, seed, index)
+        if scene is not None:
+            break
+    else:
+        raise CfplanError(
+            f"scene {index}: no valid scene in {sc.max_attempts} attempts; widen the ranges in "
+            "the 'scenes' config section"
+        )
+    world.set_obstacles(scene.primitives)
+    world.set_q(scene.start_q)
+    start_ee = world.ee_position()
+    image = camera.render(world)
+    keep = image.body != world.robot
+    perception = perceive(image.depth, camera.K, camera.base_T_camera, cfg.perception, rng, keep)
+    return GeneratedScene(scene, start_ee, image, perception)
+
+
+def _try_scene(
+    world: SimWorld, rng: np.random.Generator, cfg: Config, seed: int, index: int
+) -> Scene | None:
+    sc = cfg.scenes
+    furniture = sampling.sample_furniture(rng, sc)
+    world.set_obstacles(furniture)
+    start_q = _sample_start(world, rng, sc, cfg.robot.home_q, furniture)
+    if start_q is None:
+        return None
+    start_ee = world.ee_position()
+    found = _sample_goal(world, rng, sc, furniture, start_q, start_ee)
+    if found is None:
+        return None
+    goal, goal_q = found
+    prims = _add_floating(world, rng, sc, furniture, start_q, start_ee, goal, goal_q)
+    if prims is None:
+        return None
+    return Scene(prims, start_q, goal, seed, index)
+
+
+def _sample_start(world, rng, sc: ScenesConfig, home_q, prims: Primitives) -> np.ndarray | None:
+    for _ in range(sc.max_attempts):
+        q = sampling.sample_start_q(rng, sc, home_q, world.q_lower, world.q_upper)
+        world.set_q(q)
+        ee = world.ee_position()
+        if ee[2] < 0.1 or clearance(ee, prims)[0] < sc.start_clearance:
+            continue
+        if not world.arm_clearance_below(sc.arm_clearance):
+            return q
+    return None
+
+
+def _sample_goal(world, rng, sc: ScenesConfig, prims, start_q, start_ee):
+    """A goal clear of `prims`, far enough from the start, reachable by IK with the whole
+    arm clear: (goal, its IK joint configuration), or None."""
+    found = None
+    for _ in range(sc.max_attempts):
+        goal = sampling.sample_goal(rng, sc)
+        if np.linalg.norm(goal - start_ee) < sc.goal_min_distance:
+            continue
+        if clearance(goal, prims)[0] < sc.goal_clearance:
+            continue
+        q_goal = world.inverse_kinematics(goal, start_q)
+        world.set_q(q_goal)
+        reached = np.linalg.norm(world.ee_position() - goal) <= IK_TOLERANCE
+        if reached and not world.arm_clearance_below(sc.arm_clearance):
+            found = (goal, q_goal)
+            break
+    world.set_q(start_q)
+    return found
+
+
+def _add_floating(world, rng, sc: ScenesConfig, prims, start_q, start_ee, goal, goal_q):
+    """Add floating primitives, the first `sc.blockers` of them near the straight segment
+    from start to goal, each clear of the start, the goal and the arm at both ends."""
+    wanted = sampling.sample_floating_count(rng, sc)
+    added = 0
+    for _ in range(sc.max_attempts):
+        if added == wanted:
+            break
+        if added < sc.blockers:
+            candidate = sampling.sample_blocker(rng, sc, start_ee, goal)
+        else:
+            candidate = sampling.sample_floating(rng, sc)
+        if clearance(start_ee, candidate)[0] < sc.start_clearance:
+            continue
+        if clearance(goal, candidate)[0] < sc.goal_clearance:
+            continue
+        body = world.add_obstacle(candidate)
+        world.set_q(goal_q)
+        near = world.body_near_arm(body, sc.arm_clearance)
+        world.set_q(start_q)
+        if near or world.body_near_arm(body, sc.arm_clearance):
+            world.remove_obstacle(body)
+            continue
+        prims = prims.concat(candidate)
+        added += 1
+    return prims if added == wanted else None

@@ -1,0 +1,58 @@
+"""The files of one planning run (plan --scenes, plan --depth): trajectory.csv and
+summary.json in an output folder."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from cfplan.config import Config, config_to_yaml
+from cfplan.errors import CfplanError
+from cfplan.storage.atomic import atomic_write, atomic_write_text
+from cfplan.storage.records import code_version
+
+TRAJECTORY_COLUMNS = ["t"] + [f"q{i}" for i in range(1, 8)] + ["x", "y", "z"]
+
+
+def prepare_out(out: str | Path) -> Path:
+    """The output folder `out`, created if missing; CfplanError if it cannot be written."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise CfplanError(f"--out {out} is a file, not a folder; name a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CfplanError(f"cannot create output folder {out}: {exc.strerror}") from None
+    if not os.access(out, os.W_OK):
+        raise CfplanError(f"output folder {out} is not writable")
+    return out
+
+
+def write_trajectory_csv(path: Path, t: np.ndarray, q: np.ndarray, ee: np.ndarray) -> None:
+    """t (T,), q (T, 7), ee (T, 3) per control step as fixed-point text (byte-stable)."""
+    table = np.column_stack([t, q, ee])
+
+    def write(tmp: Path) -> None:
+        np.savetxt(
+            tmp, table, fmt="%.6f", delimiter=",", header=",".join(TRAJECTORY_COLUMNS), comments=""
+        )
+
+    atomic_write(path, write)
+
+
+def write_run(out: Path, t: np.ndarray, q: np.ndarray, ee: np.ndarray, summary: dict) -> None:
+    """trajectory.csv and summary.json in the folder `out`."""
+    write_trajectory_csv(out / "trajectory.csv", t, q, ee)
+    atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+
+
+def provenance(gains: np.ndarray, cfg: Config) -> dict:
+    """What made a run: its gains (36), the code version and the resolved config."""
+    return {
+        "gains": [float(g) for g in gains],
+        "code_version": code_version(),
+        "config": config_to_yaml(cfg),
+    }

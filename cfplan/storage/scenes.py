@@ -1,0 +1,114 @@
+"""The scenes file schema: what a scene record holds, and reading it back."""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cfplan.config import Config, config_from_yaml
+from cfplan.core.geometry import Primitives
+from cfplan.core.perception import Perception
+from cfplan.core.scenes import Scene
+from cfplan.storage.records import SCENES_KIND, SCENES_SCHEMA, RecordReader
+
+
+@dataclass(frozen=True)
+class SceneRecord:
+    """One stored scene: depth (H, W) metres, intrinsics (3, 3), base_T_camera (4, 4),
+    points (2500, 3), voxels (V, 4), start_q (7,), start_ee (3,), goal (3,), primitives."""
+
+    index: int
+    depth: np.ndarray
+    intrinsics: np.ndarray
+    base_T_camera: np.ndarray
+    points: np.ndarray
+    voxels: np.ndarray
+    start_q: np.ndarray
+    start_ee: np.ndarray
+    goal: np.ndarray
+    primitives: Primitives
+    root_seed: int
+
+
+def scene_record(
+    s: Scene,
+    start_ee: np.ndarray,
+    depth: np.ndarray,
+    intrinsics: np.ndarray,
+    base_T_camera: np.ndarray,
+    seen: Perception,
+) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """Datasets and attributes of one scene record: depth (H, W) m, intrinsics (3, 3),
+    base_T_camera (4, 4), start_ee (3,)."""
+    datasets = {
+        "depth": depth.astype(np.float32),
+        "intrinsics": intrinsics,
+        "base_T_camera": base_T_camera,
+        "points": seen.points,
+        "voxels": seen.voxels,
+        "start_q": s.start_q,
+        "start_ee": start_ee,
+        "goal": s.goal,
+        "prim_kind": s.primitives.kind,
+        "prim_position": s.primitives.position,
+        "prim_quaternion": s.primitives.quaternion,
+        "prim_size": s.primitives.size,
+    }
+    attrs = {"index": s.index, "root_seed": s.seed, "n_cloud": seen.n_cloud}
+    return datasets, attrs
+
+
+class ScenesFile:
+    """A scenes.h5 opened for reading."""
+
+    def __init__(self, path: str | Path):
+        self.reader = RecordReader(path, SCENES_KIND, SCENES_SCHEMA)
+        self.path = self.reader.path
+        self.config: Config = config_from_yaml(self.reader.attrs["config"])
+
+    @property
+    def indices(self) -> list[int]:
+        return self.reader.indices
+
+    @property
+    def fingerprint(self) -> str:
+        """Identity of the file's contents (its config and root seed), not of its path."""
+        h = hashlib.sha256()
+        h.update(str(self.reader.attrs["config"]).encode())
+        h.update(str(int(self.reader.attrs["root_seed"])).encode())
+        return h.hexdigest()[:16]
+
+    def __len__(self) -> int:
+        return len(self.reader)
+
+    def read(self, index: int) -> SceneRecord:
+        g = self.reader.group(index)
+        prims = Primitives(
+            g["prim_kind"][()], g["prim_position"][()], g["prim_quaternion"][()], g["prim_size"][()]
+        )
+        return SceneRecord(
+            index=index,
+            depth=g["depth"][()],
+            intrinsics=g["intrinsics"][()],
+            base_T_camera=g["base_T_camera"][()],
+            points=g["points"][()],
+            voxels=g["voxels"][()],
+            start_q=g["start_q"][()],
+            start_ee=g["start_ee"][()],
+            goal=g["goal"][()],
+            primitives=prims,
+            root_seed=int(g.attrs["root_seed"]),
+        )
+
+    def close(self) -> None:
+        self.reader.close()
+
+    def __enter__(self) -> ScenesFile:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

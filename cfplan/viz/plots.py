@@ -1,0 +1,156 @@
+"""Pictures a person can read (matplotlib, headless)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from cfplan.storage.atomic import atomic_write  # noqa: E402
+
+
+def plot_scene(
+    out: str | Path,
+    rgb: np.ndarray,
+    depth: np.ndarray,
+    voxels: np.ndarray,
+    start_ee: np.ndarray,
+    goal: np.ndarray,
+    title: str,
+) -> None:
+    """RGB view, metric depth and a 3D plot of voxels with start and goal, side by side."""
+    fig = plt.figure(figsize=(16, 5))
+    ax = fig.add_subplot(1, 3, 1)
+    ax.imshow(rgb)
+    ax.set_title("rendered view")
+    ax.axis("off")
+    ax = fig.add_subplot(1, 3, 2)
+    shown = np.where(depth > 0, depth, np.nan)
+    im = ax.imshow(shown, cmap="viridis")
+    fig.colorbar(im, ax=ax, fraction=0.035, label="depth [m]")
+    ax.set_title("depth (robot included)")
+    ax.axis("off")
+    ax = fig.add_subplot(1, 3, 3, projection="3d")
+    _scatter_voxels(ax, voxels)
+    ax.scatter(*start_ee, c="tab:green", s=80, marker="o", label="start (end effector)")
+    ax.scatter(*goal, c="tab:red", s=120, marker="*", label="goal")
+    ax.scatter(0, 0, 0, c="k", s=40, marker="^", label="robot base")
+    _set_equal(ax, np.vstack([voxels[:, :3], start_ee, goal, np.zeros(3)]))
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    ax.set_title(f"{len(voxels)} voxel spheres (base frame)")
+    ax.legend(loc="upper left", fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    _save(fig, out, 90)
+    plt.close(fig)
+
+
+def _scatter_voxels(ax, voxels: np.ndarray) -> None:
+    if len(voxels):
+        ax.scatter(
+            voxels[:, 0], voxels[:, 1], voxels[:, 2], c=voxels[:, 2], cmap="copper", s=4, alpha=0.5
+        )
+
+
+def _set_equal(ax, pts: np.ndarray) -> None:
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    centre, half = (lo + hi) / 2, (hi - lo).max() / 2 + 0.05
+    ax.set_xlim(centre[0] - half, centre[0] + half)
+    ax.set_ylim(centre[1] - half, centre[1] + half)
+    ax.set_zlim(max(centre[2] - half, -0.1), centre[2] + half)
+
+
+def plot_trajectory(out, rollout, voxels: np.ndarray, goal: np.ndarray, title: str) -> None:
+    """3D end-effector path with voxels, start and goal; clearance over time beside it."""
+    fig = plt.figure(figsize=(13, 5.5))
+    ax = fig.add_subplot(1, 2, 1, projection="3d")
+    ee = rollout.ee
+    if len(voxels):
+        # Voxels near the path matter; colour them by their distance to it.
+        dist = np.min(np.linalg.norm(voxels[:, None, :3] - ee[None, ::5], axis=2), axis=1)
+        near = dist < 0.3
+        sc = ax.scatter(*voxels[near, :3].T, c=dist[near], cmap="autumn", s=10, alpha=0.7)
+        fig.colorbar(sc, ax=ax, fraction=0.03, pad=0.1, label="voxel distance to path [m]")
+    ax.plot(ee[:, 0], ee[:, 1], ee[:, 2], c="tab:blue", lw=2, label="end effector")
+    ax.plot(*rollout.agent.T, c="tab:orange", lw=1, ls="--", label="planner reference")
+    ax.scatter(*ee[0], c="tab:green", s=80, label="start")
+    ax.scatter(*goal, c="tab:red", s=120, marker="*", label="goal")
+    _set_equal(ax, np.vstack([ee, goal[None]]))
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    ax.legend(loc="upper left", fontsize=8)
+    ax.set_title(title)
+    ax = fig.add_subplot(1, 2, 2)
+    ax.plot(rollout.t, rollout.clearance, c="tab:blue", label="end effector to obstacles")
+    ax.axhline(0.0, c="k", lw=0.8)
+    ax.set_xlabel("t [s] (simulated)")
+    ax.set_ylabel("clearance [m]")
+    dist = np.linalg.norm(ee - goal, axis=1)
+    ax2 = ax.twinx()
+    ax2.plot(rollout.t, dist, c="tab:red", alpha=0.6, label="distance to goal")
+    ax2.set_ylabel("distance to goal [m]", color="tab:red")
+    ax.legend(loc="upper right", fontsize=8)
+    ax.set_title(f"J = {rollout.cost.J:.3f}, contact = {rollout.contact}")
+    fig.tight_layout()
+    _save(fig, out, 90)
+    plt.close(fig)
+
+
+def plot_evaluation(out, arrays: dict, examples: list) -> None:
+    """success.png (success and contact rate per method), cost.png (J distributions) and
+    examples.png (end-effector paths of every method on a few scenes).
+    arrays: method -> metric -> values (S,)."""
+    from pathlib import Path
+
+    out = Path(out)
+    names = list(arrays)
+    fig, ax = plt.subplots(figsize=(1.4 * len(names) + 2, 4))
+    x = np.arange(len(names))
+    ax.bar(x - 0.2, [arrays[n]["success"].mean() for n in names], 0.4, label="success")
+    ax.bar(x + 0.2, [arrays[n]["contact"].mean() for n in names], 0.4, label="contact")
+    ax.set_xticks(x, names, rotation=20)
+    ax.set_ylim(0, 1)
+    ax.set_ylabel("rate over scenes")
+    ax.legend()
+    fig.tight_layout()
+    _save(fig, out / "success.png", 90)
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(1.4 * len(names) + 2, 4))
+    ax.boxplot([arrays[n]["J"] for n in names])
+    ax.set_xticks(np.arange(1, len(names) + 1), names, rotation=20)
+    ax.set_yscale("log")
+    ax.set_ylabel("trajectory cost J (log)")
+    fig.tight_layout()
+    _save(fig, out / "cost.png", 90)
+    plt.close(fig)
+    if not examples:
+        return
+    fig = plt.figure(figsize=(5 * len(examples), 5))
+    for i, (rec, paths) in enumerate(examples):
+        ax = fig.add_subplot(1, len(examples), i + 1, projection="3d")
+        for name, ee in paths.items():
+            ax.plot(*ee.T, lw=1.5, label=name)
+        v = rec.voxels
+        if len(v):
+            d = np.min(np.linalg.norm(v[:, None, :3] - rec.goal[None, None], axis=2), axis=1)
+            near = d < 0.6
+            ax.scatter(*v[near, :3].T, s=3, c="grey", alpha=0.3)
+        ax.scatter(*rec.goal, c="red", marker="*", s=100)
+        ax.set_title(f"scene {rec.index}")
+        if i == 0:
+            ax.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    _save(fig, out / "examples.png", 80)
+    plt.close(fig)
+
+
+def _save(fig, path, dpi: int) -> None:
+    """Write the figure as PNG beside `path` and rename it there (never a half picture)."""
+    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format="png"))

@@ -1,0 +1,53 @@
+import numpy as np
+
+from cfplan.core.geometry import (
+    BOX,
+    CYLINDER,
+    SPHERE,
+    clearance,
+    look_at,
+    make_primitive,
+    quat_to_matrix,
+    signed_distance,
+    transform_points,
+)
+
+
+def test_sphere_distance():
+    s = make_primitive(SPHERE, (1, 0, 0), (0.5, 0, 0))
+    d = signed_distance(np.array([[3, 0, 0], [1, 0, 0]]), s)[:, 0]
+    np.testing.assert_allclose(d, [1.5, -0.5])
+
+
+def test_box_distance_outside_edge_and_inside():
+    b = make_primitive(BOX, (0, 0, 0), (1, 2, 3))
+    pts = np.array([[2, 0, 0], [2, 3, 0], [0, 0, 0]])
+    np.testing.assert_allclose(signed_distance(pts, b)[:, 0], [1.0, np.sqrt(2), -1.0])
+
+
+def test_rotated_cylinder_distance():
+    # A cylinder along x (rotated 90 deg about y): radius 0.1, half length 0.5.
+    q = (0.0, np.sin(np.pi / 4), 0.0, np.cos(np.pi / 4))
+    c = make_primitive(CYLINDER, (0, 0, 0), (0.1, 0.5, 0), q)
+    pts = np.array([[0, 0, 1.0], [1.0, 0, 0], [0.4, 0, 0]])
+    np.testing.assert_allclose(signed_distance(pts, c)[:, 0], [0.9, 0.5, -0.1], atol=1e-12)
+
+
+def test_clearance_is_min_over_primitives():
+    prims = make_primitive(SPHERE, (1, 0, 0), (0.1, 0, 0)).concat(
+        make_primitive(SPHERE, (-2, 0, 0), (0.1, 0, 0))
+    )
+    np.testing.assert_allclose(clearance(np.zeros((1, 3)), prims), [0.9])
+
+
+def test_quaternion_matrix_is_rotation():
+    R = quat_to_matrix(np.array([0.1, 0.2, 0.3, 0.9]))
+    np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-12)
+    assert np.isclose(np.linalg.det(R), 1.0)
+
+
+def test_look_at_points_optical_axis_at_target():
+    T = look_at((2, 0, 1), (0, 0, 0), (0, 0, 1))
+    ahead = transform_points(T, np.array([[0, 0, np.sqrt(5)]]))[0]
+    np.testing.assert_allclose(ahead, [0, 0, 0], atol=1e-12)
+    assert T[2, 1] < 0  # image y (down) points downwards in the world

@@ -1,0 +1,112 @@
+import numpy as np
+import pytest
+
+from cfplan.config import PerceptionConfig, load_config
+from cfplan.core.geometry import BOX, Primitives, look_at, make_primitive, signed_distance
+from cfplan.core.perception import (
+    cell_centroids,
+    depth_to_points,
+    farthest_point_indices,
+    perceive,
+    sample_points,
+)
+
+W, H = 64, 48
+K = np.array([[50.0, 0, (W - 1) / 2], [0, 50.0, (H - 1) / 2], [0, 0, 1]])
+CFG = PerceptionConfig()
+
+
+def plane_depth(T: np.ndarray, normal, offset) -> np.ndarray:
+    """Exact z-depth of the plane normal . p = offset seen by a camera at base_T_camera T."""
+    u, v = np.meshgrid(np.arange(W), np.arange(H))
+    rays = np.stack([(u - K[0, 2]) / K[0, 0], (v - K[1, 2]) / K[1, 1], np.ones_like(u, float)], -1)
+    n = np.asarray(normal, float)
+    z = (offset - n @ T[:3, 3]) / (rays @ (T[:3, :3].T @ n))
+    return np.where(z > 0, z, 0).astype(np.float32)
+
+
+def test_points_of_a_tilted_plane_land_on_the_plane():
+    T = look_at((1.5, 0.4, 1.2), (0.3, 0.0, 0.0), (0, 0, 1))
+    depth = plane_depth(T, (0, 0, 1), 0.05)
+    pts = depth_to_points(depth, K, T, CFG)
+    assert pts.shape[0] > W * H // 2  # the rest lies outside the workspace box
+    np.testing.assert_allclose(pts[:, 2], 0.05, atol=1e-5)  # float32 depth rounding
+
+
+def test_box_face_points_match_geometry_within_a_pixel():
+    # A camera looking straight down at a box's top face at z = 0.2 from z = 1.2.
+    T = look_at((0.3, 0.0, 1.2), (0.3, 0.0, 0.0), (1, 0, 0))
+    box = make_primitive(BOX, (0.3, 0.0, 0.1), (0.1, 0.1, 0.1))
+    depth = plane_depth(T, (0, 0, 1), 0.2)
+    pts_all = depth_to_points(depth, K, T, CFG)
+    on_top = np.abs(pts_all[:, 0] - 0.3) <= 0.1
+    on_top &= np.abs(pts_all[:, 1]) <= 0.1
+    d = signed_distance(pts_all[on_top], box)[:, 0]
+    pixel = 1.0 / K[0, 0]  # footprint of one pixel at 1 m range
+    assert np.all(np.abs(d) <= pixel)
+
+
+def test_masked_zero_nan_and_far_pixels_are_dropped():
+    T = look_at((0.0, 0.0, 1.0), (0.0, 0.0, 0.0), (1, 0, 0))
+    depth = np.full((H, W), 1.0, np.float32)
+    depth[0, :] = 0.0
+    depth[1, :] = np.nan
+    depth[2, :] = 10.0
+    keep = np.ones((H, W), bool)
+    keep[3, :] = False
+    pts = depth_to_points(depth, K, T, CFG, keep)
+    assert pts.shape[0] == (H - 4) * W
+    assert np.all(np.isfinite(pts))
+
+
+def test_cell_centroids_average_points_per_cell():
+    pts = np.array([[0.01, 0.01, 0.01], [0.03, 0.03, 0.03], [0.11, 0.0, 0.0]])
+    c = cell_centroids(pts, (0, 0, 0), (1, 1, 1), 0.1, 1)
+    np.testing.assert_allclose(c, [[0.02, 0.02, 0.02], [0.11, 0.0, 0.0]])
+    assert cell_centroids(pts, (0, 0, 0), (1, 1, 1), 0.1, 2).shape == (1, 3)
+
+
+def test_farthest_point_sampling_spreads_and_is_exact_size():
+    rng = np.random.default_rng(0)
+    pts = np.vstack([rng.normal(0, 0.01, (500, 3)), [[5, 0, 0]], [[-5, 0, 0]]])
+    idx = farthest_point_indices(pts, 3, 0)
+    assert len(set(idx.tolist())) == 3
+    assert {500, 501} <= set(idx.tolist())
+    out = sample_points(pts, 2500, np.random.default_rng(1))
+    assert out.shape == (2500, 3)
+
+
+def test_perceive_is_seeded_and_sized():
+    T = look_at((1.5, 0.4, 1.2), (0.3, 0.0, 0.0), (0, 0, 1))
+    depth = plane_depth(T, (0, 0, 1), 0.05)
+    cfg = load_config().perception
+    a = perceive(depth, K, T, cfg, np.random.default_rng(5))
+    b = perceive(depth, K, T, cfg, np.random.default_rng(5))
+    np.testing.assert_array_equal(a.points, b.points)
+    assert a.points.shape == (cfg.n_points, 3)
+    assert a.voxels.shape[1] == 4 and len(a.voxels) > 0
+    np.testing.assert_allclose(a.voxels[:, 2], 0.05, atol=1e-4)  # centroids sit on the surface
+    assert np.all(a.voxels[:, 3] == cfg.voxel_radius)
+
+
+def test_empty_image_is_an_error():
+    T = look_at((0.0, 0.0, 1.0), (0.0, 0.0, 0.0), (1, 0, 0))
+    with pytest.raises(ValueError, match="no valid point"):
+        perceive(np.zeros((H, W), np.float32), K, T, CFG, np.random.default_rng(0))
+
+
+def test_unused_primitives_container_is_empty():
+    assert len(Primitives.empty()) == 0
+
+
+def test_fill_behind_extends_voxels_away_from_the_camera():
+    from dataclasses import replace
+
+    from cfplan.core.perception import fill_behind
+
+    cfg = replace(load_config().perception, occlusion_depth=0.08, voxel_pitch=0.04)
+    camera = np.array([2.0, 0.0, 0.5])
+    seen = np.array([[0.5, 0.0, 0.5]])
+    out = fill_behind(seen, camera, cfg)
+    assert len(out) == 3
+    np.testing.assert_allclose(np.sort(out[:, 0]), [0.42, 0.46, 0.5], atol=1e-9)

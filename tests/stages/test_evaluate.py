@@ -1,0 +1,115 @@
+"""evaluate and tune-fixed on smoke scenes, through the CLI, with every method a real row."""
+
+from cfplan.storage.results import read_results
+from tests.conftest import SMOKE, run_cli
+
+FAST = ["--config", str(SMOKE), "--set", "label.optimizer=random"]
+
+
+def test_evaluate_writes_every_method_row(tmp_path, smoke_scenes):
+    labels, model, fixed = tmp_path / "l.h5", tmp_path / "m.pt", tmp_path / "fixed.yaml"
+    steps = [
+        [
+            "label",
+            "--scenes",
+            str(smoke_scenes),
+            "--out",
+            str(labels),
+            "--evals",
+            "2",
+            "--batch",
+            "2",
+            *FAST,
+        ],
+        [
+            "train",
+            "--scenes",
+            str(smoke_scenes),
+            "--labels",
+            str(labels),
+            "--out",
+            str(model),
+            "--epochs",
+            "1",
+            "--batch",
+            "2",
+            "--device",
+            "cpu",
+            *FAST,
+            "--set",
+            "train.successful_only=false",
+        ],
+        [
+            "tune-fixed",
+            "--scenes",
+            str(smoke_scenes),
+            "--out",
+            str(fixed),
+            "--evals",
+            "2",
+            "--batch",
+            "2",
+            *FAST,
+        ],
+    ]
+    for args in steps:
+        proc = run_cli(*args)
+        assert proc.returncode == 0, (args[0], proc.stderr)
+    again = run_cli(*steps[2])
+    assert again.returncode == 0 and "reused" in again.stdout  # cached
+    pooled = tmp_path / "fixed2.yaml"
+    proc = run_cli(
+        "tune-fixed",
+        "--scenes",
+        str(smoke_scenes),
+        "--out",
+        str(pooled),
+        "--evals",
+        "2",
+        "--batch",
+        "2",
+        "--workers",
+        "2",
+        *FAST,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert pooled.read_text().split("meta")[0] == fixed.read_text().split("meta")[0]
+    report = tmp_path / "report"
+    proc = run_cli(
+        "evaluate",
+        "--scenes",
+        str(smoke_scenes),
+        "--model",
+        str(model),
+        "--fixed",
+        str(fixed),
+        "--labels",
+        str(labels),
+        "--out",
+        str(report),
+        *FAST,
+    )
+    assert proc.returncode == 0, proc.stderr
+    text = (report / "report.md").read_text()
+    rows = {
+        line.split("|")[1].strip(): line
+        for line in text.splitlines()
+        if line.startswith("| ") and not line.startswith("| method")
+    }
+    for method in (
+        "default",
+        "learned",
+        "mean label",
+        "best fixed",
+        "oracle (per-scene HEBO)",
+        "rrt-connect",
+    ):
+        assert method in rows, text
+    assert "4 held-out scenes" in text and "cfplan evaluate" in text
+    results = read_results(report / "results.h5")
+    assert set(results) == set(rows) - {"---"}
+    rrt = results["rrt-connect"]
+    assert len(rrt["success"]) == 4
+    assert rrt["success"].sum() >= 1  # OMPL really ran: it solved at least one smoke scene
+    for png in ("success.png", "cost.png", "examples.png"):
+        assert (report / png).read_bytes()[:4] == b"\x89PNG"

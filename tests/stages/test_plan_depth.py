@@ -1,0 +1,118 @@
+"""plan --depth on the shipped examples, and its bad inputs."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from PIL import Image
+
+from cfplan.config import load_config
+from cfplan.stages.gen_scenes import run as generate_scenes
+from tests.conftest import ROOT, run_cli
+
+EXAMPLES = ROOT / "data" / "examples"
+
+
+def task(k: int) -> dict:
+    return yaml.safe_load((EXAMPLES / f"task_{k}.yaml").read_text())
+
+
+def depth_args(k: int, depth=None, camera=None, goal=None):
+    t = task(k)
+    return [
+        "plan",
+        "--depth",
+        str(depth or EXAMPLES / f"depth_{k}.png"),
+        "--camera",
+        str(camera or EXAMPLES / f"camera_{k}.yaml"),
+        "--goal",
+        *map(str, goal if goal is not None else t["goal"]),
+        "--start-q",
+        *map(str, t["start_q"]),
+    ]
+
+
+def final_xyz(folder: Path) -> np.ndarray:
+    last = (folder / "trajectory.csv").read_text().strip().splitlines()[-1]
+    return np.array([float(v) for v in last.split(",")[-3:]])
+
+
+@pytest.fixture(scope="module")
+def example_scenes(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("ex") / "scenes.h5"
+    generate_scenes(load_config(), 2, 3, path)  # what scripts/make_examples.py rendered
+    return path
+
+
+@pytest.mark.parametrize("k", [0, 1])
+def test_depth_plan_reproduces_the_scene_plan(k, tmp_path, example_scenes):
+    from_depth = run_cli(*depth_args(k), "--out", str(tmp_path / "d"))
+    assert from_depth.returncode == 0, from_depth.stderr
+    from_scene = run_cli(
+        "plan", "--scenes", str(example_scenes), "--index", str(k), "--out", str(tmp_path / "s")
+    )
+    assert from_scene.returncode == 0, from_scene.stderr
+    gap = np.linalg.norm(final_xyz(tmp_path / "d") - final_xyz(tmp_path / "s"))
+    assert gap < 0.02, gap
+    assert np.linalg.norm(final_xyz(tmp_path / "d") - np.array(task(k)["goal"])) < 0.03
+
+
+def err(proc, needle):
+    assert proc.returncode == 2, proc.stderr
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error:") and needle in lines[0], proc.stderr
+
+
+def test_bad_images(tmp_path):
+    corrupt = tmp_path / "corrupt.png"
+    corrupt.write_bytes(b"\x89PNG\r\n\x1a\nnot really")
+    err(run_cli(*depth_args(0, depth=corrupt), "--out", str(tmp_path)), "not a readable PNG")
+    eight = tmp_path / "eight.png"
+    Image.fromarray(np.full((480, 640), 100, np.uint8)).save(eight)
+    err(run_cli(*depth_args(0, depth=eight), "--out", str(tmp_path)), "16-bit PNG")
+    small = tmp_path / "small.png"
+    Image.fromarray(np.full((240, 320), 1000, np.uint16)).save(small)
+    err(run_cli(*depth_args(0, depth=small), "--out", str(tmp_path)), "camera file says")
+    zeros = tmp_path / "zeros.png"
+    Image.fromarray(np.zeros((480, 640), np.uint16)).save(zeros)
+    err(run_cli(*depth_args(0, depth=zeros), "--out", str(tmp_path)), "no valid depth")
+    nan = tmp_path / "nan.npy"
+    np.save(nan, np.full((480, 640), np.nan, np.float32))
+    err(run_cli(*depth_args(0, depth=nan), "--out", str(tmp_path)), "no valid depth")
+
+
+def test_bad_camera_goal_and_model(tmp_path):
+    cam = yaml.safe_load((EXAMPLES / "camera_0.yaml").read_text())
+    del cam["fx"]
+    broken = tmp_path / "cam.yaml"
+    broken.write_text(yaml.safe_dump(cam))
+    err(run_cli(*depth_args(0, camera=broken), "--out", str(tmp_path)), "lacks key 'fx'")
+    err(
+        run_cli(*depth_args(0, goal=[5.0, 0.0, 0.5]), "--out", str(tmp_path)),
+        "outside the workspace",
+    )
+    # A goal on the desk's or wall's seen surface: inside an obstacle voxel.
+    inside = _a_voxel_centre(tmp_path)
+    err(run_cli(*depth_args(0, goal=inside), "--out", str(tmp_path)), "inside an obstacle voxel")
+    import torch
+
+    other = tmp_path / "other.pt"
+    torch.save({"kind": "cfplan.model", "schema_version": 42}, other)
+    err(run_cli(*depth_args(0), "--model", str(other), "--out", str(tmp_path)), "schema version 42")
+
+
+def _a_voxel_centre(tmp_path) -> list[float]:
+    from cfplan.core.perception import perceive
+    from cfplan.storage.camera import read_camera, read_depth
+
+    cam = read_camera(EXAMPLES / "camera_0.yaml")
+    depth = read_depth(EXAMPLES / "depth_0.png", cam)
+    seen = perceive(
+        depth, cam.K, cam.base_T_camera, load_config().perception, np.random.default_rng(0)
+    )
+    ws = load_config().planner.workspace
+    inside = np.all(
+        (seen.voxels[:, :3] > np.array(ws.lo)) & (seen.voxels[:, :3] < np.array(ws.hi)), axis=1
+    )
+    return seen.voxels[inside][0, :3].tolist()
