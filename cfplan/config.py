@@ -256,19 +256,26 @@ class RolloutConfig:
     null_space_gain: float = 0.2  # pull towards the start posture
     max_joint_speed: float = 2.0  # rad/s
     clearance_cap: float = 0.5  # m; clearances beyond this count as this in C_cl
-    # Whole-arm avoidance in the tracking controller's null space, against the same voxels
-    # the planner sees (set avoid_speed 0 to track with the end effector alone).
-    avoid_links: tuple[int, ...] = (2, 3, 4, 5, 6, 8)
-    avoid_link_radius: float = 0.07  # m, a link's body around its bounding-box centre
-    avoid_distance: float = 0.12  # m of clearance below which a link is pushed away
-    avoid_speed: float = 0.0  # m/s at contact (linear in clearance); 0 = off (README)
+    # Whole-arm avoidance in the tracking controller, against the voxels the planner sees:
+    # an arm sphere nearer than avoid_activation to a voxel is pushed away (full priority
+    # from avoid_full on), weighted avoid_weight against the end-effector task; 0 = off.
+    avoid_activation: float = 0.06  # m, surface to surface
+    avoid_full: float = 0.015  # m
+    avoid_speed: float = 0.3  # m/s away from the voxel at full priority
+    avoid_weight: float = 1000.0
 
     def problems(self) -> Problems:
         out: Problems = []
         _positive(self, out, "control_dt", "time_limit", "stop_distance", "max_joint_speed")
         _positive(self, out, "clearance_cap")
-        _non_negative(self, out, "ik_damping", "null_space_gain", "avoid_link_radius")
-        _non_negative(self, out, "avoid_distance", "avoid_speed")
+        _non_negative(self, out, "ik_damping", "null_space_gain", "avoid_speed", "avoid_weight")
+        _non_negative(self, out, "avoid_full")
+        _check(
+            out,
+            self.avoid_activation > self.avoid_full,
+            "avoid_activation",
+            "must exceed avoid_full",
+        )
         return out
 
 

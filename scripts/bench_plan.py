@@ -46,10 +46,10 @@ def main() -> None:
 
     rows = {"perception (incl. robot mask)": [], "gains": [], "planning": [], "total": []}
     with tempfile.TemporaryDirectory() as tmp:
-        plan_from_depth(depth, cam, goal, q0, gains_fn, cfg, tmp)  # warm-up
+        plan_from_depth(depth, cam, goal, q0, gains_fn, cfg)  # warm-up
         for _ in range(args.repeats):
             t0 = time.perf_counter()
-            _, t = plan_from_depth(depth, cam, goal, q0, gains_fn, cfg, tmp)
+            *_, t = plan_from_depth(depth, cam, goal, q0, gains_fn, cfg)
             rows["total"].append(time.perf_counter() - t0)
             rows["perception (incl. robot mask)"].append(t["perception_s"])
             rows["gains"].append(t["gains_s"])

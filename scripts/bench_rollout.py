@@ -30,7 +30,6 @@ from cfplan.planner.gains import default_gains  # noqa: E402
 from cfplan.sim.rollout import run_rollout  # noqa: E402
 from cfplan.sim.world import SimWorld  # noqa: E402
 from cfplan.stages.gen_scenes import run as generate_scenes  # noqa: E402
-from cfplan.stages.plan_scene import summarise  # noqa: E402
 from cfplan.storage.scenes import ScenesFile  # noqa: E402
 
 
@@ -86,7 +85,7 @@ def main() -> None:
                 if args.out and name == "default":
                     args.out.mkdir(parents=True, exist_ok=True)
                     (args.out / f"scene_{rec.index:03d}_summary.json").write_text(
-                        json.dumps(summarise(r, p, cfg), indent=2)
+                        json.dumps(r.summary(), indent=2)
                     )
     default = results["default"]
     walls = [r.wall_time for r in default]

@@ -63,7 +63,7 @@ def build_obstacles(spheres: np.ndarray, agent_radius: float, cell_size: float) 
     lo = centres.min(axis=0) - 1e-6 if len(centres) else np.zeros(3)
     hi = centres.max(axis=0) + 1e-6 if len(centres) else np.zeros(3)
     dims = np.maximum(np.ceil((hi - lo) / cell_size).astype(np.int64), 1)
-    start, order = _build_grid(centres, lo, cell_size, dims)
+    start, order = build_grid(centres, lo, cell_size, dims)
     return ObstacleSet(centres, radii, topology, start, order, lo, dims, float(cell_size))
 
 
@@ -105,7 +105,7 @@ def neighbour_vectors(centres: np.ndarray, labels: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def _build_grid(centres, lo, h, dims):
+def build_grid(centres, lo, h, dims):
     n = centres.shape[0]
     n_cells = dims[0] * dims[1] * dims[2]
     cell = np.empty(n, np.int64)

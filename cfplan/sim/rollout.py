@@ -8,7 +8,6 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from cfplan.config import Config, RolloutConfig
 from cfplan.core.cost import CostTerms, trajectory_cost
@@ -19,6 +18,8 @@ from cfplan.planner.manipulability import (
     smallest_singular,
 )
 from cfplan.planner.pmaf import PMAF
+from cfplan.robot import kinematics as kin
+from cfplan.robot.distance import VoxelGrid
 from cfplan.sim.world import SimWorld, arm_in_contact
 
 MANIP_PROBE = 0.01  # m of end-effector motion used to find which way sigma_min rises
@@ -71,44 +72,55 @@ def dls_step(
     q_rest: np.ndarray,
     damping: float,
     null_gain: float,
-    secondary: np.ndarray | None = None,
+    avoid_H: np.ndarray | None = None,
+    avoid_g: np.ndarray | None = None,
+    avoid_alpha: float = 0.0,
 ) -> np.ndarray:
-    """Damped least-squares joint step (7,) for a position error (3,); in the task's null
-    space, a pull towards q_rest plus an optional secondary joint step (7,)."""
+    """Damped least-squares joint step (7,) for an end-effector position error (3,), with the
+    arm's avoidance terms (avoid_H (7, 7), avoid_g (7,), from kinematics.avoidance_terms)
+    added to the normal equations, and in the task's null space a pull towards q_rest that
+    fades out as avoidance takes over (avoid_alpha in [0, 1]).
+    Without avoidance terms this is J^T (J J^T + damping^2 I)^-1 error + N pull."""
     JJt = J @ J.T + damping**2 * np.eye(3)
-    dq = J.T @ np.linalg.solve(JJt, error)
+    if avoid_H is None or not avoid_H.any():
+        dq = J.T @ np.linalg.solve(JJt, error)
+    else:
+        H = J.T @ J + damping**2 * np.eye(7) + avoid_H
+        dq = np.linalg.solve(H, J.T @ error + avoid_g)
     null = np.eye(7) - np.linalg.pinv(J) @ J
-    extra = null_gain * (q_rest - q)
-    if secondary is not None:
-        extra = extra + secondary
-    return dq + null @ extra
+    return dq + (1.0 - avoid_alpha) * (null @ (null_gain * (q_rest - q)))
 
 
 class ArmAvoidance:
-    """Joint steps that push arm links away from the voxel spheres the planner sees: each
-    link's bounding-box centre closer than `avoid_distance` (surface to surface) to a
-    sphere gets a velocity away from it, mapped through that point's Jacobian."""
+    """Whole-arm reactive avoidance against the voxel spheres the planner sees: the sphere
+    model of every link, hand and finger (cfplan/robot), priority over the end-effector task
+    where an arm sphere comes within rollout.avoid_activation of a voxel."""
 
     def __init__(self, spheres: np.ndarray, cfg: RolloutConfig):
         self.cfg = cfg
-        self.spheres = np.asarray(spheres, float).reshape(-1, 4)
-        self.tree = cKDTree(self.spheres[:, :3]) if len(self.spheres) else None
+        spheres = np.asarray(spheres, float).reshape(-1, 4)
+        self.grid = VoxelGrid.build(spheres) if len(spheres) and cfg.avoid_weight > 0 else None
 
-    def joint_step(self, world: SimWorld, q: np.ndarray) -> np.ndarray | None:
+    def terms(self, q: np.ndarray) -> tuple[np.ndarray | None, np.ndarray | None, float]:
+        """(H (7, 7), g (7,), alpha) of the avoidance task at q, or (None, None, 0) if off."""
+        if self.grid is None:
+            return None, None, 0.0
         c = self.cfg
-        if self.tree is None or c.avoid_speed <= 0:
-            return None
-        centres = world.link_centres(c.avoid_links)
-        dist, idx = self.tree.query(centres)
-        clear = dist - self.spheres[idx, 3] - c.avoid_link_radius
-        step = np.zeros(7)
-        for k in np.flatnonzero(clear < c.avoid_distance):
-            away = centres[k] - self.spheres[idx[k], :3]
-            away /= max(np.linalg.norm(away), 1e-9)
-            speed = c.avoid_speed * min(1.0, 1.0 - clear[k] / c.avoid_distance)
-            Jk = world.point_jacobian(q, c.avoid_links[k], centres[k])
-            step += np.linalg.pinv(Jk) @ (speed * c.control_dt * away)
-        return step
+        H, g, alpha, _ = kin.avoidance_terms(
+            np.asarray(q, float),
+            self.grid.args(),
+            c.avoid_activation,
+            c.avoid_full,
+            c.avoid_speed,
+            c.control_dt,
+            c.avoid_weight,
+            kin.JOINT_ORIGINS,
+            kin.LINK7_TO_HAND,
+            kin.SPHERE_BODY,
+            kin.SPHERE_LOCAL,
+            kin.SPHERE_RADIUS,
+        )
+        return H, g, float(alpha)
 
 
 def manipulability_force_direction(world: SimWorld, q: np.ndarray, threshold: float) -> np.ndarray:
@@ -173,13 +185,7 @@ def run_rollout(
         for target in tick.positions[per_control - 1 :: per_control]:
             J = world.jacobian(q)
             dq = dls_step(
-                J,
-                target - ee,
-                q,
-                start_q,
-                rc.ik_damping,
-                rc.null_space_gain,
-                avoidance.joint_step(world, q),
+                J, target - ee, q, start_q, rc.ik_damping, rc.null_space_gain, *avoidance.terms(q)
             )
             dq = np.clip(dq, -max_dq, max_dq)
             q = np.clip(q + dq, world.q_lower, world.q_upper)

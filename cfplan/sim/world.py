@@ -18,7 +18,6 @@ from cfplan.sim import quiet_c_output
 ARM_JOINTS = tuple(range(7))
 FINGER_JOINTS = (9, 10)
 EE_LINK = 11  # panda_grasptarget: the point between the fingertips
-HAND_LINK = 8
 PANDA_URDF = "franka_panda/panda.urdf"
 
 
@@ -105,9 +104,6 @@ class SimWorld:
         for j in FINGER_JOINTS:
             self.client.resetJointState(self.robot, j, 0.04)
 
-    def get_q(self) -> np.ndarray:
-        return np.array([s[0] for s in self.client.getJointStates(self.robot, ARM_JOINTS)])
-
     def ee_position(self) -> np.ndarray:
         state = self.client.getLinkState(self.robot, EE_LINK, computeForwardKinematics=True)
         return np.array(state[4])
@@ -120,23 +116,6 @@ class SimWorld:
             self.robot, EE_LINK, [0.0, 0.0, 0.0], full_q, zeros, zeros
         )
         return np.asarray(lin)[:, :7]
-
-    def point_jacobian(self, q: np.ndarray, link: int, world_point: np.ndarray) -> np.ndarray:
-        """Translational Jacobian (3, 7) of a point fixed to `link`, given in world frame."""
-        state = self.client.getLinkState(self.robot, link, computeForwardKinematics=True)
-        R = np.asarray(self.client.getMatrixFromQuaternion(state[5])).reshape(3, 3)
-        local = R.T @ (np.asarray(world_point) - np.asarray(state[4]))
-        full_q = self._movable_positions(q)
-        zeros = [0.0] * len(full_q)
-        lin, _ = self.client.calculateJacobian(
-            self.robot, link, local.tolist(), full_q, zeros, zeros
-        )
-        return np.asarray(lin)[:, :7]
-
-    def link_centres(self, links: tuple[int, ...]) -> np.ndarray:
-        """Centres (L, 3) of the links' world-frame bounding boxes (current joint state)."""
-        boxes = [self.client.getAABB(self.robot, link) for link in links]
-        return np.array([(np.array(lo) + np.array(hi)) / 2 for lo, hi in boxes])
 
     def _movable_positions(self, q: np.ndarray) -> list[float]:
         values = []

@@ -1,0 +1,106 @@
+"""Signed distance from the arm's sphere model to obstacle spheres (voxels), with a uniform
+grid for culling, and the dense check of a joint path.
+
+Conventions: metres, base frame; a clearance is surface to surface (negative: overlap).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cfplan.planner.obstacles import build_grid
+from cfplan.robot import kinematics as kin
+from cfplan.robot.kinematics import FAR, path_check, sphere_clearances
+
+CHECK_STEP = 0.01  # m: no sphere moves farther than this between two checks of a path
+
+
+@dataclass(frozen=True)
+class VoxelGrid:
+    """Obstacle spheres centres (N, 3), radii (N,) in a uniform grid of pitch cell_size."""
+
+    centres: np.ndarray
+    radii: np.ndarray
+    cell_start: np.ndarray
+    cell_order: np.ndarray
+    grid_lo: np.ndarray
+    dims: np.ndarray
+    cell_size: float
+    max_radius: float
+
+    @staticmethod
+    def build(spheres: np.ndarray, cell_size: float = 0.1) -> VoxelGrid:
+        spheres = np.asarray(spheres, float).reshape(-1, 4)
+        centres = np.ascontiguousarray(spheres[:, :3])
+        radii = np.ascontiguousarray(spheres[:, 3])
+        lo = centres.min(axis=0) - 1e-6 if len(centres) else np.zeros(3)
+        hi = centres.max(axis=0) + 1e-6 if len(centres) else np.zeros(3)
+        dims = np.maximum(np.ceil((hi - lo) / cell_size).astype(np.int64), 1)
+        start, order = build_grid(centres, lo, cell_size, dims)
+        rmax = float(radii.max()) if len(radii) else 0.0
+        return VoxelGrid(centres, radii, start, order, lo, dims, float(cell_size), rmax)
+
+    def args(self) -> tuple:
+        return (
+            self.centres,
+            self.radii,
+            self.cell_start,
+            self.cell_order,
+            self.grid_lo,
+            self.dims,
+            self.cell_size,
+            self.max_radius,
+        )
+
+
+def joint_reach() -> np.ndarray:
+    """(7,) an upper bound on how far any arm sphere's centre lies from joint j's axis, at any
+    configuration (triangle inequality over the link offsets beyond joint j): a joint step
+    dq_j moves no sphere more than reach_j * |dq_j|."""
+    offsets = [np.linalg.norm(kin.JOINT_ORIGINS[i, :3, 3]) for i in range(7)]
+    offsets.append(np.linalg.norm(kin.LINK7_TO_HAND[:3, 3]))
+    local = np.linalg.norm(kin.SPHERE_LOCAL, axis=1).max()
+    return np.array([sum(offsets[j + 1 :]) + local for j in range(7)])
+
+
+JOINT_REACH = joint_reach()
+
+
+@dataclass(frozen=True)
+class PathCheck:
+    """The arm along a joint path against obstacle spheres."""
+
+    clearance_min: float  # m, over every check (negative: overlap)
+    contact: bool
+    first_contact_step: int  # index of the path waypoint the first contact follows; -1: none
+    first_contact_fraction: float  # of the way from that waypoint to the next
+    first_contact_body: str  # e.g. 'panda_link4'; '' without contact
+
+
+def check_path(q_path: np.ndarray, grid: VoxelGrid, step: float = CHECK_STEP) -> PathCheck:
+    """Check every waypoint of q_path (T, 7) and between them, densely enough that no arm
+    sphere moves more than `step` between two checks."""
+    from cfplan.robot.sphere_table import BODIES
+
+    q_path = np.ascontiguousarray(np.asarray(q_path, float).reshape(-1, 7))
+    clear, seg, sphere, frac = path_check(
+        q_path,
+        grid.args(),
+        step,
+        JOINT_REACH,
+        kin.JOINT_ORIGINS,
+        kin.LINK7_TO_HAND,
+        kin.SPHERE_BODY,
+        kin.SPHERE_LOCAL,
+        kin.SPHERE_RADIUS,
+    )
+    body = BODIES[kin.SPHERE_BODY[sphere]] if seg >= 0 else ""
+    return PathCheck(float(clear), seg >= 0, int(seg), float(frac), body)
+
+
+def arm_clearance(q: np.ndarray, grid: VoxelGrid, horizon: float = FAR) -> float:
+    """The arm's clearance (m) to the obstacle spheres at q (7,), capped at horizon."""
+    clear, _ = sphere_clearances(kin.arm_spheres(q), grid.args(), horizon)
+    return float(clear.min())
