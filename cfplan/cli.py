@@ -223,14 +223,15 @@ def plan(
 
         if camera is None or goal is None:
             raise CfplanError("--depth needs --camera FILE and --goal X Y Z")
-        r, timings = stage.run(depth, camera, goal, start_q, cfg, out, model, gains, seed)
+        p = stage.run(depth, camera, goal, start_q, cfg, out, model, gains, seed)
+        t = p.timings
         typer.echo(
-            f"{'reached the goal' if r.reached else 'goal not reached'}: final distance "
-            f"{r.cost.goal_distance:.3f} m; perception {timings['perception_s']:.2f} s, gains "
-            f"{timings['gains_s']:.3f} s, planning {timings['planning_s']:.2f} s; wrote "
-            f"{out}/trajectory.csv, summary.json, trajectory.png"
+            f"{p.verdict()}: final distance {p.rollout.cost.goal_distance:.3f} m, arm clearance "
+            f"{p.check.clearance_min:.3f} m; perception {t['perception_s']:.2f} s, gains "
+            f"{t['gains_s']:.3f} s, planning {t['planning_s']:.2f} s, check {t['check_s']:.3f} s;"
+            f" wrote {out}/trajectory.csv, summary.json, trajectory.png"
         )
-        if not r.reached:
+        if not p.success:
             raise typer.Exit(EXIT_FAILED)
         return
     from cfplan.stages import plan_scene as stage

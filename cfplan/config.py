@@ -230,6 +230,15 @@ class PlannerConfig:
     w_contact: float = 1.0e4
     workspace: BoxRegion = BoxRegion((-0.8, -0.9, 0.03), (1.0, 0.9, 1.2))
     manip_sigma: float = 0.25  # sigma_min (m/rad) below which the manipulability force acts
+    # Arm-aware agents: the arm model follows each agent's predicted path (every arm_stride-th
+    # point, arm_steps points) and its clearance and tracking error enter the agent's cost,
+    # so the leader is an agent whose path the whole arm can follow. Off: point-only costs.
+    arm_aware: bool = True
+    arm_stride: int = 4
+    arm_steps: int = 15
+    w_arm_clearance: float = 0.02  # x 1 / the arm's minimum clearance (capped)
+    w_arm_contact: float = 1.0e3  # if an arm sphere touches a voxel on the predicted path
+    w_arm_tracking: float = 2.0  # x the end effector's distance from the path's last point
     gains: GainsConfig = field(default_factory=GainsConfig)
 
     def problems(self) -> Problems:
@@ -239,7 +248,9 @@ class PlannerConfig:
         _positive(self, out, "agent_radius", "max_speed", "max_accel", "reference_distance")
         _positive(self, out, "distance_floor", "dt", "tick", "prediction_dt", "prediction_steps")
         _non_negative(self, out, "approach_distance", "w_path", "w_goal", "w_clearance")
-        _non_negative(self, out, "w_workspace", "w_contact", "manip_sigma")
+        _non_negative(self, out, "w_workspace", "w_contact", "manip_sigma", "w_arm_clearance")
+        _non_negative(self, out, "w_arm_contact", "w_arm_tracking")
+        _positive(self, out, "arm_stride", "arm_steps")
         _check(out, 0 < self.hysteresis <= 1, "hysteresis", "must lie in (0, 1]")
         _check(out, self.tick >= self.dt, "tick", "must be at least dt")
         return out
@@ -257,25 +268,23 @@ class RolloutConfig:
     max_joint_speed: float = 2.0  # rad/s
     clearance_cap: float = 0.5  # m; clearances beyond this count as this in C_cl
     # Whole-arm avoidance in the tracking controller, against the voxels the planner sees:
-    # an arm sphere nearer than avoid_activation to a voxel is pushed away (full priority
-    # from avoid_full on), weighted avoid_weight against the end-effector task; 0 = off.
-    avoid_activation: float = 0.06  # m, surface to surface
-    avoid_full: float = 0.015  # m
-    avoid_speed: float = 0.3  # m/s away from the voxel at full priority
-    avoid_weight: float = 1000.0
+    # velocity dampers on the arm's sphere model; a sphere within avoid_influence of a voxel
+    # may approach it at most at avoid_speed * (d - avoid_stop) / (avoid_influence -
+    # avoid_stop), and the end-effector task gets the nearest step that keeps every damper
+    # (a small QP). arm_avoidance false: track the point alone.
+    arm_avoidance: bool = True
+    avoid_influence: float = 0.08  # m, surface to surface
+    avoid_stop: float = 0.005  # m
+    avoid_speed: float = 0.3  # m/s of approach allowed at the influence distance
 
     def problems(self) -> Problems:
         out: Problems = []
         _positive(self, out, "control_dt", "time_limit", "stop_distance", "max_joint_speed")
         _positive(self, out, "clearance_cap")
-        _non_negative(self, out, "ik_damping", "null_space_gain", "avoid_speed", "avoid_weight")
-        _non_negative(self, out, "avoid_full")
-        _check(
-            out,
-            self.avoid_activation > self.avoid_full,
-            "avoid_activation",
-            "must exceed avoid_full",
-        )
+        _non_negative(self, out, "ik_damping", "null_space_gain", "avoid_speed")
+        _non_negative(self, out, "avoid_stop")
+        ok = self.avoid_influence > self.avoid_stop
+        _check(out, ok, "avoid_influence", "must exceed avoid_stop")
         return out
 
 

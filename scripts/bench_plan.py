@@ -49,7 +49,7 @@ def main() -> None:
         plan_from_depth(depth, cam, goal, q0, gains_fn, cfg)  # warm-up
         for _ in range(args.repeats):
             t0 = time.perf_counter()
-            *_, t = plan_from_depth(depth, cam, goal, q0, gains_fn, cfg)
+            t = plan_from_depth(depth, cam, goal, q0, gains_fn, cfg).timings
             rows["total"].append(time.perf_counter() - t0)
             rows["perception (incl. robot mask)"].append(t["perception_s"])
             rows["gains"].append(t["gains_s"])

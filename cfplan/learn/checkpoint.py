@@ -8,12 +8,12 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from cfplan.config import Config, config_from_yaml, config_to_yaml
+from cfplan.config import Config, config_to_yaml
 from cfplan.errors import StoreError
 from cfplan.learn.pointnet import PointNet2Regressor
 from cfplan.learn.targets import GainNormaliser
 from cfplan.storage.atomic import atomic_write
-from cfplan.storage.records import code_version
+from cfplan.storage.records import code_version, stored_config
 
 MODEL_KIND = "cfplan.model"
 MODEL_SCHEMA = 1
@@ -61,7 +61,7 @@ class GainPredictor:
     """A trained network with its normalisation: real gains from points and a task."""
 
     def __init__(self, state: dict, device: str = "cpu"):
-        self.config: Config = config_from_yaml(state["config"])
+        self.config: Config = stored_config(state["config"], "the checkpoint")
         self.model = PointNet2Regressor(self.config.train.network)
         self.model.load_state_dict(state["model"])
         self.model.to(device).eval()

@@ -14,7 +14,7 @@ import torch
 from torch import nn
 from tqdm import tqdm
 
-from cfplan.config import Config, config_from_yaml, replace_section
+from cfplan.config import Config, replace_section
 from cfplan.errors import CfplanError
 from cfplan.learn.checkpoint import centred, read_checkpoint, save_checkpoint
 from cfplan.learn.dataset import GainDataset, augment, load_dataset, split
@@ -22,6 +22,7 @@ from cfplan.learn.pointnet import PointNet2Regressor
 from cfplan.learn.targets import GainNormaliser
 from cfplan.planner import gains as G  # noqa: N812
 from cfplan.planner.gains import default_gains
+from cfplan.storage.records import stored_config
 
 
 @dataclass
@@ -172,7 +173,7 @@ def train_model(
 def _check_same_settings(path: Path, cfg: Config) -> None:
     """Refuse to resume or replace a checkpoint made with other settings (more epochs, or
     another patience, extend the same run)."""
-    stored = config_from_yaml(read_checkpoint(path)["config"])
+    stored = stored_config(read_checkpoint(path)["config"], path)
     budget = {"epochs": cfg.train.epochs, "patience": cfg.train.patience}
     stored = replace_section(stored, "train", **budget)
     for section in ("train", "planner", "perception"):

@@ -7,6 +7,7 @@ hysteresis; the real agent then moves for one tick with the leader's heuristic a
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -139,10 +140,18 @@ class PMAF:
             self.weights,
         )
 
-    def tick(self, manip: np.ndarray | None = None) -> TickResult:
-        """One planning period: predict, pick the leader, move the real agent."""
+    def tick(
+        self,
+        manip: np.ndarray | None = None,
+        extra_cost: Callable[[np.ndarray], np.ndarray] | None = None,
+    ) -> TickResult:
+        """One planning period: predict, pick the leader, move the real agent.
+        extra_cost(paths (A, steps + 1, 3)) -> (A,) is added to the agents' costs (the arm's
+        view of each predicted path, from the rollout)."""
         manip = np.zeros(3) if manip is None else np.asarray(manip, float)
         costs, paths = self.predict(manip)
+        if extra_cost is not None:
+            costs = costs + extra_cost(paths)
         best = int(np.argmin(costs))
         if costs[best] < self.cfg.hysteresis * costs[self.leader]:
             self.leader = best

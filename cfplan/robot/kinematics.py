@@ -23,6 +23,7 @@ from cfplan.robot.sphere_table import SPHERES
 N_BODIES = 9
 HAND = 8
 NO_OBSTACLE = -1
+NORMAL_SOFTNESS = 0.01  # m: tau of the surface normal's weights (surface_normals)
 FAR = 0.25  # m: clearances are reported up to this distance (beyond: as FAR)
 
 
@@ -223,41 +224,181 @@ def ee_jacobian(q: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def avoidance_terms(
-    q, grid, activation, full, speed, dt, weight, joint_origins, link7_to_hand, body, local, radius
-):
-    """The whole-arm avoidance task as least-squares terms (H (7, 7), g (7,), clearance).
+def surface_normals(arm, grid, horizon, tau):
+    """Per arm sphere (S,): clearance to the nearest obstacle sphere (capped at horizon) and
+    the unit normal (S, 3) of the obstacle surface there: the mean of the directions from
+    the obstacle spheres within horizon to the arm sphere, weighted exp(-(d - d_min) / tau).
+    A wall of voxel spheres then pushes along its normal, not towards the one bump nearest,
+    so an arm sliding along it does not run into the next bump."""
+    centres, radii, cell_start, cell_order, grid_lo, dims, cell_size, rmax = grid
+    clear, nearest = sphere_clearances(arm, grid, horizon)
+    n = arm.shape[0]
+    normals = np.zeros((n, 3))
+    for s in range(n):
+        if nearest[s] == NO_OBSTACLE:
+            continue
+        x0, x1, x2, r = arm[s, 0], arm[s, 1], arm[s, 2], arm[s, 3]
+        reach = horizon + r + rmax
+        lo0 = max(int(math.floor((x0 - reach - grid_lo[0]) / cell_size)), 0)
+        lo1 = max(int(math.floor((x1 - reach - grid_lo[1]) / cell_size)), 0)
+        lo2 = max(int(math.floor((x2 - reach - grid_lo[2]) / cell_size)), 0)
+        hi0 = min(int(math.floor((x0 + reach - grid_lo[0]) / cell_size)), dims[0] - 1)
+        hi1 = min(int(math.floor((x1 + reach - grid_lo[1]) / cell_size)), dims[1] - 1)
+        hi2 = min(int(math.floor((x2 + reach - grid_lo[2]) / cell_size)), dims[2] - 1)
+        m0 = m1 = m2 = 0.0
+        for ix in range(lo0, hi0 + 1):
+            for iy in range(lo1, hi1 + 1):
+                for iz in range(lo2, hi2 + 1):
+                    cell = (ix * dims[1] + iy) * dims[2] + iz
+                    for slot in range(cell_start[cell], cell_start[cell + 1]):
+                        j = cell_order[slot]
+                        dx, dy, dz = x0 - centres[j, 0], x1 - centres[j, 1], x2 - centres[j, 2]
+                        dc = math.sqrt(dx * dx + dy * dy + dz * dz)
+                        d = dc - r - radii[j]
+                        if d >= horizon:
+                            continue
+                        w = math.exp(-(d - clear[s]) / tau) / max(dc, 1e-9)
+                        m0 += w * dx
+                        m1 += w * dy
+                        m2 += w * dz
+        norm = max(math.sqrt(m0 * m0 + m1 * m1 + m2 * m2), 1e-12)
+        normals[s, 0], normals[s, 1], normals[s, 2] = m0 / norm, m1 / norm, m2 / norm
+    return clear, normals
 
-    Every arm sphere within `activation` of an obstacle sphere contributes the row
-    a = n^T J_s (n: unit vector from the nearest obstacle to the sphere, J_s: the sphere
-    centre's Jacobian) with the wish a dq = alpha * speed * dt (move away), weighted by
-    weight * alpha; alpha rises smoothly from 0 at `activation` to 1 at `full` (no chatter
-    at the boundary). Added to the tracking terms J^T J, J^T e, the avoidance dominates the
-    end-effector task wherever they conflict. Also returns the largest alpha and the arm's
-    minimum clearance (capped at activation)."""
+
+@numba.njit(cache=True)
+def damper_rows(
+    q, grid, influence, stop, approach, joint_origins, link7_to_hand, body, local, radius
+):
+    """Velocity dampers of the arm spheres (Faverjon and Tournassoud): every sphere within
+    `influence` of an obstacle sphere may approach it at most at
+    approach * (d - stop) / (influence - stop) m/s (so it halts at `stop`, and moves away
+    inside it). Returns rows A (S, 7) = n^T J_s (n: the obstacle surface's normal at the
+    arm sphere, from surface_normals; J_s: the sphere centre's Jacobian), bounds b (S,) in
+    m/s with A dq / dt >= b wanted, a mask (S,) of the rows in force, and the arm's minimum
+    clearance
+    (capped at influence)."""
     F = body_frames(q, joint_origins, link7_to_hand)
     arm = spheres_in_world(F, body, local, radius)
-    clear, nearest = sphere_clearances(arm, grid, activation)
-    centres = grid[0]
-    H = np.zeros((7, 7))
-    g = np.zeros(7)
-    span = max(activation - full, 1e-9)
-    alpha_max = 0.0
-    for s in range(arm.shape[0]):
-        j = nearest[s]
-        if j == NO_OBSTACLE or clear[s] >= activation:
+    clear, normals = surface_normals(arm, grid, influence, NORMAL_SOFTNESS)
+    n_s = arm.shape[0]
+    A = np.zeros((n_s, 7))
+    bound = np.zeros(n_s)
+    active = np.zeros(n_s, np.bool_)
+    span = max(influence - stop, 1e-9)
+    for s in range(n_s):
+        if clear[s] >= influence:
             continue
-        t = min(1.0, (activation - clear[s]) / span)
-        alpha = t * t * (3.0 - 2.0 * t)  # smoothstep
-        alpha_max = max(alpha_max, alpha)
-        n = arm[s, :3] - centres[j]
-        n /= max(math.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]), 1e-9)
+        n = normals[s]
         Js = point_jacobian(F, body[s], arm[s, :3])
-        a = n[0] * Js[0] + n[1] * Js[1] + n[2] * Js[2]
-        w = weight * alpha
-        want = alpha * speed * dt
-        for r in range(7):
-            g[r] += w * a[r] * want
-            for c in range(7):
-                H[r, c] += w * a[r] * a[c]
-    return H, g, alpha_max, clear.min()
+        A[s] = n[0] * Js[0] + n[1] * Js[1] + n[2] * Js[2]
+        bound[s] = -approach * (clear[s] - stop) / span
+        active[s] = True
+    return A, bound, active, clear.min()
+
+
+@numba.njit(cache=True)
+def constrained_step(H, g, A, bound, active, dt):
+    """The joint step dq (7,) minimising 1/2 dq^T H dq - g^T dq (the tracking task, H
+    positive definite) subject to A dq >= bound * dt for the rows in force: a small
+    quadratic programme, solved in its dual by projected Gauss-Seidel (Hildreth's method),
+    which handles nearly parallel rows of neighbouring spheres."""
+    Hinv = np.linalg.inv(H)
+    x0 = Hinv @ g
+    rows = np.flatnonzero(active)
+    m = rows.shape[0]
+    if m == 0:
+        return x0
+    Am = A[rows]
+    HA = Hinv @ Am.T  # (7, m)
+    P = Am @ HA  # (m, m)
+    slack = Am @ x0 - bound[rows] * dt  # >= 0 where x0 already keeps the row
+    if slack.min() >= 0.0:
+        return x0
+    lam = np.zeros(m)
+    for _ in range(200):
+        change = 0.0
+        for i in range(m):
+            w = slack[i]
+            for j in range(m):
+                w += P[i, j] * lam[j]
+            new = max(0.0, lam[i] - w / P[i, i])
+            change = max(change, abs(new - lam[i]))
+            lam[i] = new
+        if change < 1e-12:
+            break
+    return x0 + HA @ lam
+
+
+@numba.njit(cache=True)
+def follow_paths(
+    q0,
+    paths,
+    stride,
+    n_follow,
+    grid,
+    avoid,
+    step_time,
+    damping,
+    max_dq,
+    q_lower,
+    q_upper,
+    joint_origins,
+    link7_to_hand,
+    body,
+    local,
+    radius,
+    ee_local,
+):
+    """The arm model tracking each predicted end-effector path with the rollout's controller.
+
+    paths (A, S + 1, 3); every stride-th point is one tracking step (up to n_follow steps);
+    avoid (3,): influence, stop, approach speed as in damper_rows;
+    step_time: the time between two tracked points.
+    Returns per path the arm's minimum clearance to the obstacle spheres (capped at the
+    activation distance; <= 0: contact) and the end-effector's distance from the last point
+    it tracked (how well the arm can follow)."""
+    n_paths, last = paths.shape[0], paths.shape[1] - 1
+    min_clear = np.empty(n_paths)
+    error = np.empty(n_paths)
+    eye = np.eye(7)
+    for a in range(n_paths):
+        q = q0.copy()
+        worst = np.inf
+        s = 0
+        for i in range(1, n_follow + 1):
+            s = min(i * stride, last)
+            F = body_frames(q, joint_origins, link7_to_hand)
+            ee = ee_point(F, ee_local)
+            J = point_jacobian(F, HAND, ee)
+            A, bound, active, clear = damper_rows(
+                q,
+                grid,
+                avoid[0],
+                avoid[1],
+                avoid[2],
+                joint_origins,
+                link7_to_hand,
+                body,
+                local,
+                radius,
+            )
+            worst = min(worst, clear)
+            e = paths[a, s] - ee
+            H = J.T @ J + damping * damping * eye
+            dq = constrained_step(H, J.T @ e, A, bound, active, step_time)
+            biggest = np.abs(dq).max()
+            if biggest > max_dq:  # scale, not clip: the dampers hold for the scaled step
+                dq *= max_dq / biggest
+            for j in range(7):
+                q[j] = min(max(q[j] + dq[j], q_lower[j]), q_upper[j])
+            if s == last:
+                break
+        F = body_frames(q, joint_origins, link7_to_hand)
+        arm = spheres_in_world(F, body, local, radius)
+        clear, _ = sphere_clearances(arm, grid, avoid[0])
+        min_clear[a] = min(worst, clear.min())
+        ee = ee_point(F, ee_local)
+        d = paths[a, s] - ee
+        error[a] = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+    return min_clear, error

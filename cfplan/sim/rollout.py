@@ -20,6 +20,7 @@ from cfplan.planner.manipulability import (
 from cfplan.planner.pmaf import PMAF
 from cfplan.robot import kinematics as kin
 from cfplan.robot.distance import VoxelGrid
+from cfplan.robot.panda import Q_LOWER, Q_UPPER
 from cfplan.sim.world import SimWorld, arm_in_contact
 
 MANIP_PROBE = 0.01  # m of end-effector motion used to find which way sigma_min rises
@@ -72,55 +73,101 @@ def dls_step(
     q_rest: np.ndarray,
     damping: float,
     null_gain: float,
-    avoid_H: np.ndarray | None = None,
-    avoid_g: np.ndarray | None = None,
-    avoid_alpha: float = 0.0,
+    dampers: tuple | None = None,
 ) -> np.ndarray:
-    """Damped least-squares joint step (7,) for an end-effector position error (3,), with the
-    arm's avoidance terms (avoid_H (7, 7), avoid_g (7,), from kinematics.avoidance_terms)
-    added to the normal equations, and in the task's null space a pull towards q_rest that
-    fades out as avoidance takes over (avoid_alpha in [0, 1]).
-    Without avoidance terms this is J^T (J J^T + damping^2 I)^-1 error + N pull."""
+    """Damped least-squares joint step (7,) for an end-effector position error (3,), plus in
+    the task's null space a pull towards q_rest: J^T (J J^T + damping^2 I)^-1 error + N pull.
+    dampers (A, bound, active, dt): the arm's velocity dampers (ArmAvoidance), which take
+    priority: where the step would break one, the step is the nearest one (in the
+    tracking task's metric, with the pull as a damped target: the same formula where no
+    damper binds) that keeps them all."""
     JJt = J @ J.T + damping**2 * np.eye(3)
-    if avoid_H is None or not avoid_H.any():
-        dq = J.T @ np.linalg.solve(JJt, error)
-    else:
-        H = J.T @ J + damping**2 * np.eye(7) + avoid_H
-        dq = np.linalg.solve(H, J.T @ error + avoid_g)
-    null = np.eye(7) - np.linalg.pinv(J) @ J
-    return dq + (1.0 - avoid_alpha) * (null @ (null_gain * (q_rest - q)))
+    pull = (np.eye(7) - np.linalg.pinv(J) @ J) @ (null_gain * (q_rest - q))
+    dq = J.T @ np.linalg.solve(JJt, error) + pull
+    if dampers is None:
+        return dq
+    A, bound, active, dt = dampers
+    if not active.any() or np.all(A[active] @ dq >= bound[active] * dt - 1e-12):
+        return dq
+    H = J.T @ J + damping**2 * np.eye(7)
+    return kin.constrained_step(H, J.T @ error + damping**2 * pull, A, bound, active, dt)
 
 
 class ArmAvoidance:
-    """Whole-arm reactive avoidance against the voxel spheres the planner sees: the sphere
-    model of every link, hand and finger (cfplan/robot), priority over the end-effector task
-    where an arm sphere comes within rollout.avoid_activation of a voxel."""
+    """Whole-arm reactive avoidance against the voxel spheres the planner sees: velocity
+    dampers on the sphere model of every link, hand and finger (cfplan/robot), with priority
+    over the end-effector task."""
 
     def __init__(self, spheres: np.ndarray, cfg: RolloutConfig):
         self.cfg = cfg
         spheres = np.asarray(spheres, float).reshape(-1, 4)
-        self.grid = VoxelGrid.build(spheres) if len(spheres) and cfg.avoid_weight > 0 else None
+        self.grid = VoxelGrid.build(spheres) if len(spheres) and cfg.arm_avoidance else None
 
-    def terms(self, q: np.ndarray) -> tuple[np.ndarray | None, np.ndarray | None, float]:
-        """(H (7, 7), g (7,), alpha) of the avoidance task at q, or (None, None, 0) if off."""
+    def dampers(self, q: np.ndarray) -> tuple | None:
+        """(A, bound, active, dt) for dls_step at q, or None when avoidance is off."""
         if self.grid is None:
-            return None, None, 0.0
+            return None
         c = self.cfg
-        H, g, alpha, _ = kin.avoidance_terms(
+        A, bound, active, _ = kin.damper_rows(
             np.asarray(q, float),
             self.grid.args(),
-            c.avoid_activation,
-            c.avoid_full,
+            c.avoid_influence,
+            c.avoid_stop,
             c.avoid_speed,
-            c.control_dt,
-            c.avoid_weight,
             kin.JOINT_ORIGINS,
             kin.LINK7_TO_HAND,
             kin.SPHERE_BODY,
             kin.SPHERE_LOCAL,
             kin.SPHERE_RADIUS,
         )
-        return H, g, float(alpha)
+        return A, bound, active, c.control_dt
+
+
+class ArmAwareCost:
+    """The arm's view of the agents' predicted paths: the arm model, from the current joint
+    angles, follows each path with the rollout's controller; a path the arm cannot follow
+    without touching a voxel, or cannot follow at all, costs more."""
+
+    def __init__(self, spheres: np.ndarray, cfg: Config):
+        pc, rc = cfg.planner, cfg.rollout
+        spheres = np.asarray(spheres, float).reshape(-1, 4)
+        self.on = pc.arm_aware and len(spheres) > 0
+        self.grid = VoxelGrid.build(spheres) if self.on else None
+        self.pc, self.rc = pc, rc
+        self.step_time = pc.arm_stride * pc.prediction_dt
+        self.avoid = np.array([rc.avoid_influence, rc.avoid_stop, rc.avoid_speed])
+        self.max_dq = rc.max_joint_speed * self.step_time
+
+    def for_configuration(self, q: np.ndarray):
+        """extra_cost(paths) for PMAF.tick from joint angles q (7,), or None when off."""
+        if not self.on:
+            return None
+        pc = self.pc
+
+        def cost(paths: np.ndarray) -> np.ndarray:
+            clear, error = kin.follow_paths(
+                np.asarray(q, float),
+                paths,
+                pc.arm_stride,
+                pc.arm_steps,
+                self.grid.args(),
+                self.avoid,
+                self.step_time,
+                self.rc.ik_damping,
+                self.max_dq,
+                Q_LOWER,
+                Q_UPPER,
+                kin.JOINT_ORIGINS,
+                kin.LINK7_TO_HAND,
+                kin.SPHERE_BODY,
+                kin.SPHERE_LOCAL,
+                kin.SPHERE_RADIUS,
+                kin.EE_IN_HAND,
+            )
+            extra = pc.w_arm_clearance / np.maximum(clear, 1e-3) + pc.w_arm_tracking * error
+            return extra + np.where(clear <= 0.0, pc.w_arm_contact, 0.0)
+
+        return cost
 
 
 def manipulability_force_direction(world: SimWorld, q: np.ndarray, threshold: float) -> np.ndarray:
@@ -173,6 +220,7 @@ def run_rollout(
     ee = world.ee_position()
     planner.reset(ee)
     avoidance = ArmAvoidance(spheres, rc)
+    arm_cost = ArmAwareCost(spheres, cfg)
     per_control = int(round(rc.control_dt / pc.dt))
     max_dq = rc.max_joint_speed * rc.control_dt
     ts, qs, ees, agents, leaders = [0.0], [q.copy()], [ee], [ee.copy()], [0]
@@ -181,13 +229,13 @@ def run_rollout(
     n_ticks = int(np.ceil(rc.time_limit / pc.tick))
     for _ in range(n_ticks):
         manip = manipulability_force_direction(world, q, pc.manip_sigma)
-        tick = planner.tick(manip)
+        tick = planner.tick(manip, arm_cost.for_configuration(q))
         for target in tick.positions[per_control - 1 :: per_control]:
             J = world.jacobian(q)
             dq = dls_step(
-                J, target - ee, q, start_q, rc.ik_damping, rc.null_space_gain, *avoidance.terms(q)
+                J, target - ee, q, start_q, rc.ik_damping, rc.null_space_gain, avoidance.dampers(q)
             )
-            dq = np.clip(dq, -max_dq, max_dq)
+            dq = dq * min(1.0, max_dq / max(np.abs(dq).max(), 1e-12))  # keeps the direction
             q = np.clip(q + dq, world.q_lower, world.q_upper)
             world.set_q(q)
             ee = world.ee_position()

@@ -5,16 +5,18 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from scipy.ndimage import binary_dilation
 
-from cfplan.config import Config
+from cfplan.config import BoxRegion, Config, replace_section
 from cfplan.core.geometry import SPHERE, Primitives
 from cfplan.core.perception import perceive
 from cfplan.core.validate import finite_vector, joint_configuration
 from cfplan.errors import CfplanError
+from cfplan.robot.distance import CHECK_STEP, FAR, PathCheck, VoxelGrid, check_path
 from cfplan.robot.panda import Q_LOWER, Q_UPPER
 from cfplan.sim.camera import Camera
 from cfplan.sim.rollout import Rollout, run_rollout
@@ -47,12 +49,25 @@ def spheres_as_primitives(voxels: np.ndarray) -> Primitives:
     return Primitives(np.full(n, SPHERE, np.int64), voxels[:, :3].copy(), quat, size)
 
 
-def check_goal(goal: np.ndarray, voxels: np.ndarray, cfg: Config) -> None:
-    ws = cfg.planner.workspace
+def perceived_workspace(cfg: Config, voxels: np.ndarray) -> BoxRegion:
+    """The planner's workspace: the configured box grown to hold every perceived voxel (a
+    robot on a pedestal reaches into bins below its base), within perception.workspace."""
+    ws, bound = cfg.planner.workspace, cfg.perception.workspace
+    lo, hi = np.asarray(ws.lo, float), np.asarray(ws.hi, float)
+    if len(voxels):
+        lo = np.minimum(lo, voxels[:, :3].min(axis=0) - voxels[:, 3].max())
+        hi = np.maximum(hi, voxels[:, :3].max(axis=0) + voxels[:, 3].max())
+    lo, hi = np.maximum(lo, bound.lo), np.minimum(hi, bound.hi)
+    return BoxRegion(tuple(lo.tolist()), tuple(hi.tolist()))
+
+
+def check_goal(goal: np.ndarray, voxels: np.ndarray, ws: BoxRegion) -> None:
     if np.any(goal < np.asarray(ws.lo)) or np.any(goal > np.asarray(ws.hi)):
+        lo = ", ".join(f"{v:.2f}" for v in ws.lo)
+        hi = ", ".join(f"{v:.2f}" for v in ws.hi)
         raise CfplanError(
-            f"goal {goal.tolist()} lies outside the workspace {ws.lo}..{ws.hi} of the planner; "
-            "widen planner.workspace if it is reachable"
+            f"goal {goal.tolist()} lies outside the workspace [{lo}]..[{hi}] of the planner; "
+            "if it is reachable, widen planner.workspace (and perception.workspace)"
         )
     if len(voxels):
         gap = np.linalg.norm(voxels[:, :3] - goal, axis=1) - voxels[:, 3]
@@ -70,6 +85,70 @@ def check_start(world: SimWorld, start_q: np.ndarray) -> None:
         )
 
 
+@dataclass(frozen=True)
+class DepthPlan:
+    """A trajectory planned from one depth image, with its safety check.
+
+    rollout: the trajectory (t, q, ee); voxels (V, 4): the perceived obstacles; check: the
+    arm's sphere model along the whole path (every control step and between them, no
+    sphere moving more than 1 cm between checks) against those voxels; success: the goal
+    was reached and no arm sphere touched a voxel."""
+
+    rollout: Rollout
+    gains: np.ndarray
+    voxels: np.ndarray
+    check: PathCheck
+    timings: dict
+
+    @property
+    def success(self) -> bool:
+        return self.rollout.reached and not self.arm_contact
+
+    @property
+    def arm_contact(self) -> bool:
+        return self.check.contact or self.rollout.contact
+
+    def first_contact_time(self) -> float | None:
+        c = self.check
+        if not c.contact:
+            return None
+        t = self.rollout.t
+        step = c.first_contact_step
+        after = t[min(step + 1, len(t) - 1)]
+        return float(t[step] + c.first_contact_fraction * (after - t[step]))
+
+    def summary(self) -> dict:
+        """summary.json: the rollout's figures, then the whole-arm check."""
+        out = self.rollout.summary()
+        out.update(
+            {
+                "success": self.success,
+                "contact": self.arm_contact,
+                "arm_contact": self.arm_contact,
+                "arm_clearance_min": self.check.clearance_min,
+                "arm_clearance_note": (
+                    "sphere model of every link, hand and finger against the perceived voxel "
+                    f"spheres, checked densely (<= {CHECK_STEP * 100:.0f} cm of sphere motion "
+                    f"between checks); clearances beyond {FAR} m are reported as {FAR}"
+                ),
+                "first_contact_time_s": self.first_contact_time(),
+                "first_contact_link": self.check.first_contact_body or None,
+                "timings": self.timings,
+            }
+        )
+        return out
+
+    def verdict(self) -> str:
+        if self.arm_contact:
+            when = self.first_contact_time()
+            where = self.check.first_contact_body or "an arm link"
+            at = f" at t = {when:.2f} s" if when is not None else ""
+            return f"unsafe: {where} touches the perceived scene{at}"
+        if not self.rollout.reached:
+            return "goal not reached"
+        return "reached the goal, no arm contact"
+
+
 def plan_from_depth(
     depth: np.ndarray,
     camera: CameraFile,
@@ -78,9 +157,9 @@ def plan_from_depth(
     gains_fn: GainsFn,
     cfg: Config,
     seed: int = 0,
-) -> tuple[Rollout, np.ndarray, np.ndarray, dict]:
+) -> DepthPlan:
     """Plan from one depth image (H, W) metres. gains_fn(points (2500, 3), task (6,)) ->
-    gains (36,). Returns (rollout, gains, voxels (V, 4), timings); writes nothing."""
+    gains (36,). Writes nothing."""
     goal = finite_vector(goal, 3, "--goal")
     start_q = joint_configuration(start_q, Q_LOWER, Q_UPPER)
     timings = {}
@@ -101,7 +180,9 @@ def plan_from_depth(
         except ValueError as exc:
             raise CfplanError(f"perception failed: {exc}") from None
         timings["perception_s"] = time.perf_counter() - t0
-        check_goal(goal, seen.voxels, cfg)
+        workspace = perceived_workspace(cfg, seen.voxels)
+        check_goal(goal, seen.voxels, workspace)
+        cfg = replace_section(cfg, "planner", workspace=workspace)
         obstacles = spheres_as_primitives(seen.voxels)  # the only geometry known here
         world.set_obstacles(obstacles)
         check_start(world, start_q)
@@ -110,7 +191,10 @@ def plan_from_depth(
         timings["gains_s"] = time.perf_counter() - t0
         result = run_rollout(world, obstacles, seen.voxels, start_q, goal, gains, cfg, seed)
         timings["planning_s"] = result.wall_time
-    return result, gains, seen.voxels, timings
+    t0 = time.perf_counter()
+    check = check_path(result.q, VoxelGrid.build(seen.voxels))
+    timings["check_s"] = time.perf_counter() - t0
+    return DepthPlan(result, gains, seen.voxels, check, timings)
 
 
 def run(
@@ -123,7 +207,7 @@ def run(
     model: Path | None = None,
     gains: str = "default",
     seed: int = 0,
-) -> tuple[Rollout, dict]:
+) -> DepthPlan:
     """The `plan --depth` command: read and check the inputs, plan, write trajectory.csv,
     summary.json and trajectory.png into the folder `out`."""
     goal = finite_vector(goal, 3, "--goal")
@@ -133,15 +217,14 @@ def run(
     cam = read_camera(camera_path)
     image = read_depth(depth_path, cam)
     gains_fn = _gains_source(model, gains, cfg)
-    result, used, voxels, timings = plan_from_depth(image, cam, goal, q0, gains_fn, cfg, seed)
+    plan = plan_from_depth(image, cam, goal, q0, gains_fn, cfg, seed)
     out = prepare_out(out)
-    note = "no true geometry: contact is not checked, clearance is to the voxel spheres"
-    summary = result.summary() | provenance(used, cfg)
-    summary.update({"source": "depth image", "timings": timings, "contact_note": note})
-    write_run(out, result.t, result.q, result.ee, summary)
-    title = f"from depth: {'reached' if result.reached else 'goal not reached'}"
-    plot_trajectory(out / "trajectory.png", result, voxels, goal, title)
-    return result, timings
+    summary = plan.summary() | provenance(plan.gains, cfg)
+    summary.update({"source": "depth image", "depth": str(depth_path), "seed": seed})
+    r = plan.rollout
+    write_run(out, r.t, r.q, r.ee, summary)
+    plot_trajectory(out / "trajectory.png", r, plan.voxels, goal, f"from depth: {plan.verdict()}")
+    return plan
 
 
 def _gains_source(model: Path | None, gains: str, cfg: Config) -> GainsFn:

@@ -6,10 +6,10 @@ from pathlib import Path
 
 import numpy as np
 
-from cfplan.config import Config, config_from_yaml
+from cfplan.config import Config
 from cfplan.core.labels import LabelRecord
 from cfplan.errors import StoreError
-from cfplan.storage.records import LABELS_KIND, LABELS_SCHEMA, RecordReader
+from cfplan.storage.records import LABELS_KIND, LABELS_SCHEMA, RecordReader, stored_config
 
 
 def label_datasets(rec: LabelRecord) -> tuple[dict[str, np.ndarray], dict]:
@@ -39,7 +39,7 @@ class LabelsFile:
     def __init__(self, path: str | Path):
         self.reader = RecordReader(path, LABELS_KIND, LABELS_SCHEMA)
         self.path = self.reader.path
-        self.config: Config = config_from_yaml(self.reader.attrs["config"])
+        self.config: Config = stored_config(self.reader.attrs["config"], self.path)
         self.scenes_fingerprint = str(self.reader.attrs["scenes_fingerprint"])
 
     @property

@@ -18,7 +18,8 @@ import h5py
 import numpy as np
 
 import cfplan
-from cfplan.errors import StoreError
+from cfplan.config import Config, config_from_yaml
+from cfplan.errors import ConfigError, StoreError
 
 SCENES_KIND = "cfplan.scenes"
 SCENES_SCHEMA = 1
@@ -41,6 +42,17 @@ def code_version() -> str:
     except (OSError, subprocess.SubprocessError):
         sha = ""
     return f"{cfplan.__version__}+{sha}" if sha else cfplan.__version__
+
+
+def stored_config(text: str, path: str | Path) -> Config:
+    """The config stored in an output file; a StoreError naming the fix if this cfplan
+    cannot read it (the file was made by another version)."""
+    try:
+        return config_from_yaml(text)
+    except ConfigError as exc:
+        raise StoreError(
+            f"{path} was made by another cfplan version ({exc}); regenerate it with this one"
+        ) from None
 
 
 def record_name(index: int) -> str:

@@ -9,11 +9,11 @@ from typing import Any
 
 import numpy as np
 
-from cfplan.config import Config, config_from_yaml
+from cfplan.config import Config
 from cfplan.core.geometry import Primitives
 from cfplan.core.perception import Perception
 from cfplan.core.scenes import Scene
-from cfplan.storage.records import SCENES_KIND, SCENES_SCHEMA, RecordReader
+from cfplan.storage.records import SCENES_KIND, SCENES_SCHEMA, RecordReader, stored_config
 
 
 @dataclass(frozen=True)
@@ -68,7 +68,7 @@ class ScenesFile:
     def __init__(self, path: str | Path):
         self.reader = RecordReader(path, SCENES_KIND, SCENES_SCHEMA)
         self.path = self.reader.path
-        self.config: Config = config_from_yaml(self.reader.attrs["config"])
+        self.config: Config = stored_config(self.reader.attrs["config"], self.path)
 
     @property
     def indices(self) -> list[int]:
