@@ -235,11 +235,10 @@ def plan(
             raise typer.Exit(EXIT_FAILED)
         return
     from cfplan.stages import plan_scene as stage
-    from cfplan.storage.gains import load_gains
 
     if model is not None:
         raise CfplanError("plan --scenes takes --gains, not --model")
-    r = stage.run(scenes, index, load_gains(gains, cfg.planner, index), cfg, out, seed, gif)
+    r = stage.run(scenes, index, gains, cfg, out, seed, gif)
     verdict = "success" if r.cost.success else ("contact" if r.contact else "goal not reached")
     typer.echo(
         f"{verdict}: final distance {r.cost.goal_distance:.3f} m, J = {r.cost.J:.3f}, "

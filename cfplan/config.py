@@ -503,6 +503,8 @@ def _is_number(value: Any) -> bool:
 
 def _coerce(tp: Any, value: Any, key: str, default: Any = None) -> Any:
     if dataclasses.is_dataclass(tp):
+        if isinstance(value, tp):  # a section object given in code (replace_section)
+            value = _to_plain(value)
         return _build(tp, value, prefix=f"{key}.", base=default)
     origin = typing.get_origin(tp)
     if origin is tuple:

@@ -32,3 +32,14 @@ def recheck_contact(
             dense_ee.append(world.ee_position())
         prev_ee = dense_ee[-1]
     return contact, np.array(dense_q), np.array(dense_ee)
+
+
+def arm_clearance_along(world: SimWorld, q_path: np.ndarray, cap: float = 0.5) -> float:
+    """The arm's smallest distance (m) to the true obstacles over a joint path (T, 7), from
+    PyBullet's closest points between every link mesh and every obstacle (capped at cap;
+    negative: penetration)."""
+    best = cap
+    for q in q_path:
+        world.set_q(q)
+        best = min(best, world.arm_min_distance(cap))
+    return float(best)

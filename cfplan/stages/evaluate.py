@@ -21,11 +21,12 @@ from cfplan.config import Config, config_to_yaml
 from cfplan.core.geometry import clearance
 from cfplan.errors import CfplanError
 from cfplan.planner.gains import default_gains
-from cfplan.sim.check import recheck_contact
+from cfplan.sim.check import arm_clearance_along, recheck_contact
 from cfplan.sim.rollout import path_cost, run_rollout
 from cfplan.sim.world import SimWorld
 from cfplan.storage.atomic import atomic_write_text
 from cfplan.storage.gains import load_gains
+from cfplan.storage.guard import FOLDER, check_output
 from cfplan.storage.labels import LabelsFile
 from cfplan.storage.results import METRICS, ResultsWriter
 from cfplan.storage.run_outputs import prepare_out
@@ -131,6 +132,8 @@ def run(
 ) -> dict[str, dict[str, np.ndarray]]:
     """The evaluate command: resolve the methods, evaluate, write the report into `out`."""
     scenes = Path(scenes)
+    inputs = {"--scenes": scenes, "--model": model, "--fixed": fixed, "--labels": labels}
+    check_output(Path(out), FOLDER, inputs)
     names = parse_methods(methods, model is not None, fixed is not None, labels is not None)
     with contextlib.ExitStack() as stack:
         sources = gain_sources(names, cfg, scenes, model, fixed, labels, stack)
@@ -150,7 +153,7 @@ def _recheck(world: SimWorld, q_path: np.ndarray) -> tuple[bool, np.ndarray]:
     return contact, ee
 
 
-def _metrics(ee, clear, goal, contact, cfg: Config, wall: float, solved: bool = True):
+def _metrics(ee, clear, arm, goal, contact, cfg: Config, wall: float, solved: bool = True):
     cost = path_cost(ee, clear, goal, contact, cfg)
     values = (
         cost.success and solved,
@@ -158,6 +161,7 @@ def _metrics(ee, clear, goal, contact, cfg: Config, wall: float, solved: bool = 
         cost.goal_distance,
         cost.path_length,
         float(np.min(clear)),
+        arm,
         cost.smoothness,
         cost.J,
         wall,
@@ -168,8 +172,10 @@ def _metrics(ee, clear, goal, contact, cfg: Config, wall: float, solved: bool = 
 def run_gains(world: SimWorld, rec: SceneRecord, gains: np.ndarray, cfg: Config) -> MethodRun:
     r = run_rollout(world, rec.primitives, rec.voxels, rec.start_q, rec.goal, gains, cfg)
     fine_contact, _ = _recheck(world, r.q)
+    arm = arm_clearance_along(world, r.q)
     return MethodRun(
-        _metrics(r.ee, r.clearance, rec.goal, r.contact or fine_contact, cfg, r.wall_time), r.ee
+        _metrics(r.ee, r.clearance, arm, rec.goal, r.contact or fine_contact, cfg, r.wall_time),
+        r.ee,
     )
 
 
@@ -177,11 +183,10 @@ def run_rrt(world: SimWorld, rec: SceneRecord, cfg: Config, time_limit: float) -
     q_goal = world.inverse_kinematics(rec.goal, rec.start_q)
     res = plan_rrt_connect(world, rec.start_q, q_goal, time_limit=time_limit)
     contact, ee = _recheck(world, res.q)
+    arm = arm_clearance_along(world, res.q)
+    clear = clearance(ee, rec.primitives)
     return MethodRun(
-        _metrics(
-            ee, clearance(ee, rec.primitives), rec.goal, contact, cfg, res.wall_time, res.solved
-        ),
-        ee,
+        _metrics(ee, clear, arm, rec.goal, contact, cfg, res.wall_time, res.solved), ee
     )
 
 
@@ -246,18 +251,22 @@ def report_markdown(arrays: dict[str, dict[str, np.ndarray]], n_scenes: int, com
         f"{n_scenes} held-out scenes. Made by: `{command}`" if command else f"{n_scenes} scenes.",
         "",
         "Success: no contact (re-checked every <= 1 cm of end-effector travel) and final "
-        "distance <= 0.03 m. Medians over scenes unless marked.",
+        "distance <= 0.03 m. Medians over scenes unless marked. Clearance: end effector "
+        "to the true primitives; arm clearance: every link mesh to them (PyBullet), the "
+        "smallest along each path.",
         "",
         "| method | success | contact | final dist [m] | path length [m] | min clearance [m] "
-        "| smoothness | J | wall time p50 [s] | wall time p90 [s] |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| arm clearance p50 [m] | arm clearance min [m] | smoothness | J "
+        "| wall time p50 [s] | wall time p90 [s] |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for name, a in arrays.items():
         med = {k: float(np.median(v)) for k, v in a.items()}
         lines.append(
             f"| {name} | {a['success'].mean():.0%} | {a['contact'].mean():.0%} "
             f"| {med['final_distance']:.3f} | {med['path_length']:.3f} "
-            f"| {med['min_clearance']:.3f} | {med['smoothness']:.2e} "
+            f"| {med['min_clearance']:.3f} | {med['arm_clearance']:.3f} "
+            f"| {a['arm_clearance'].min():.3f} | {med['smoothness']:.2e} "
             f"| {med['J']:.3f} | {med['wall_time']:.3f} "
             f"| {np.percentile(a['wall_time'], 90):.3f} |"
         )

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.ndimage import binary_dilation
+from scipy.ndimage import binary_dilation, minimum_filter
 
 from cfplan.config import BoxRegion, Config, replace_section
 from cfplan.core.geometry import SPHERE, Primitives
@@ -28,17 +28,32 @@ from cfplan.storage.run_outputs import prepare_out, provenance, write_run
 from cfplan.viz.plots import plot_trajectory
 
 ROBOT_MASK_MARGIN = 4  # pixels added round the rendered robot silhouette
+IN_FRONT_OF_ROBOT = 0.03  # m: measured this much nearer than the arm, a pixel is no arm
 GainsFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
 def robot_mask(
-    world: SimWorld, camera: CameraFile, start_q: np.ndarray, near: float, far: float
+    world: SimWorld,
+    camera: CameraFile,
+    start_q: np.ndarray,
+    near: float,
+    far: float,
+    depth: np.ndarray | None = None,
 ) -> np.ndarray:
-    """(H, W) True where the Panda at start_q covers the image (plus a margin)."""
+    """(H, W) True where the Panda at start_q is what the image shows: its rendered
+    silhouette plus a margin, except where the measured depth lies clearly in front of
+    the rendered arm (an obstacle between camera and robot stays in the scene)."""
     world.set_q(start_q)
     cam = Camera(camera.width, camera.height, camera.K, camera.base_T_camera, near, far)
-    body = cam.render(world).body
-    return binary_dilation(body == world.robot, iterations=ROBOT_MASK_MARGIN)
+    view = cam.render(world)
+    silhouette = view.body == world.robot
+    mask = binary_dilation(silhouette, iterations=ROBOT_MASK_MARGIN)
+    if depth is None:
+        return mask
+    robot_depth = np.where(silhouette, view.depth, np.inf)
+    nearest = minimum_filter(robot_depth, size=2 * ROBOT_MASK_MARGIN + 1)
+    in_front = (depth > 0) & (depth < nearest - IN_FRONT_OF_ROBOT)
+    return mask & ~in_front
 
 
 def spheres_as_primitives(voxels: np.ndarray) -> Primitives:
@@ -165,7 +180,7 @@ def plan_from_depth(
     timings = {}
     with SimWorld() as world:
         t0 = time.perf_counter()
-        keep = ~robot_mask(world, camera, start_q, cfg.camera.near, cfg.camera.far)
+        keep = ~robot_mask(world, camera, start_q, cfg.camera.near, cfg.camera.far, depth)
         world.set_q(start_q)
         start_ee = world.ee_position()
         try:

@@ -8,9 +8,12 @@ import numpy as np
 
 from cfplan.config import Config
 from cfplan.sim.camera import Camera
+from cfplan.sim.check import arm_clearance_along
 from cfplan.sim.rollout import Rollout, run_rollout
 from cfplan.sim.world import SimWorld
 from cfplan.storage.atomic import atomic_write
+from cfplan.storage.gains import load_gains
+from cfplan.storage.guard import FOLDER, check_output
 from cfplan.storage.run_outputs import prepare_out, provenance, write_run
 from cfplan.storage.scenes import ScenesFile
 from cfplan.viz.plots import plot_trajectory
@@ -19,27 +22,33 @@ from cfplan.viz.plots import plot_trajectory
 def run(
     scenes: str | Path,
     index: int,
-    gains: np.ndarray,
+    gains: str,
     cfg: Config,
     out: str | Path,
     seed: int = 0,
     gif: bool = False,
 ) -> Rollout:
-    """Roll out `gains` on scene `index` and write trajectory.csv, summary.json and
+    """Roll out the gains named by `gains` ('default', a gains YAML or a labels file of
+    these scenes) on scene `index` and write trajectory.csv, summary.json and
     trajectory.png (and trajectory.gif) into the folder `out`."""
+    check_output(Path(out), FOLDER, {"--scenes": Path(scenes)})
     with ScenesFile(scenes) as f:
         rec = f.read(index)
         camera = Camera.from_config(f.config.camera)
+        fingerprint = f.fingerprint
+    gains = load_gains(gains, cfg.planner, index, fingerprint)
     out = prepare_out(out)
     with SimWorld() as world:
         world.set_obstacles(rec.primitives)
         result = run_rollout(
             world, rec.primitives, rec.voxels, rec.start_q, rec.goal, gains, cfg, seed
         )
+        arm = arm_clearance_along(world, result.q)
         if gif:
             atomic_write(out / "trajectory.gif", lambda tmp: write_gif(world, camera, result, tmp))
     summary = result.summary() | provenance(gains, cfg)
     summary.update({"scenes": str(scenes), "index": index, "seed": seed})
+    summary["arm_clearance_min"] = arm  # every link mesh to the true primitives (PyBullet)
     write_run(out, result.t, result.q, result.ee, summary)
     verdict = "success" if result.cost.success else "failure"
     plot_trajectory(

@@ -15,10 +15,16 @@ from cfplan.storage.atomic import atomic_write_text
 from cfplan.storage.records import LABELS_KIND, LABELS_SCHEMA, RecordReader
 
 
-def load_gains(spec: str, cfg: PlannerConfig, index: int | None = None) -> np.ndarray:
+def load_gains(
+    spec: str,
+    cfg: PlannerConfig,
+    index: int | None = None,
+    scenes_fingerprint: str | None = None,
+) -> np.ndarray:
     """The 36 gains named by `spec`: 'default' (the config's), a YAML file holding either
     `gains: [36 numbers]` or one value (or 7) per group plus r_d, or a labels file (the
-    label of scene `index`)."""
+    label of scene `index`, refused unless it was made from the scenes whose fingerprint
+    is scenes_fingerprint, when that is given)."""
     if spec == "default":
         return default_gains(cfg)
     path = Path(spec)
@@ -28,6 +34,9 @@ def load_gains(spec: str, cfg: PlannerConfig, index: int | None = None) -> np.nd
         with RecordReader(path, LABELS_KIND, LABELS_SCHEMA) as reader:
             if index is None:
                 raise CfplanError("a labels file needs a scene index to pick the gains")
+            made_from = str(reader.attrs.get("scenes_fingerprint", ""))
+            if scenes_fingerprint is not None and made_from != scenes_fingerprint:
+                raise CfplanError(f"--gains {path} holds the labels of other scenes")
             raw = reader.group(index)["gains"][()]
         return _checked(raw, path)
     try:

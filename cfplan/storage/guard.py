@@ -25,8 +25,12 @@ def file_kind(path: Path) -> str:
     if path.is_dir():
         return FOLDER
     with open(path, "rb") as f:
-        if f.read(8) == b"\x89PNG\r\n\x1a\n":
-            return PNG
+        head = f.read(26)
+    if head[:8] == b"\x89PNG\r\n\x1a\n":
+        bit_depth, colour_type = head[24], head[25]
+        if bit_depth == 16 and colour_type == 0:
+            return "a 16-bit depth image"
+        return PNG
     try:
         if h5py.is_hdf5(path):
             with h5py.File(path, "r") as f:

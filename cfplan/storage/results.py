@@ -16,6 +16,7 @@ METRICS = (
     "final_distance",
     "path_length",
     "min_clearance",
+    "arm_clearance",
     "smoothness",
     "J",
     "wall_time",

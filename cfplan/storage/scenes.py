@@ -13,6 +13,7 @@ from cfplan.config import Config
 from cfplan.core.geometry import Primitives
 from cfplan.core.perception import Perception
 from cfplan.core.scenes import Scene
+from cfplan.errors import StoreError
 from cfplan.storage.records import SCENES_KIND, SCENES_SCHEMA, RecordReader, stored_config
 
 
@@ -62,6 +63,22 @@ def scene_record(
     return datasets, attrs
 
 
+SCENE_DATASETS = (
+    "depth",
+    "intrinsics",
+    "base_T_camera",
+    "points",
+    "voxels",
+    "start_q",
+    "start_ee",
+    "goal",
+    "prim_kind",
+    "prim_position",
+    "prim_quaternion",
+    "prim_size",
+)
+
+
 class ScenesFile:
     """A scenes.h5 opened for reading."""
 
@@ -87,6 +104,12 @@ class ScenesFile:
 
     def read(self, index: int) -> SceneRecord:
         g = self.reader.group(index)
+        missing = [name for name in SCENE_DATASETS if name not in g]
+        if missing:
+            raise StoreError(
+                f"{self.path} scene {index} lacks the dataset '{missing[0]}': the file is "
+                "damaged; regenerate it"
+            )
         prims = Primitives(
             g["prim_kind"][()], g["prim_position"][()], g["prim_quaternion"][()], g["prim_size"][()]
         )

@@ -1,5 +1,6 @@
 """plan --depth on the shipped examples, and its bad inputs."""
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -116,3 +117,50 @@ def _a_voxel_centre(tmp_path) -> list[float]:
         (seen.voxels[:, :3] > np.array(ws.lo)) & (seen.voxels[:, :3] < np.array(ws.hi)), axis=1
     )
     return seen.voxels[inside][0, :3].tolist()
+
+
+def post_in_the_forearms_sweep(tmp_path: Path) -> tuple[Path, Path, list[str]]:
+    """A depth image (16-bit PNG) and camera file of a post that the end effector's straight
+    path passes under while the forearm sweeps through it; the task as CLI arguments."""
+    from cfplan.core.geometry import BOX, make_primitive
+    from cfplan.robot import kinematics as kin
+    from cfplan.sim.camera import Camera
+    from cfplan.sim.world import SimWorld
+    from cfplan.storage.camera import write_camera, write_depth_png
+
+    cfg = load_config()
+    start = np.array([-0.7, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785])
+    end = start.copy()
+    end[0] = 0.7
+    camera = Camera.from_config(cfg.camera)
+    with SimWorld() as world:
+        world.set_obstacles(make_primitive(BOX, (0.3, 0.0, 0.72), (0.02, 0.02, 0.16)))
+        world.set_q(start)
+        image = camera.render(world)
+    depth, cam = tmp_path / "post.png", tmp_path / "post.yaml"
+    write_depth_png(depth, image.depth, 0.001)
+    write_camera(cam, camera.width, camera.height, camera.K, 0.001, camera.base_T_camera)
+    task = ["--goal", *map(str, kin.ee_position(end)), "--start-q", *map(str, start)]
+    return depth, cam, task
+
+
+def test_plan_depth_exits_1_when_the_arm_would_touch_what_it_sees(tmp_path):
+    depth, cam, task = post_in_the_forearms_sweep(tmp_path)
+    point_only = ["--set", "planner.arm_aware=false", "--set", "rollout.arm_avoidance=false"]
+    out = tmp_path / "point"
+    proc = run_cli(
+        "plan", "--depth", str(depth), "--camera", str(cam), *task, "--out", str(out), *point_only
+    )
+    assert proc.returncode == 1, proc.stderr
+    assert proc.stdout.startswith("unsafe: panda_link"), proc.stdout
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["arm_contact"] is True and summary["success"] is False
+    assert summary["arm_clearance_min"] < 0
+    assert summary["first_contact_link"].startswith("panda_link")
+    assert summary["first_contact_time_s"] > 0
+    safe = tmp_path / "arm"
+    proc = run_cli("plan", "--depth", str(depth), "--camera", str(cam), *task, "--out", str(safe))
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    summary = json.loads((safe / "summary.json").read_text())
+    assert summary["success"] is True and summary["arm_contact"] is False
+    assert summary["arm_clearance_min"] > 0

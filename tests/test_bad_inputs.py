@@ -1,0 +1,245 @@
+"""What a new user may type: every bad input ends as exit 2 with one line on stderr, and no
+file that was there before changes (hash before and after). Run in-process (the same
+cli.main a shell runs), so the battery stays quick."""
+
+from __future__ import annotations
+
+import hashlib
+import shutil
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+import yaml
+
+from cfplan import cli
+from cfplan.config import config_to_yaml, load_config
+from cfplan.label.run import label_scenes
+from cfplan.learn.train import train_model
+from cfplan.planner.gains import default_gains
+from cfplan.stages.gen_scenes import run as generate_scenes
+from cfplan.storage.gains import save_gains_yaml
+from cfplan.storage.records import SCENES_KIND, SCENES_SCHEMA, RecordWriter
+from tests.conftest import ROOT, SMOKE
+
+EXAMPLES = ROOT / "data" / "examples"
+FAST = ["--config", str(SMOKE), "--set", "label.optimizer=random"]
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory) -> Path:
+    """A folder of real inputs and earlier results: scenes, labels, model, gains, camera,
+    depth image, an empty scenes file, a scenes file missing a dataset, an earlier report."""
+    d = tmp_path_factory.mktemp("inputs")
+    cfg = load_config(SMOKE, ["label.optimizer=random", "label.evals=2", "label.batch=2"])
+    generate_scenes(cfg, 3, 5, d / "s.h5")
+    label_scenes(d / "s.h5", d / "l.h5", cfg)
+    train_cfg = load_config(
+        SMOKE, ["train.epochs=1", "train.batch=2", "train.successful_only=false"]
+    )
+    train_model(d / "s.h5", d / "l.h5", d / "m.pt", train_cfg, device="cpu")
+    save_gains_yaml(d / "g.yaml", default_gains(cfg.planner), note="gains")
+    for name in ("camera_0.yaml", "depth_0.png", "task_0.yaml"):
+        shutil.copy(EXAMPLES / name, d / name)
+    header = {"config": config_to_yaml(cfg), "root_seed": 0}
+    RecordWriter(d / "empty.h5", SCENES_KIND, SCENES_SCHEMA, header).close()
+    shutil.copy(d / "s.h5", d / "broken.h5")
+    with h5py.File(d / "broken.h5", "a") as f:
+        del f["scene_000000/voxels"]
+    (d / "report").mkdir()
+    code, _, err = invoke(
+        "evaluate",
+        "--scenes",
+        str(d / "s.h5"),
+        "--methods",
+        "default",
+        "--out",
+        str(d / "report"),
+        "--config",
+        str(SMOKE),
+    )
+    assert code == 0, err
+    (d / "a_folder").mkdir()
+    return d
+
+
+def invoke(*args: str) -> tuple[int, str, str]:
+    """cli.main with these arguments: (exit code, stdout, stderr)."""
+    import contextlib
+    import io
+
+    out, err = io.StringIO(), io.StringIO()
+    argv = sys.argv
+    sys.argv = ["cfplan", *args]
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            cli.main()
+        code = 0
+    except SystemExit as exc:
+        code = int(exc.code or 0)
+    finally:
+        sys.argv = argv
+    return code, out.getvalue(), err.getvalue()
+
+
+def hashes(folder: Path) -> dict[str, str]:
+    return {
+        str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file()
+    }
+
+
+def camera_with(files: Path, **changes) -> Path:
+    data = yaml.safe_load((files / "camera_0.yaml").read_text())
+    T = np.array(data["base_T_camera"], float)
+    if "rotation_scale" in changes:
+        T[:3, :3] *= changes.pop("rotation_scale")
+    if "reflect" in changes:
+        changes.pop("reflect")
+        T[:3, 0] *= -1
+    if "zero_rotation" in changes:
+        changes.pop("zero_rotation")
+        T[:3, :3] = 0
+    if "last_row" in changes:
+        T[3] = changes.pop("last_row")
+    if "nan" in changes:
+        changes.pop("nan")
+        T[0, 3] = np.nan
+    data["base_T_camera"] = T.tolist()
+    data.update(changes)
+    path = files.parent / f"cam_{abs(hash(repr(sorted(data.items())))) % 10**8}.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def depth_task(files: Path, camera: Path | None = None, goal=None, start=None) -> list[str]:
+    task = yaml.safe_load((files / "task_0.yaml").read_text())
+    return [
+        "plan", "--depth", str(files / "depth_0.png"), "--camera",
+        str(camera or files / "camera_0.yaml"),
+        "--goal", *map(str, task["goal"] if goal is None else goal),
+        "--start-q", *map(str, task["start_q"] if start is None else start),
+    ]  # fmt: skip
+
+
+def out_dir(files: Path) -> str:
+    return str(files.parent / "out")
+
+
+S, L, M, G, CAM = "s.h5", "l.h5", "m.pt", "g.yaml", "camera_0.yaml"
+
+
+def cases(f: Path) -> list[tuple[list[str], str]]:
+    """(arguments, a phrase the one error line must hold)."""
+    p = lambda name: str(f / name)  # noqa: E731
+    train = ["train", "--scenes", p(S), "--labels", p(L), "--epochs", "1", "--batch", "2"]
+    tune = ["tune-fixed", "--scenes", p(S), "--evals", "2", "--batch", "2", *FAST]
+    label = ["label", "--scenes", p(S), "--evals", "2", "--batch", "2", *FAST]
+    gen = ["gen-scenes", "--n", "1", "--config", str(SMOKE)]
+    evaluate = ["evaluate", "--config", str(SMOKE)]
+    plan = ["plan", "--scenes", p(S), "--config", str(SMOKE)]
+    big_q = yaml.safe_load((f / "task_0.yaml").read_text())["start_q"]
+    big_q[0] = 5.0
+    nan_q = ["nan"] * 7
+    magic, six = "[had,goal,magic,had,had,had,had]", "[had,goal,had,had,had,had]"
+    return [
+        # outputs that are inputs or files of another kind
+        ([*train, "--out", p(S), *FAST], "also the --scenes input"),
+        ([*train, "--out", p(L), *FAST], "also the --labels input"),
+        ([*train, "--out", p(CAM), *FAST], "a camera file"),
+        ([*train, "--out", p("a_folder"), *FAST], "is a folder"),
+        ([*train, "--out", p(M), *FAST, "--set", "train.lr=0.01"], "other 'train' settings"),
+        ([*tune, "--out", p(CAM)], "a camera file"),
+        ([*tune, "--out", p(S)], "also the --scenes input"),
+        ([*tune, "--out", str(f / "missing" / "g.yaml")], "does not exist"),
+        ([*label, "--out", p(S)], "also the --scenes input"),
+        ([*label, "--out", p(CAM)], "a camera file"),
+        ([*label, "--out", p(M)], "'cfplan.model' file"),
+        ([*gen, "--out", p(L)], "'cfplan.labels' file"),
+        ([*gen, "--out", p(CAM)], "a camera file"),
+        ([*gen, "--out", p(M)], "'cfplan.model' file"),
+        ([*gen, "--out", p(S), "--seed", "9"], "different 'config'"),
+        ([*evaluate, "--scenes", p("typo.h5"), "--out", p("report")], "not found"),
+        ([*evaluate, "--scenes", p(L), "--out", p("report")], "expected a 'cfplan.scenes'"),
+        ([*evaluate, "--scenes", p("empty.h5"), "--out", p("report")], "holds no scenes"),
+        ([*evaluate, "--scenes", p(S), "--out", p(S)], "also the --scenes input"),
+        ([*evaluate, "--scenes", p(S), "--out", p("report"), "--rrt-time", "-1"], "rrt-time"),
+        ([*evaluate, "--scenes", p(S), "--out", p("report"), "--methods", "magic"], "magic"),
+        ([*evaluate, "--scenes", p(S), "--out", p("report"), "--methods", "learned"], "--model"),
+        (["show-scene", p(S), "--out", p("x.xyz")], "name a .png file"),
+        (["show-scene", p(S), "--out", p(CAM)], "name a .png file"),
+        (["show-scene", p(S), "--out", p("depth_0.png")], "a 16-bit depth image"),
+        ([*plan, "--out", p(S)], "also the --scenes input"),
+        ([*plan, "--out", p(L)], "is a 'cfplan.labels' file"),
+        ([*plan, "--out", out_dir(f), "--gains", p("other_labels.h5")], "not found"),
+        ([*plan, "--out", out_dir(f), "--index", "7"], "no scene 7"),
+        (["plan", "--scenes", p("broken.h5"), "--out", out_dir(f)], "lacks"),
+        # unsafe inputs to plan --depth
+        ([*depth_task(f, camera_with(f, rotation_scale=2.0)), "--out", out_dir(f)], "orthonormal"),
+        ([*depth_task(f, camera_with(f, reflect=True)), "--out", out_dir(f)], "reflection"),
+        ([*depth_task(f, camera_with(f, zero_rotation=True)), "--out", out_dir(f)], "orthonormal"),
+        ([*depth_task(f, camera_with(f, last_row=[0, 0, 1, 1])), "--out", out_dir(f)], "last row"),
+        ([*depth_task(f, camera_with(f, nan=True)), "--out", out_dir(f)], "finite"),
+        ([*depth_task(f, camera_with(f, fx=-500.0)), "--out", out_dir(f)], "fx"),
+        ([*depth_task(f, camera_with(f, fx=0)), "--out", out_dir(f)], "fx"),
+        ([*depth_task(f, camera_with(f, width=-160)), "--out", out_dir(f)], "width"),
+        ([*depth_task(f, camera_with(f, width=640.7)), "--out", out_dir(f)], "width"),
+        ([*depth_task(f, camera_with(f, depth_scale=0)), "--out", out_dir(f)], "depth_scale"),
+        ([*depth_task(f, start=big_q), "--out", out_dir(f)], "joint 1 = 5.0000 rad"),
+        ([*depth_task(f, start=nan_q), "--out", out_dir(f)], "finite"),
+        ([*depth_task(f, goal=["nan", "0", "0.5"]), "--out", out_dir(f)], "finite"),
+        ([*depth_task(f, goal=[5, 0, 0.5]), "--out", out_dir(f)], "outside the workspace"),
+        (
+            [*depth_task(f, start=[0, 1.2, 0, -1.0, 0, 2.0, 0.785]), "--out", out_dir(f)],
+            "in collision",
+        ),
+        ([*depth_task(f), "--out", out_dir(f), "--model", p(M), "--gains", p(G)], "not both"),
+        ([*depth_task(f), "--out", out_dir(f), "--gains", p(L)], "labels file"),
+        ([*depth_task(f), "--out", p(CAM)], "also the --camera input"),
+        ([*depth_task(f), "--out", p("depth_0.png")], "also the --depth input"),
+        ([*depth_task(f), "--out", p(G)], "a 'cfplan.gains' file"),
+        # config and option values
+        ([*gen, "--out", p("n.h5"), "--n", "99999999999999999999"], "--n must be between"),
+        ([*gen, "--out", p("n.h5"), "--set", "camera.width=-160"], "camera.width"),
+        ([*gen, "--out", p("n.h5"), "--set", "perception.n_points=0"], "perception.n_points"),
+        ([*gen, "--out", p("n.h5"), "--set", "camera.fov_deg=200"], "camera.fov_deg"),
+        ([*tune, "--out", p("t.yaml"), "--set", "label.space=wide"], "label.space"),
+        ([*label, "--out", p("n.h5"), "--set", "label.optimizer=bogus"], "label.optimizer"),
+        ([*label, "--out", p("n.h5"), "--workers", "0"], "--workers"),
+        ([*label, "--out", p("n.h5"), "--backend", "dask", "--scheduler", "notaurl"], "tcp://"),
+        (["label", "--scenes", p("empty.h5"), "--out", p("n.h5"), *FAST], "holds no scenes"),
+        ([*plan, "--out", out_dir(f), "--set", f"planner.heuristics={magic}"], "'magic'"),
+        ([*plan, "--out", out_dir(f), "--set", f"planner.heuristics={six}"], "7 heuristics"),
+        ([*train[:-4], "--epochs", "0", "--out", p("n.pt"), *FAST], "train.epochs"),
+        ([*train, "--out", p("n.pt"), *FAST, "--device", "tpu"], "--device"),
+        ([*label, "--out", p("n.h5"), "--evals", "4", "--batch", "8"], "at least batch"),
+    ]  # fmt: skip
+
+
+def test_the_battery_is_long_enough(files):
+    assert len(cases(files)) >= 40
+
+
+@pytest.mark.parametrize("k", range(70))
+def test_bad_input_is_one_line_exit_2_and_changes_nothing(files, k):
+    battery = cases(files)
+    if k >= len(battery):
+        pytest.skip("fewer cases")
+    args, phrase = battery[k]
+    before = hashes(files)
+    code, _, err = invoke(*args)
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert code == 2, (args, err)
+    assert len(lines) == 1 and lines[0].startswith("error:"), err
+    assert phrase in lines[0], lines[0]
+    assert hashes(files) == before
+    leftovers = [p.name for p in files.iterdir() if p.name.startswith(".") or ".partial" in p.name]
+    assert not leftovers, leftovers
+
+
+def test_no_command_prints_the_overview():
+    code, out, err = invoke()
+    assert code == 0 and "gen-scenes" in out and not err
