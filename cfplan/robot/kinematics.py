@@ -231,12 +231,12 @@ def surface_normals(arm, grid, horizon, tau):
     A wall of voxel spheres then pushes along its normal, not towards the one bump nearest,
     so an arm sliding along it does not run into the next bump."""
     centres, radii, cell_start, cell_order, grid_lo, dims, cell_size, rmax = grid
-    clear, nearest = sphere_clearances(arm, grid, horizon)
     n = arm.shape[0]
+    clear = np.full(n, horizon)
     normals = np.zeros((n, 3))
+    if centres.shape[0] == 0:
+        return clear, normals
     for s in range(n):
-        if nearest[s] == NO_OBSTACLE:
-            continue
         x0, x1, x2, r = arm[s, 0], arm[s, 1], arm[s, 2], arm[s, 3]
         reach = horizon + r + rmax
         lo0 = max(int(math.floor((x0 - reach - grid_lo[0]) / cell_size)), 0)
@@ -245,6 +245,8 @@ def surface_normals(arm, grid, horizon, tau):
         hi0 = min(int(math.floor((x0 + reach - grid_lo[0]) / cell_size)), dims[0] - 1)
         hi1 = min(int(math.floor((x1 + reach - grid_lo[1]) / cell_size)), dims[1] - 1)
         hi2 = min(int(math.floor((x2 + reach - grid_lo[2]) / cell_size)), dims[2] - 1)
+        # One pass: the weights are kept relative to the smallest distance seen so far.
+        best = horizon
         m0 = m1 = m2 = 0.0
         for ix in range(lo0, hi0 + 1):
             for iy in range(lo1, hi1 + 1):
@@ -257,12 +259,18 @@ def surface_normals(arm, grid, horizon, tau):
                         d = dc - r - radii[j]
                         if d >= horizon:
                             continue
-                        w = math.exp(-(d - clear[s]) / tau) / max(dc, 1e-9)
+                        if d < best:
+                            shrink = math.exp(-(best - d) / tau)
+                            m0, m1, m2 = m0 * shrink, m1 * shrink, m2 * shrink
+                            best = d
+                        w = math.exp(-(d - best) / tau) / max(dc, 1e-9)
                         m0 += w * dx
                         m1 += w * dy
                         m2 += w * dz
-        norm = max(math.sqrt(m0 * m0 + m1 * m1 + m2 * m2), 1e-12)
-        normals[s, 0], normals[s, 1], normals[s, 2] = m0 / norm, m1 / norm, m2 / norm
+        clear[s] = best
+        norm = math.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
+        if norm > 0.0:
+            normals[s, 0], normals[s, 1], normals[s, 2] = m0 / norm, m1 / norm, m2 / norm
     return clear, normals
 
 
