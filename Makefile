@@ -4,7 +4,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 DEMO := data/demo
 
-.PHONY: setup test test-all lint bench demo clean
+.PHONY: setup test test-slow test-all lint bench demo clean
 
 setup: $(STAMP)
 
@@ -22,6 +22,9 @@ test: setup
 	$(VENV)/bin/ruff check cfplan tests scripts
 	$(VENV)/bin/pytest -q -m "not slow"
 
+test-slow: setup
+	$(VENV)/bin/pytest -q -m slow
+
 test-all: setup
 	$(VENV)/bin/pytest -q
 
@@ -35,6 +38,7 @@ bench: setup
 	$(PY) scripts/bench_train.py
 	$(PY) scripts/bench_plan.py
 	$(PY) scripts/bench_label.py
+	$(PY) scripts/bench_arm.py
 
 CF := $(VENV)/bin/cfplan
 SMOKE := --config configs/smoke.yaml

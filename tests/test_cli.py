@@ -3,6 +3,8 @@ import pytest
 
 from tests.conftest import SMOKE, run_cli
 
+pytestmark = pytest.mark.slow  # subprocesses, HEBO or Dask: make test-all
+
 
 def assert_one_line_error(proc, needle):
     assert proc.returncode == 2, proc.stderr

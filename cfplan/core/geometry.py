@@ -12,7 +12,6 @@ from dataclasses import dataclass
 import numpy as np
 
 BOX, SPHERE, CYLINDER = 0, 1, 2
-KIND_NAMES = {BOX: "box", SPHERE: "sphere", CYLINDER: "cylinder"}
 
 
 @dataclass(frozen=True)

@@ -20,8 +20,6 @@ from cfplan.core.geometry import (
     random_quaternion,
 )
 
-FURNITURE_COUNT = 3  # pillar, wall, desk: always the first three primitives of a scene
-
 
 @dataclass(frozen=True)
 class Scene:

@@ -80,7 +80,6 @@ class HeboSearch:
         self.round = 0
         self.seconds = 0.0
         self.fallbacks = 0
-        self.log_lines: list[str] = []
         space = DesignSpace().parse(S.hebo_params(cfg))
         model_config = {
             "lr": cfg.gp_lr,
@@ -113,7 +112,6 @@ class HeboSearch:
         self.seconds += time.perf_counter() - t0
         self.round += 1
         lines = [line for line in buffer.getvalue().splitlines() if line.strip()]
-        self.log_lines.extend(lines)
         self.fallbacks += sum(any(m in line for m in FALLBACK_MARKERS) for line in lines)
 
     def suggest(self, n: int) -> np.ndarray:

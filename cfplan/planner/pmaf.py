@@ -67,8 +67,6 @@ def random_vectors(seed: int, n: int) -> np.ndarray:
 class TickResult:
     positions: np.ndarray  # (n_sub, 3) real-agent positions at dt spacing
     leader: int
-    costs: np.ndarray  # (A,) agent costs this tick
-    predictions: np.ndarray  # (A, steps + 1, 3)
 
 
 class PMAF:
@@ -173,7 +171,7 @@ class PMAF:
             self.params,
         )
         self.x = positions[-1].copy()
-        return TickResult(positions, a, costs, paths)
+        return TickResult(positions, a)
 
 
 def predict_together(

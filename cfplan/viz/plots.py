@@ -107,8 +107,6 @@ def plot_evaluation(out, arrays: dict, examples: list) -> None:
     """success.png (success and contact rate per method), cost.png (J distributions) and
     examples.png (end-effector paths of every method on a few scenes).
     arrays: method -> metric -> values (S,)."""
-    from pathlib import Path
-
     out = Path(out)
     names = list(arrays)
     fig, ax = plt.subplots(figsize=(1.4 * len(names) + 2, 4))

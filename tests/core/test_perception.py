@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from cfplan.config import PerceptionConfig, load_config
-from cfplan.core.geometry import BOX, Primitives, look_at, make_primitive, signed_distance
+from cfplan.core.geometry import BOX, look_at, make_primitive, signed_distance
 from cfplan.core.perception import (
     cell_centroids,
     depth_to_points,
@@ -93,10 +93,6 @@ def test_empty_image_is_an_error():
     T = look_at((0.0, 0.0, 1.0), (0.0, 0.0, 0.0), (1, 0, 0))
     with pytest.raises(ValueError, match="no valid point"):
         perceive(np.zeros((H, W), np.float32), K, T, CFG, np.random.default_rng(0))
-
-
-def test_unused_primitives_container_is_empty():
-    assert len(Primitives.empty()) == 0
 
 
 def test_fill_behind_extends_voxels_away_from_the_camera():

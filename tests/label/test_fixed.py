@@ -9,6 +9,8 @@ from cfplan.label.fixed import tune_fixed
 from cfplan.label.pool import LocalPool
 from tests.conftest import SMOKE
 
+pytestmark = pytest.mark.slow  # subprocesses, HEBO or Dask: make test-all
+
 
 def killed(*args, **kwargs):
     """Stands in for the last write of a run killed after its last rollout."""

@@ -1,6 +1,7 @@
 """The ask/tell loop against toy objectives (no robot)."""
 
 import numpy as np
+import pytest
 
 from cfplan.config import load_config, replace_section
 from cfplan.label import loop
@@ -47,6 +48,7 @@ def test_best_prefers_success_over_cheaper_failure():
     assert r.success and r.cost == 5.0
 
 
+@pytest.mark.slow
 def test_hebo_beats_random_search_on_a_shared_space_bowl():
     objective = bowl(0.5)
     cfg = dict(evals=32, batch=8, space="shared")
@@ -57,6 +59,7 @@ def test_hebo_beats_random_search_on_a_shared_space_bowl():
     assert hebo.gp_fallbacks == 0
 
 
+@pytest.mark.slow
 def test_same_seed_same_labels():
     objective = bowl(0.3)
     cfg = label_cfg(evals=16, batch=8, space="shared")

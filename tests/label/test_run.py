@@ -17,6 +17,8 @@ from cfplan.storage.labels import LabelsFile
 from cfplan.storage.records import partial_path
 from tests.conftest import ROOT, SMOKE, run_cli
 
+pytestmark = pytest.mark.slow  # subprocesses, HEBO or Dask: make test-all
+
 ARGS = ["--evals", "16", "--batch", "8", "--config", str(SMOKE)]
 
 

@@ -1,5 +1,7 @@
 """Training on a tiny real dataset: smoke scenes labelled by a 2-rollout random search."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import torch
@@ -7,7 +9,7 @@ import torch
 from cfplan.config import load_config
 from cfplan.errors import CfplanError, StoreError
 from cfplan.label.run import label_scenes
-from cfplan.learn.checkpoint import MODEL_KIND, load_model
+from cfplan.learn.checkpoint import MODEL_KIND, load_model, read_checkpoint
 from cfplan.learn.dataset import load_dataset
 from cfplan.learn.train import last_path, train_model
 from cfplan.stages.gen_scenes import run as generate_scenes
@@ -56,6 +58,7 @@ def train_args(tiny, out, *extra: str) -> list[str]:
     ]
 
 
+@pytest.mark.slow
 def test_a_tiny_dataset_is_overfit(tiny, tmp_path):
     scenes, labels = tiny
     cfg = load_config(SMOKE, [*OVERFIT, "train.epochs=40"])
@@ -110,25 +113,21 @@ def test_bad_inputs(tiny, tmp_path, smoke_scenes):
         )
     with pytest.raises(CfplanError, match="no successful labels"):
         train_model(scenes, failed, tmp_path / "m.pt", cfg, device="cpu")
-    if not torch.cuda.is_available():
-        with pytest.raises(CfplanError, match="CUDA is not available"):
-            train_model(scenes, labels, tmp_path / "m.pt", cfg, device="cuda")
     other = tmp_path / "other.pt"
     torch.save({"kind": MODEL_KIND, "schema_version": 99}, other)
     with pytest.raises(StoreError, match="schema version 99"):
         load_model(other)
 
 
+@pytest.mark.slow
 def test_cli_train_reports_baselines(tiny, tmp_path):
     out = tmp_path / "cli.pt"
     proc = run_cli(*train_args(tiny, out, "--epochs", "1", *QUICK))
     assert proc.returncode == 0, proc.stderr
     assert "mean label" in proc.stdout and "default gains" in proc.stdout
-    bad = run_cli(*train_args(tiny, out, "--device", "cuda"))
-    if not torch.cuda.is_available():
-        assert bad.returncode == 2 and "CUDA is not available" in bad.stderr
 
 
+@pytest.mark.slow
 def test_torchrun_ddp_on_cpu(tiny, tmp_path):
     """The same command under torchrun (2 CPU ranks, gloo): one checkpoint, one report."""
     import subprocess
@@ -153,3 +152,42 @@ def test_torchrun_ddp_on_cpu(tiny, tmp_path):
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert proc.stdout.count("best epoch") == 1  # rank 0 alone reports
     assert load_model(out).predict(np.zeros((2500, 3)), np.zeros(6)).shape == (36,)
+
+
+@pytest.mark.skipif(torch.cuda.is_available(), reason="asks for CUDA where there is none")
+def test_asking_for_cuda_without_it_is_a_user_error(tiny, tmp_path):
+    scenes, labels = tiny
+    with pytest.raises(CfplanError, match="CUDA is not available"):
+        train_model(scenes, labels, tmp_path / "m.pt", load_config(SMOKE), device="cuda")
+
+
+def test_a_killed_and_resumed_training_equals_an_uninterrupted_one(tiny, tmp_path, monkeypatch):
+    """Killed after epoch 2 of 4 (the last checkpoint written, nothing after), then rerun:
+    the final weights equal those of an uninterrupted 4-epoch run, bit for bit."""
+    from cfplan.learn import train as T  # noqa: N812
+
+    scenes, labels = tiny
+    cfg = load_config(SMOKE, [*OVERFIT, "train.epochs=4", "train.patience=10"])
+    whole = tmp_path / "whole.pt"
+    train_model(scenes, labels, whole, cfg, device="cpu")
+    killed = tmp_path / "killed.pt"
+    real_save = T.save_checkpoint
+    saves = {"n": 0}
+
+    def save_then_die(path, *args, **kwargs):
+        real_save(path, *args, **kwargs)
+        if Path(path) == last_path(killed):
+            saves["n"] += 1
+            if saves["n"] == 2:
+                raise KeyboardInterrupt  # as if killed right after epoch 2's checkpoint
+
+    monkeypatch.setattr(T, "save_checkpoint", save_then_die)
+    with pytest.raises(KeyboardInterrupt):
+        train_model(scenes, labels, killed, cfg, device="cpu")
+    monkeypatch.undo()
+    resumed = train_model(scenes, labels, killed, cfg, device="cpu")
+    assert resumed.epochs_run == 4
+    a, b = read_checkpoint(whole), read_checkpoint(killed)
+    for key in a["model"]:
+        assert torch.equal(a["model"][key], b["model"][key]), key
+    assert a["best_val"] == b["best_val"]

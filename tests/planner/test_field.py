@@ -5,7 +5,6 @@ import pytest
 
 from cfplan.config import load_config
 from cfplan.planner.field import (
-    DEFAULT_HEURISTICS,
     GOAL,
     HEURISTIC_NAMES,
     current_vector,
@@ -68,10 +67,6 @@ def test_had_heuristic_turns_towards_the_side_the_line_passes():
     axis = new_axis(0, x, np.zeros(3), goal, u, np.concatenate([np.zeros(3), o]), np.ones(3))
     c = current_vector(0, x, np.zeros(3), goal, u, axis, True)
     assert c[1] > 0.9
-
-
-def test_default_agents_cover_all_heuristics():
-    assert set(DEFAULT_HEURISTICS) == set(range(len(HEURISTIC_NAMES)))
 
 
 def test_repulsion_grows_towards_contact_and_vanishes_beyond_the_shell():

@@ -1,7 +1,11 @@
 """evaluate and tune-fixed on smoke scenes, through the CLI, with every method a real row."""
 
+import pytest
+
 from cfplan.storage.results import read_results
 from tests.conftest import SMOKE, run_cli
+
+pytestmark = pytest.mark.slow  # subprocesses, HEBO or Dask: make test-all
 
 FAST = ["--config", str(SMOKE), "--set", "label.optimizer=random"]
 

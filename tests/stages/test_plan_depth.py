@@ -12,6 +12,8 @@ from cfplan.config import load_config
 from cfplan.stages.gen_scenes import run as generate_scenes
 from tests.conftest import ROOT, run_cli
 
+pytestmark = pytest.mark.slow  # subprocesses, HEBO or Dask: make test-all
+
 EXAMPLES = ROOT / "data" / "examples"
 
 
