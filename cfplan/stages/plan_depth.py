@@ -20,7 +20,7 @@ from cfplan.robot.distance import CHECK_STEP, FAR, PathCheck, VoxelGrid, check_p
 from cfplan.robot.panda import Q_LOWER, Q_UPPER
 from cfplan.sim.camera import Camera
 from cfplan.sim.rollout import Rollout, run_rollout
-from cfplan.sim.world import SimWorld, arm_in_contact
+from cfplan.sim.world import SimWorld
 from cfplan.storage.camera import CameraFile, read_camera, read_depth
 from cfplan.storage.gains import load_gains
 from cfplan.storage.guard import FOLDER, check_output
@@ -90,13 +90,15 @@ def check_goal(goal: np.ndarray, voxels: np.ndarray, ws: BoxRegion) -> None:
             raise CfplanError(f"goal {goal.tolist()} lies inside an obstacle voxel")
 
 
-def check_start(world: SimWorld, start_q: np.ndarray) -> None:
-    """CfplanError if the arm at start_q touches the obstacles loaded in `world`."""
-    world.set_q(start_q)
-    if arm_in_contact(world):
+def check_start(start_q: np.ndarray, grid: VoxelGrid) -> None:
+    """CfplanError if the arm's sphere model at start_q overlaps the perceived voxels."""
+    start = check_path(start_q[None], grid)
+    if start.contact:
+        depth_cm = -start.clearance_min * 100
         raise CfplanError(
-            "--start-q puts the arm in collision with the perceived scene; give the robot's "
-            "real joint angles at the time of the image"
+            f"--start-q puts the arm in collision with the perceived scene "
+            f"({start.first_contact_body} overlaps a voxel by {depth_cm:.1f} cm; the sphere "
+            "model is conservative); give the robot's joint angles at the time of the image"
         )
 
 
@@ -198,16 +200,19 @@ def plan_from_depth(
         workspace = perceived_workspace(cfg, seen.voxels)
         check_goal(goal, seen.voxels, workspace)
         cfg = replace_section(cfg, "planner", workspace=workspace)
-        obstacles = spheres_as_primitives(seen.voxels)  # the only geometry known here
-        world.set_obstacles(obstacles)
-        check_start(world, start_q)
+        # The voxels are the only geometry known here: the planner and the controller see
+        # them, and the arm's sphere model is checked against them (the simulator's world
+        # stays empty; loading 2,000 voxel bodies would cost a second).
+        grid = VoxelGrid.build(seen.voxels)
+        check_start(start_q, grid)
+        obstacles = spheres_as_primitives(seen.voxels)
         t0 = time.perf_counter()
         gains = np.asarray(gains_fn(seen.points, np.concatenate([start_ee, goal])), float)
         timings["gains_s"] = time.perf_counter() - t0
         result = run_rollout(world, obstacles, seen.voxels, start_q, goal, gains, cfg, seed)
         timings["planning_s"] = result.wall_time
     t0 = time.perf_counter()
-    check = check_path(result.q, VoxelGrid.build(seen.voxels))
+    check = check_path(result.q, grid)
     timings["check_s"] = time.perf_counter() - t0
     return DepthPlan(result, gains, seen.voxels, check, timings)
 
