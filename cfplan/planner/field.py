@@ -23,6 +23,7 @@ APF with gain k_r * d_ref^3.
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numba
 import numpy as np
@@ -41,6 +42,20 @@ N_PARAMS = 7
 K_P, K_V, K_CF, K_MANIP, K_R = 0, 1, 2, 3, 4
 
 _EPS = 1e-9
+
+# Named argument bundles of the kernels (numba compiles named tuples like plain ones).
+# One agent: heuristic id, gain row (5,), shell radius, random unit vector (3,), unscaled
+# manipulability direction (3,).
+Agent = namedtuple("Agent", ["heuristic", "gains", "r_d", "rand_vec", "manip"])
+# Its obstacle memory: axes (N, 3), has_axis (N,), and whether newly met axes are frozen.
+Memory = namedtuple("Memory", ["axes", "has_axis", "freeze"])
+# Several agents: heuristics (A,), gains (A, 5), r_d (A,), rand_vecs (A, 3), manip (A, 3),
+# owner (A,): the row of the shared memories (R, N, 3) / (R, N) each agent starts from.
+Agents = namedtuple("Agents", ["heuristics", "gains", "r_d", "rand_vecs", "manip", "owner"])
+Memories = namedtuple("Memories", ["axes", "has_axis"])
+Horizon = namedtuple("Horizon", ["n_steps", "dt"])
+# Prediction scoring: workspace box lo, hi (3,) and the cost weights (N_COST,).
+Scoring = namedtuple("Scoring", ["ws_lo", "ws_hi", "weights"])
 
 
 @numba.njit(cache=True, inline="always")
@@ -137,23 +152,38 @@ def new_axis(heuristic, x, v, goal, u, topo, rand_vec):
     return axis / n
 
 
+@numba.njit(cache=True, inline="always")
+def _current(ux, uy, uz, has_axis, a0, a1, a2, p0, p1, p2):
+    """The one current-vector formula, on scalars (the steering loop allocates nothing):
+    unit(u x axis) with an axis, else unit(p - (p . u) u) for the preferred direction p;
+    any perpendicular where that vanishes."""
+    if has_axis:
+        cx, cy, cz = uy * a2 - uz * a1, uz * a0 - ux * a2, ux * a1 - uy * a0
+    else:
+        pu = p0 * ux + p1 * uy + p2 * uz
+        cx, cy, cz = p0 - pu * ux, p1 - pu * uy, p2 - pu * uz
+    cn = math.sqrt(cx * cx + cy * cy + cz * cz)
+    if cn < 1e-6:
+        c = any_perpendicular(np.array([ux, uy, uz]))
+        return c[0], c[1], c[2]
+    return cx / cn, cy / cn, cz / cn
+
+
 @numba.njit(cache=True)
 def current_vector(heuristic, x, v, goal, u, axis, has_axis):
     """Unit current vector (3,) normal to u. With an axis (frozen on first meeting, or
     inherited from the real agent) it is unit(u x axis); the goal and velocity heuristics
-    otherwise recompute theirs every step."""
-    if has_axis:
-        c = _cross(u, axis)
-        n = _norm(c)
-        if n > 1e-6:
-            return c / n
-        return any_perpendicular(u)
-    if heuristic == VELOCITY and _norm(v) > 1e-6:
-        return project_perpendicular(v / _norm(v), u)
+    otherwise recompute theirs every step from the velocity or the goal direction."""
+    pref = np.zeros(3)
     dg = goal - x
-    if _norm(dg) < _EPS:
-        return any_perpendicular(u)
-    return project_perpendicular(dg / _norm(dg), u)
+    if heuristic == VELOCITY and _norm(v) > 1e-6:
+        pref = v / _norm(v)
+    elif _norm(dg) >= _EPS:
+        pref = dg / _norm(dg)
+    cx, cy, cz = _current(
+        u[0], u[1], u[2], has_axis, axis[0], axis[1], axis[2], pref[0], pref[1], pref[2]
+    )
+    return np.array([cx, cy, cz])
 
 
 @numba.njit(cache=True)
@@ -180,28 +210,15 @@ def repulsion_law(d, r_d):
 
 
 @numba.njit(cache=True)
-def steering(
-    x,
-    v,
-    goal,
-    heuristic,
-    k,
-    r_d,
-    rand_vec,
-    manip,
-    obstacles,
-    axes,
-    has_axis,
-    freeze,
-    params,
-):
+def steering(x, v, goal, agent, memory, obstacles, params):
     """Acceleration (3,) of one agent and its clearance to the nearest sphere (capped at r_d).
 
-    k (5,): k_p, k_v, k_cf, k_manip, k_r. manip (3,): the unscaled manipulability direction.
-    obstacles: ObstacleSet.kernel_args(), the spheres and their culling grid (see
-    obstacles.py; topology (N, 6): see new_axis). axes (N, 3) / has_axis (N,): the agent's
-    obstacle memory; with freeze, axis-based heuristics store the axis of each sphere they
-    meet for the first time."""
+    agent: Agent (gains k (5,): k_p, k_v, k_cf, k_manip, k_r). memory: Memory, the agent's
+    obstacle memory; with memory.freeze, axis-based heuristics store the axis of each
+    sphere they meet for the first time. obstacles: ObstacleSet.kernel_args(), the spheres
+    and their culling grid (see obstacles.py; topology (N, 6): see new_axis)."""
+    heuristic, k, r_d, rand_vec, manip = agent
+    axes, has_axis, freeze = memory
     centres, radii, topology, cell_start, cell_order, grid_lo, dims, cell_size = obstacles
     agent_r, v_max, a_max = params[P_AGENT_RADIUS], params[P_VMAX], params[P_AMAX]
     d_ref, d_floor = params[P_DREF], params[P_DFLOOR]
@@ -265,26 +282,10 @@ def steering(
                         if freeze:
                             axes[j] = ax
                             has_axis[j] = True
-                        c = current_vector(heuristic, x, v, goal, u, ax, True)
-                        cx, cy, cz = c[0], c[1], c[2]
-                    elif has_axis[j]:  # c = unit(u x axis)
-                        a0, a1, a2 = axes[j, 0], axes[j, 1], axes[j, 2]
-                        cx, cy, cz = uy * a2 - uz * a1, uz * a0 - ux * a2, ux * a1 - uy * a0
-                        cn = math.sqrt(cx * cx + cy * cy + cz * cz)
-                        if cn < 1e-6:
-                            c = any_perpendicular(np.array([ux, uy, uz]))
-                            cx, cy, cz = c[0], c[1], c[2]
-                        else:
-                            cx, cy, cz = cx / cn, cy / cn, cz / cn
-                    else:  # c = unit(pref - (pref . u) u)
-                        pu = pref[0] * ux + pref[1] * uy + pref[2] * uz
-                        cx, cy, cz = pref[0] - pu * ux, pref[1] - pu * uy, pref[2] - pu * uz
-                        cn = math.sqrt(cx * cx + cy * cy + cz * cz)
-                        if cn < 1e-6:
-                            c = any_perpendicular(np.array([ux, uy, uz]))
-                            cx, cy, cz = c[0], c[1], c[2]
-                        else:
-                            cx, cy, cz = cx / cn, cy / cn, cz / cn
+                        a0, a1, a2, known = ax[0], ax[1], ax[2], True
+                    else:
+                        a0, a1, a2, known = axes[j, 0], axes[j, 1], axes[j, 2], has_axis[j]
+                    cx, cy, cz = _current(ux, uy, uz, known, a0, a1, a2, pref[0], pref[1], pref[2])
                     cw = cx * w0 + cy * w1 + cz * w2
                     wt = 1.0 / (dd * dd)
                     scx += wt * (cx - cw * w0)
@@ -327,65 +328,41 @@ N_COST = 5
 
 
 @numba.njit(cache=True)
-def predict_agents(
-    x0,
-    v0,
-    goal,
-    heuristics,
-    gains,
-    r_d,
-    rand_vecs,
-    manip,
-    owner,
-    mem_axes,
-    mem_has,
-    obstacles,
-    n_steps,
-    dt,
-    params,
-    ws_lo,
-    ws_hi,
-    weights,
-):
+def predict_agents(x0, v0, goal, agents, memories, obstacles, horizon, params, scoring):
     """Cost (A,) and predicted path (A, n_steps + 1, 3) of each agent.
 
-    x0, v0 (A, 3): start states; heuristics (A,) ids; gains (A, 5); r_d (A,); rand_vecs,
-    manip (A, 3); owner (A,) row of mem_axes (R, N, 3) / mem_has (R, N) to start from;
-    obstacles: ObstacleSet.kernel_args().
-    Cost: w_path * path length + w_goal * final goal distance + w_clear / min clearance
-    + w_ws * sum of squared workspace violations + w_contact if the agent touched a sphere."""
+    x0, v0 (A, 3): start states; agents: Agents; memories: Memories, the rows agents start
+    from (agents.owner); obstacles: ObstacleSet.kernel_args(); horizon: Horizon; scoring:
+    Scoring. Cost: w_path * path length + w_goal * final goal distance + w_clear / min
+    clearance + w_ws * sum of squared workspace violations + w_contact if the agent
+    touched a sphere."""
+    n_steps, dt = horizon
+    ws_lo, ws_hi, weights = scoring
     n_agents = x0.shape[0]
     costs = np.empty(n_agents)
     paths = np.empty((n_agents, n_steps + 1, 3))
     for a in range(n_agents):
-        axes = mem_axes[owner[a]].copy()
-        has_axis = mem_has[owner[a]].copy()
+        row = agents.owner[a]
+        memory = Memory(memories.axes[row].copy(), memories.has_axis[row].copy(), True)
+        agent = Agent(
+            agents.heuristics[a],
+            agents.gains[a],
+            agents.r_d[a],
+            agents.rand_vecs[a],
+            agents.manip[a],
+        )
         x, v = x0[a].copy(), v0[a].copy()
         paths[a, 0] = x
         length, ws, min_clear = 0.0, 0.0, np.inf
         arrived = False
         # n_steps moves, and one more look at the clearance of the final position.
         for s in range(n_steps + 1):
-            acc, clear = steering(
-                x,
-                v,
-                goal,
-                heuristics[a],
-                gains[a],
-                r_d[a],
-                rand_vecs[a],
-                manip[a],
-                obstacles,
-                axes,
-                has_axis,
-                True,
-                params,
-            )
+            acc, clear = steering(x, v, goal, agent, memory, obstacles, params)
             min_clear = min(min_clear, clear)
             if arrived or s == n_steps:
                 paths[a, s + 1 :] = x  # arrived: the rest of the horizon stays put
                 break
-            x_new, v = integrate(x, v, acc, dt, params[1])
+            x_new, v = integrate(x, v, acc, dt, params[P_VMAX])
             length += np.sqrt(np.sum((x_new - x) ** 2))
             x = x_new
             paths[a, s + 1] = x
@@ -404,43 +381,15 @@ def predict_agents(
 
 
 @numba.njit(cache=True)
-def advance_real_agent(
-    x,
-    v,
-    goal,
-    heuristic,
-    gains,
-    r_d,
-    rand_vec,
-    manip,
-    axes,
-    has_axis,
-    obstacles,
-    n_steps,
-    dt,
-    params,
-):
-    """Move the real agent n_steps with one agent's heuristic and gains, freezing the axes
-    of newly met spheres into its memory. Returns positions (n_steps, 3) after each step
-    and the final velocity (3,)."""
+def advance_real_agent(x, v, goal, agent, memory, obstacles, horizon, params):
+    """Move the real agent horizon.n_steps with one agent's heuristic and gains (Agent),
+    freezing the axes of newly met spheres into its memory (Memory, freeze set). Returns
+    positions (n_steps, 3) after each step and the final velocity (3,)."""
+    n_steps, dt = horizon
     out = np.empty((n_steps, 3))
     x, v = x.copy(), v.copy()
     for s in range(n_steps):
-        acc, _ = steering(
-            x,
-            v,
-            goal,
-            heuristic,
-            gains,
-            r_d,
-            rand_vec,
-            manip,
-            obstacles,
-            axes,
-            has_axis,
-            True,
-            params,
-        )
-        x, v = integrate(x, v, acc, dt, params[1])
+        acc, _ = steering(x, v, goal, agent, memory, obstacles, params)
+        x, v = integrate(x, v, acc, dt, params[P_VMAX])
         out[s] = x
     return out, v

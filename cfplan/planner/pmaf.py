@@ -25,6 +25,12 @@ from cfplan.planner.field import (
     P_DREF,
     P_RMAX,
     P_VMAX,
+    Agent,
+    Agents,
+    Horizon,
+    Memories,
+    Memory,
+    Scoring,
     advance_real_agent,
     predict_agents,
 )
@@ -103,6 +109,8 @@ class PMAF:
         self.mem_axes = np.zeros((1, n, 3))
         self.mem_has = np.zeros((1, n), np.bool_)
         self.substeps = int(round(cfg.tick / cfg.dt))
+        self.horizon = Horizon(cfg.prediction_steps, cfg.prediction_dt)
+        self.scoring = Scoring(self.ws_lo, self.ws_hi, self.weights)
         self.leader = 0
         self.x = np.zeros(3)
         self.v = np.zeros(3)
@@ -117,25 +125,24 @@ class PMAF:
     def predict(self, manip: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Costs (7,) and paths (7, steps + 1, 3) of all agents from the real state."""
         A = G.N_AGENTS
-        return predict_agents(
-            np.tile(self.x, (A, 1)),
-            np.tile(self.v, (A, 1)),
-            self.goal,
+        agents = Agents(
             self.heuristics,
             self.table,
             np.full(A, self.r_d),
             self.rand_vecs,
             np.tile(manip, (A, 1)),
             np.zeros(A, np.int64),
-            self.mem_axes,
-            self.mem_has,
+        )
+        return predict_agents(
+            np.tile(self.x, (A, 1)),
+            np.tile(self.v, (A, 1)),
+            self.goal,
+            agents,
+            Memories(self.mem_axes, self.mem_has),
             self.obstacles.kernel_args(),
-            self.cfg.prediction_steps,
-            self.cfg.prediction_dt,
+            self.horizon,
             self.params,
-            self.ws_lo,
-            self.ws_hi,
-            self.weights,
+            self.scoring,
         )
 
     def tick(
@@ -154,20 +161,15 @@ class PMAF:
         if costs[best] < self.cfg.hysteresis * costs[self.leader]:
             self.leader = best
         a = self.leader
+        agent = Agent(self.heuristics[a], self.table[a], self.r_d, self.rand_vecs[a], manip)
         positions, self.v = advance_real_agent(
             self.x,
             self.v,
             self.goal,
-            self.heuristics[a],
-            self.table[a],
-            self.r_d,
-            self.rand_vecs[a],
-            manip,
-            self.mem_axes[0],
-            self.mem_has[0],
+            agent,
+            Memory(self.mem_axes[0], self.mem_has[0], True),
             self.obstacles.kernel_args(),
-            self.substeps,
-            self.cfg.dt,
+            Horizon(self.substeps, self.cfg.dt),
             self.params,
         )
         self.x = positions[-1].copy()
@@ -197,25 +199,28 @@ def predict_together(
             raise ValueError("planners predicted together need the same r_d (culling grid)")
     n_planners, n_agents = len(planners), G.N_AGENTS
     manips = np.zeros((n_planners, 3)) if manips is None else np.asarray(manips, float)
+    agents = Agents(
+        np.concatenate([p.heuristics for p in planners]),
+        np.concatenate([p.table for p in planners]),
+        np.repeat([p.r_d for p in planners], n_agents).astype(float),
+        np.concatenate([p.rand_vecs for p in planners]),
+        np.repeat(manips, n_agents, axis=0),
+        np.repeat(np.arange(n_planners), n_agents),
+    )
+    memories = Memories(
+        np.concatenate([p.mem_axes for p in planners]),
+        np.concatenate([p.mem_has for p in planners]),
+    )
     costs, paths = predict_agents(
         np.repeat(np.array([p.x for p in planners]), n_agents, axis=0),
         np.repeat(np.array([p.v for p in planners]), n_agents, axis=0),
         first.goal,
-        np.concatenate([p.heuristics for p in planners]),
-        np.concatenate([p.table for p in planners]),
-        np.repeat([p.r_d for p in planners], n_agents),
-        np.concatenate([p.rand_vecs for p in planners]),
-        np.repeat(manips, n_agents, axis=0),
-        np.repeat(np.arange(n_planners), n_agents),
-        np.concatenate([p.mem_axes for p in planners]),
-        np.concatenate([p.mem_has for p in planners]),
+        agents,
+        memories,
         first.obstacles.kernel_args(),
-        first.cfg.prediction_steps,
-        first.cfg.prediction_dt,
+        first.horizon,
         first.params,
-        first.ws_lo,
-        first.ws_hi,
-        first.weights,
+        first.scoring,
     )
     return costs.reshape(n_planners, n_agents), paths.reshape(n_planners, n_agents, -1, 3)
 

@@ -7,6 +7,8 @@ from cfplan.config import load_config
 from cfplan.planner.field import (
     GOAL,
     HEURISTIC_NAMES,
+    Agent,
+    Memory,
     current_vector,
     is_axis_based,
     new_axis,
@@ -23,19 +25,15 @@ def force_at(x, v, goal, spheres, k, r_d=0.35, heuristic=GOAL):
     """Steering acceleration at x for gains k = (k_p, k_v, k_cf, k_manip, k_r)."""
     obs = build_obstacles(spheres, CFG.agent_radius, 0.2)
     n = len(obs)
+    agent = Agent(heuristic, np.asarray(k, float), r_d, np.array([0.0, 1.0, 0.0]), np.zeros(3))
+    memory = Memory(np.zeros((n, 3)), np.zeros(n, np.bool_), False)
     acc, clear = steering(
         np.asarray(x, float),
         np.asarray(v, float),
         np.asarray(goal, float),
-        heuristic,
-        np.asarray(k, float),
-        r_d,
-        np.array([0.0, 1.0, 0.0]),
-        np.zeros(3),
+        agent,
+        memory,
         obs.kernel_args(),
-        np.zeros((n, 3)),
-        np.zeros(n, np.bool_),
-        False,
         kernel_params(CFG, obs.max_radius),
     )
     return acc, clear
@@ -123,3 +121,45 @@ def test_force_on_a_probe_barely_depends_on_the_voxel_pitch():
         a, b = forces
         assert np.linalg.norm(a) > 0.1  # the wall is felt
         assert np.linalg.norm(a - b) < 0.2 * np.linalg.norm(a), (probe, a, b)
+
+
+def reference_current(u, axis, pref):
+    """The current vector by the book: unit(u x axis) with an axis, else the preferred
+    direction's part normal to u."""
+    c = np.cross(u, axis) if axis is not None else pref - np.dot(pref, u) * u
+    return c / np.linalg.norm(c)
+
+
+@pytest.mark.parametrize("state", ["frozen axis", "new axis", "no axis"])
+def test_steering_matches_the_reference_formula_in_each_axis_state(state):
+    """One sphere ahead, no repulsion or manipulability: acceleration = attractor +
+    k_cf (d_ref / d)^2 (c - (c . w) w), w the unit velocity, c the current vector."""
+    x, v, goal = np.zeros(3), np.array([0.2, 0.05, 0.0]), np.array([1.0, 0.0, 0.0])
+    sphere = np.array([[0.3, 0.04, 0.02, 0.05]])
+    obs = build_obstacles(sphere, CFG.agent_radius, 0.2)
+    k = np.array([4.0, 4.0, 10.0, 0.0, 0.0])
+    heuristic = GOAL if state == "no axis" else 0  # 0: HAD, axis-based
+    axes, has_axis = np.zeros((1, 3)), np.zeros(1, np.bool_)
+    frozen = np.array([0.0, 0.6, 0.8])
+    if state == "frozen axis":
+        axes[0], has_axis[0] = frozen, True
+    params = kernel_params(CFG, obs.max_radius)
+    agent = Agent(heuristic, k, 0.35, np.array([0.0, 1.0, 0.0]), np.zeros(3))
+    acc, _ = steering(x, v, goal, agent, Memory(axes, has_axis, True), obs.kernel_args(), params)
+    u = (sphere[0, :3] - x) / np.linalg.norm(sphere[0, :3] - x)
+    if state == "frozen axis":
+        axis = frozen
+    elif state == "new axis":
+        assert has_axis[0]  # frozen on first meeting
+        axis = axes[0]
+        topo = obs.topology[0]
+        np.testing.assert_allclose(axis, new_axis(0, x, v, goal, u, topo, agent.rand_vec))
+    else:
+        axis = None
+    c = reference_current(u, axis, (goal - x) / np.linalg.norm(goal - x))
+    w = v / np.linalg.norm(v)
+    d = np.linalg.norm(sphere[0, :3] - x) - sphere[0, 3] - CFG.agent_radius
+    v_des = (k[0] / k[1]) * (goal - x)
+    v_des *= min(1.0, CFG.max_speed / np.linalg.norm(v_des))
+    expected = k[1] * (v_des - v) + k[2] * (CFG.reference_distance / d) ** 2 * (c - c @ w * w)
+    np.testing.assert_allclose(acc, expected, rtol=1e-12, atol=1e-12)
