@@ -1,0 +1,54 @@
+"""Arm-to-voxel distances through the grid against brute force, and the dense path check."""
+
+import numpy as np
+
+from cfplan.robot import kinematics as kin
+from cfplan.robot.distance import CHECK_STEP, JOINT_REACH, VoxelGrid, arm_clearance, check_path
+
+Q = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785])
+
+
+def brute_force(q, voxels):
+    arm = kin.arm_spheres(q)
+    d = np.linalg.norm(arm[:, None, :3] - voxels[None, :, :3], axis=2)
+    return (d - arm[:, None, 3] - voxels[None, :, 3]).min()
+
+
+def test_grid_clearance_equals_brute_force():
+    rng = np.random.default_rng(0)
+    voxels = np.column_stack([rng.uniform(-0.8, 0.8, (1500, 3)), np.full(1500, 0.03)])
+    grid = VoxelGrid.build(voxels)
+    for q in Q + rng.uniform(-0.5, 0.5, (20, 7)):
+        exact = brute_force(q, voxels)
+        got = arm_clearance(q, grid, horizon=2.0)
+        assert abs(got - exact) < 1e-12
+
+
+def test_a_voxel_between_two_waypoints_is_caught():
+    """Both ends of a wide joint step are clear; the sweep between them is not."""
+    a, b = Q.copy(), Q.copy()
+    a[0], b[0] = -0.6, 0.6
+    mid = Q.copy()
+    elbow = kin.arm_spheres(mid)[kin.SPHERE_BODY == 6][0]
+    voxel = np.array([[*elbow[:3], 0.03]])
+    grid = VoxelGrid.build(voxel)
+    assert arm_clearance(a, grid) > 0 and arm_clearance(b, grid) > 0
+    result = check_path(np.stack([a, b]), grid)
+    assert result.contact and result.first_contact_step == 0
+    assert 0 < result.first_contact_fraction < 1
+    assert result.first_contact_body.startswith("panda_")
+
+
+def test_no_sphere_moves_more_than_the_step_between_checks():
+    rng = np.random.default_rng(1)
+    for _ in range(50):
+        q = Q + rng.uniform(-1, 1, 7)
+        dq = rng.uniform(-0.05, 0.05, 7)
+        moved = np.linalg.norm(kin.arm_spheres(q + dq)[:, :3] - kin.arm_spheres(q)[:, :3], axis=1)
+        assert moved.max() <= np.abs(dq) @ JOINT_REACH + 1e-12
+    assert CHECK_STEP == 0.01
+
+
+def test_an_empty_scene_is_clear():
+    grid = VoxelGrid.build(np.zeros((0, 4)))
+    assert not check_path(np.stack([Q, Q + 0.1]), grid).contact
