@@ -25,6 +25,8 @@ import numpy as np
 import pybullet_data
 from scipy.spatial import cKDTree
 
+from cfplan.robot.panda import origin_transform
+
 ROOT = Path(__file__).resolve().parent.parent
 TABLE = ROOT / "cfplan" / "robot" / "sphere_table.py"
 URDF = Path(pybullet_data.getDataPath()) / "franka_panda" / "panda.urdf"
@@ -45,31 +47,14 @@ SAMPLE_SPACING = 0.004  # m between surface samples
 DECIMALS = 4
 
 
-def rpy_matrix(r: float, p: float, y: float) -> np.ndarray:
-    cr, sr, cp, sp, cy, sy = (
-        math.cos(r),
-        math.sin(r),
-        math.cos(p),
-        math.sin(p),
-        math.cos(y),
-        math.sin(y),
-    )
-    return np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
-
-
-def origin_transform(element) -> np.ndarray:
-    T = np.eye(4)
+def origin_of(element) -> np.ndarray:
+    """The transform of an element's <origin> (identity without one)."""
     origin = element.find("origin") if element is not None else None
-    if origin is not None:
-        T[:3, :3] = rpy_matrix(*[float(v) for v in origin.get("rpy", "0 0 0").split()])
-        T[:3, 3] = [float(v) for v in origin.get("xyz", "0 0 0").split()]
-    return T
+    if origin is None:
+        return np.eye(4)
+    xyz = origin.get("xyz", "0 0 0").split()
+    rpy = origin.get("rpy", "0 0 0").split()
+    return origin_transform(xyz, rpy)
 
 
 def read_obj(path: Path) -> tuple[np.ndarray, np.ndarray]:
@@ -116,12 +101,12 @@ def collision_geometry(root) -> dict[str, np.ndarray]:
         filename = collision.find("geometry/mesh").get("filename").replace("package://", "")
         verts, faces = read_obj(mesh_dir / filename)
         pts = surface_samples(verts, faces, SAMPLE_SPACING)
-        T = origin_transform(collision)
+        T = origin_of(collision)
         return pts @ T[:3, :3].T + T[:3, 3]
 
     bodies = {name: samples(name) for name in COUNTS}
     for finger, side in (("panda_leftfinger", 1.0), ("panda_rightfinger", -1.0)):
-        T = origin_transform(joints[finger])  # hand -> finger at zero opening
+        T = origin_of(joints[finger])  # hand -> finger at zero opening
         T[:3, 3] += side * FINGER_OPENING * np.array([0.0, 1.0, 0.0])
         pts = samples(finger)
         bodies["panda_hand"] = np.vstack([bodies["panda_hand"], pts @ T[:3, :3].T + T[:3, 3]])

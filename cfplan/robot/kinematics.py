@@ -18,6 +18,7 @@ import math
 import numba
 import numpy as np
 
+from cfplan.robot.panda import origin_transform
 from cfplan.robot.sphere_table import SPHERES
 
 N_BODIES = 9
@@ -27,41 +28,23 @@ NORMAL_SOFTNESS = 0.01  # m: tau of the surface normal's weights (surface_normal
 FAR = 0.25  # m: clearances are reported up to this distance (beyond: as FAR)
 
 
-def _origin(xyz: tuple[float, float, float], rpy: tuple[float, float, float]) -> np.ndarray:
-    r, p, y = rpy
-    cr, sr, cp, sp, cy, sy = (
-        math.cos(r),
-        math.sin(r),
-        math.cos(p),
-        math.sin(p),
-        math.cos(y),
-        math.sin(y),
-    )
-    T = np.eye(4)
-    T[:3, :3] = [
-        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-        [-sp, cp * sr, cp * cr],
-    ]
-    T[:3, 3] = xyz
-    return T
-
-
 _HALF_PI = 1.57079632679  # as written in the URDF
 # parent -> child at q = 0 for panda_joint1..7 (the URDF's <origin> of each joint)
 JOINT_ORIGINS = np.stack(
     [
-        _origin((0, 0, 0.333), (0, 0, 0)),
-        _origin((0, 0, 0), (-_HALF_PI, 0, 0)),
-        _origin((0, -0.316, 0), (_HALF_PI, 0, 0)),
-        _origin((0.0825, 0, 0), (_HALF_PI, 0, 0)),
-        _origin((-0.0825, 0.384, 0), (-_HALF_PI, 0, 0)),
-        _origin((0, 0, 0), (_HALF_PI, 0, 0)),
-        _origin((0.088, 0, 0), (_HALF_PI, 0, 0)),
+        origin_transform((0, 0, 0.333), (0, 0, 0)),
+        origin_transform((0, 0, 0), (-_HALF_PI, 0, 0)),
+        origin_transform((0, -0.316, 0), (_HALF_PI, 0, 0)),
+        origin_transform((0.0825, 0, 0), (_HALF_PI, 0, 0)),
+        origin_transform((-0.0825, 0.384, 0), (-_HALF_PI, 0, 0)),
+        origin_transform((0, 0, 0), (_HALF_PI, 0, 0)),
+        origin_transform((0.088, 0, 0), (_HALF_PI, 0, 0)),
     ]
 )
 # panda_link7 -> panda_hand: panda_joint8 (0.107 along z) then panda_hand_joint (-pi/4 about z)
-LINK7_TO_HAND = _origin((0, 0, 0.107), (0, 0, 0)) @ _origin((0, 0, 0), (0, 0, -0.785398163397))
+LINK7_TO_HAND = origin_transform((0, 0, 0.107), (0, 0, 0)) @ origin_transform(
+    (0, 0, 0), (0, 0, -0.785398163397)
+)
 EE_IN_HAND = np.array([0.0, 0.0, 0.105])
 
 SPHERE_TABLE = SPHERES
@@ -135,6 +118,20 @@ def ee_point(F, ee_local):
     return out
 
 
+@numba.njit(cache=True, inline="always")
+def _cells_within(x, reach, grid):
+    """The grid cells (index ranges lo0, lo1, lo2, hi0, hi1, hi2, inclusive) that can hold
+    an obstacle centre within `reach` of the point x (3,)."""
+    grid_lo, dims, cell_size = grid[4], grid[5], grid[6]
+    lo0 = max(int(math.floor((x[0] - reach - grid_lo[0]) / cell_size)), 0)
+    lo1 = max(int(math.floor((x[1] - reach - grid_lo[1]) / cell_size)), 0)
+    lo2 = max(int(math.floor((x[2] - reach - grid_lo[2]) / cell_size)), 0)
+    hi0 = min(int(math.floor((x[0] + reach - grid_lo[0]) / cell_size)), dims[0] - 1)
+    hi1 = min(int(math.floor((x[1] + reach - grid_lo[1]) / cell_size)), dims[1] - 1)
+    hi2 = min(int(math.floor((x[2] + reach - grid_lo[2]) / cell_size)), dims[2] - 1)
+    return lo0, lo1, lo2, hi0, hi1, hi2
+
+
 @numba.njit(cache=True)
 def sphere_clearances(arm, grid, horizon):
     """Per arm sphere (S,): clearance to the nearest obstacle sphere (capped at horizon) and
@@ -147,13 +144,7 @@ def sphere_clearances(arm, grid, horizon):
         return clear, nearest
     for s in range(n):
         x0, x1, x2, r = arm[s, 0], arm[s, 1], arm[s, 2], arm[s, 3]
-        reach = horizon + r + rmax
-        lo0 = max(int(math.floor((x0 - reach - grid_lo[0]) / cell_size)), 0)
-        lo1 = max(int(math.floor((x1 - reach - grid_lo[1]) / cell_size)), 0)
-        lo2 = max(int(math.floor((x2 - reach - grid_lo[2]) / cell_size)), 0)
-        hi0 = min(int(math.floor((x0 + reach - grid_lo[0]) / cell_size)), dims[0] - 1)
-        hi1 = min(int(math.floor((x1 + reach - grid_lo[1]) / cell_size)), dims[1] - 1)
-        hi2 = min(int(math.floor((x2 + reach - grid_lo[2]) / cell_size)), dims[2] - 1)
+        lo0, lo1, lo2, hi0, hi1, hi2 = _cells_within(arm[s], horizon + r + rmax, grid)
         best, best_j = clear[s], NO_OBSTACLE
         for ix in range(lo0, hi0 + 1):
             for iy in range(lo1, hi1 + 1):
@@ -238,13 +229,7 @@ def surface_normals(arm, grid, horizon, tau):
         return clear, normals
     for s in range(n):
         x0, x1, x2, r = arm[s, 0], arm[s, 1], arm[s, 2], arm[s, 3]
-        reach = horizon + r + rmax
-        lo0 = max(int(math.floor((x0 - reach - grid_lo[0]) / cell_size)), 0)
-        lo1 = max(int(math.floor((x1 - reach - grid_lo[1]) / cell_size)), 0)
-        lo2 = max(int(math.floor((x2 - reach - grid_lo[2]) / cell_size)), 0)
-        hi0 = min(int(math.floor((x0 + reach - grid_lo[0]) / cell_size)), dims[0] - 1)
-        hi1 = min(int(math.floor((x1 + reach - grid_lo[1]) / cell_size)), dims[1] - 1)
-        hi2 = min(int(math.floor((x2 + reach - grid_lo[2]) / cell_size)), dims[2] - 1)
+        lo0, lo1, lo2, hi0, hi1, hi2 = _cells_within(arm[s], horizon + r + rmax, grid)
         # One pass: the weights are kept relative to the smallest distance seen so far.
         best = horizon
         m0 = m1 = m2 = 0.0
