@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -37,3 +38,25 @@ def run_cli(*args: str) -> subprocess.CompletedProcess:
         cwd=ROOT,
         timeout=600,
     )
+
+
+def session_members(session: int) -> list[int]:
+    """Pids of the live processes in a session (children keep it when reparented)."""
+    pids = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if fields[0] != "Z" and int(fields[3]) == session:
+            pids.append(int(stat.parent.name))
+    return pids
+
+
+def no_process_left(session: int, within: float) -> bool:
+    deadline = time.time() + within
+    while session_members(session):
+        if time.time() > deadline:
+            return False
+        time.sleep(0.1)
+    return True

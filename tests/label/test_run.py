@@ -5,7 +5,6 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,7 +14,7 @@ from cfplan.errors import CfplanError, StoreError
 from cfplan.label.run import label_scenes
 from cfplan.storage.labels import LabelsFile
 from cfplan.storage.records import partial_path
-from tests.conftest import ROOT, SMOKE, run_cli
+from tests.conftest import ROOT, SMOKE, no_process_left, run_cli
 
 pytestmark = pytest.mark.slow  # subprocesses, HEBO or Dask: make test-all
 
@@ -64,28 +63,6 @@ def test_two_workers_and_dask_give_the_same_labels(tmp_path, smoke_scenes, seria
     dask = tmp_path / "dask.h5"
     label_scenes(smoke_scenes, dask, cfg, workers=2, backend="dask")
     assert_same_labels(read_labels(serial_labels), read_labels(dask))
-
-
-def session_members(session: int) -> list[int]:
-    """Pids of the live processes in a session (children keep it when reparented)."""
-    pids = []
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        if fields[0] != "Z" and int(fields[3]) == session:
-            pids.append(int(stat.parent.name))
-    return pids
-
-
-def no_process_left(session: int, within: float) -> bool:
-    deadline = time.time() + within
-    while session_members(session):
-        if time.time() > deadline:
-            return False
-        time.sleep(0.1)
-    return True
 
 
 def test_killed_run_resumes_to_the_uninterrupted_result(tmp_path, smoke_scenes, serial_labels):
