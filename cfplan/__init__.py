@@ -4,12 +4,12 @@ The public Python API; scripts and robot programs use these names, not the modul
 them. They load on first use, so `import cfplan` stays light.
 
     import cfplan
-    cfg = cfplan.load_config("configs/smoke.yaml")
+    planner = cfplan.DepthPlanner.load(model="model.pt")   # once; or gains="g.yaml"
     camera = cfplan.read_camera("camera.yaml")
-    depth = cfplan.read_depth("depth.png", camera)
-    result, gains, voxels, timings = cfplan.plan_from_depth(
-        depth, camera, goal, start_q, cfplan.fixed_gains(cfplan.default_gains(cfg.planner)), cfg
-    )
+    plan = planner.plan(cfplan.read_depth("depth.png", camera), camera, goal, start_q)
+    plan.success, plan.rollout.q, plan.check.clearance_min, plan.timings
+
+(scripts/example_api.py runs this on the shipped example.)
 """
 
 from __future__ import annotations
@@ -34,6 +34,8 @@ _EXPORTS = {
     "ScenesFile": "cfplan.storage.scenes",
     "LabelsFile": "cfplan.storage.labels",
     "load_model": "cfplan.learn.checkpoint",
+    "DepthPlanner": "cfplan.stages.plan_depth",
+    "DepthPlan": "cfplan.stages.plan_depth",
     "plan_from_depth": "cfplan.stages.plan_depth",
     "fixed_gains": "cfplan.stages.plan_depth",
     "run_rollout": "cfplan.sim.rollout",

@@ -3,6 +3,7 @@ given), a PMAF trajectory with the voxel spheres as the only obstacles."""
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -174,13 +175,15 @@ def plan_from_depth(
     gains_fn: GainsFn,
     cfg: Config,
     seed: int = 0,
+    world: SimWorld | None = None,
 ) -> DepthPlan:
     """Plan from one depth image (H, W) metres. gains_fn(points (2500, 3), task (6,)) ->
-    gains (36,). Writes nothing."""
+    gains (36,). world: a simulator to reuse (an empty one is made otherwise; it holds the
+    Panda for the robot mask and the Jacobians, never the obstacles). Writes nothing."""
     goal = finite_vector(goal, 3, "--goal")
     start_q = joint_configuration(start_q, Q_LOWER, Q_UPPER)
     timings = {}
-    with SimWorld() as world:
+    with contextlib.nullcontext(world) if world is not None else SimWorld() as world:
         t0 = time.perf_counter()
         keep = ~robot_mask(world, camera, start_q, cfg.camera.near, cfg.camera.far, depth)
         world.set_q(start_q)
@@ -270,3 +273,47 @@ def fixed_gains(gains: np.ndarray) -> GainsFn:
         return fixed
 
     return constant
+
+
+class DepthPlanner:
+    """The Python API for robot programs: load once, then plan from depth images.
+
+        planner = DepthPlanner.load(model="model.pt")        # or gains="g.yaml"
+        camera = read_camera("camera.yaml")
+        plan = planner.plan(read_depth("depth.png", camera), camera, goal, start_q)
+        if plan.success:
+            send(plan.rollout.t, plan.rollout.q)              # checked for the whole arm
+
+    Keeps the model, the config, a simulator world and the compiled kernels between plans;
+    writes no file. plan() returns a DepthPlan (trajectory, whole-arm check, timings)."""
+
+    def __init__(self, gains_fn: GainsFn, cfg: Config):
+        self.gains_fn, self.cfg = gains_fn, cfg
+        self.world = SimWorld()
+
+    @staticmethod
+    def load(
+        model: str | Path | None = None, gains: str = "default", config: Config | None = None
+    ) -> DepthPlanner:
+        """From a checkpoint (--model) or a gain vector ('default' or a gains YAML)."""
+        from cfplan.config import load_config
+
+        cfg = config if config is not None else load_config()
+        return DepthPlanner(_gains_source(Path(model) if model else None, gains, cfg), cfg)
+
+    def plan(
+        self, depth: np.ndarray, camera: CameraFile, goal, start_q=None, seed: int = 0
+    ) -> DepthPlan:
+        """Plan to goal (3,) from start_q (7,; robot.home_q if None) in the scene the depth
+        image (H, W) metres shows."""
+        q0 = self.cfg.robot.home_q if start_q is None else start_q
+        return plan_from_depth(depth, camera, goal, q0, self.gains_fn, self.cfg, seed, self.world)
+
+    def close(self) -> None:
+        self.world.close()
+
+    def __enter__(self) -> DepthPlanner:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
