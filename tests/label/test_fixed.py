@@ -51,10 +51,11 @@ def test_a_cache_of_other_settings_is_ignored(tmp_path, smoke_scenes, monkeypatc
     reference, out, partial = killed_run(tmp_path, smoke_scenes, monkeypatch)
     with np.load(partial) as data:
         gains = data["gains"]
-    # The same candidates with doctored results under another key: the last one would win.
+    # The same candidates with doctored results under another key: one that is not the
+    # real best would win if the cache were believed.
+    other = next(i for i, g in enumerate(gains) if not np.array_equal(g, reference))
     cost = np.full(len(gains), 9.0)
-    cost[-1] = -1.0
+    cost[other] = -1.0
     np.savez(partial, key="other settings", gains=gains, cost=cost, ok=np.ones(len(gains), bool))
     again, _ = tune_fixed(smoke_scenes, out, CFG, progress=False)
     np.testing.assert_array_equal(again, reference)
-    assert not np.array_equal(reference, gains[-1])
