@@ -9,13 +9,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.ndimage import binary_dilation
 
 from cfplan.planner.obstacles import build_grid
 from cfplan.robot import kinematics as kin
 from cfplan.robot.kinematics import FAR, path_check, sphere_clearances
 
-DAMPER_HORIZON = 0.1  # m: the near flags answer for searches up to this distance
 CHECK_STEP = 0.01  # m: no sphere moves farther than this between two checks of a path
 
 
@@ -31,13 +29,9 @@ class VoxelGrid:
     dims: np.ndarray
     cell_size: float
     max_radius: float
-    near: np.ndarray  # (C,) bool: cells within near_reach of an obstacle centre
-    near_reach: float
 
     @staticmethod
-    def build(spheres: np.ndarray, cell_size: float = 0.1, near_reach: float = 0.0) -> VoxelGrid:
-        """near_reach: the largest search radius the near flags must answer for (default:
-        the controller's influence distance plus the largest arm and obstacle radii)."""
+    def build(spheres: np.ndarray, cell_size: float = 0.1) -> VoxelGrid:
         spheres = np.asarray(spheres, float).reshape(-1, 4)
         centres = np.ascontiguousarray(spheres[:, :3])
         radii = np.ascontiguousarray(spheres[:, 3])
@@ -46,15 +40,7 @@ class VoxelGrid:
         dims = np.maximum(np.ceil((hi - lo) / cell_size).astype(np.int64), 1)
         start, order = build_grid(centres, lo, cell_size, dims)
         rmax = float(radii.max()) if len(radii) else 0.0
-        if near_reach <= 0:
-            near_reach = DAMPER_HORIZON + float(kin.SPHERE_RADIUS.max()) + rmax
-        occupied = (np.diff(start) > 0).reshape(tuple(dims))
-        steps = int(np.ceil(near_reach / cell_size))  # a cube of cells: covers the ball
-        near = binary_dilation(occupied, np.ones((3, 3, 3), bool), iterations=steps)
-        return VoxelGrid(
-            centres, radii, start, order, lo, dims, float(cell_size), rmax,
-            np.ascontiguousarray(near.reshape(-1)), float(near_reach),
-        )  # fmt: skip
+        return VoxelGrid(centres, radii, start, order, lo, dims, float(cell_size), rmax)
 
     def args(self) -> tuple:
         return (
@@ -66,8 +52,6 @@ class VoxelGrid:
             self.dims,
             self.cell_size,
             self.max_radius,
-            self.near,
-            self.near_reach,
         )
 
 

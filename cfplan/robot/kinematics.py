@@ -132,28 +132,11 @@ def _cells_within(x, reach, grid):
     return lo0, lo1, lo2, hi0, hi1, hi2
 
 
-@numba.njit(cache=True, inline="always")
-def _nothing_within(x, reach, grid):
-    """True when no obstacle centre can lie within `reach` of x: x's cell is not flagged in
-    grid[8] (cells within grid[9] of an obstacle centre) and reach <= grid[9]. A quick
-    answer for the arm spheres far from everything, which are most of them."""
-    grid_lo, dims, cell_size, near, near_reach = grid[4], grid[5], grid[6], grid[8], grid[9]
-    if reach > near_reach:
-        return False
-    ix = int(math.floor((x[0] - grid_lo[0]) / cell_size))
-    iy = int(math.floor((x[1] - grid_lo[1]) / cell_size))
-    iz = int(math.floor((x[2] - grid_lo[2]) / cell_size))
-    if ix < 0 or iy < 0 or iz < 0 or ix >= dims[0] or iy >= dims[1] or iz >= dims[2]:
-        return False  # outside the grid: let the full search decide
-    return not near[(ix * dims[1] + iy) * dims[2] + iz]
-
-
 @numba.njit(cache=True)
 def sphere_clearances(arm, grid, horizon):
     """Per arm sphere (S,): clearance to the nearest obstacle sphere (capped at horizon) and
     that obstacle's index (NO_OBSTACLE when none lies within horizon). arm (S, 4)."""
-    centres, radii, cell_start, cell_order = grid[0], grid[1], grid[2], grid[3]
-    dims, rmax = grid[5], grid[7]
+    centres, radii, cell_start, cell_order, grid_lo, dims, cell_size, rmax = grid
     n = arm.shape[0]
     clear = np.full(n, horizon)
     nearest = np.full(n, NO_OBSTACLE, np.int64)
@@ -161,8 +144,6 @@ def sphere_clearances(arm, grid, horizon):
         return clear, nearest
     for s in range(n):
         x0, x1, x2, r = arm[s, 0], arm[s, 1], arm[s, 2], arm[s, 3]
-        if _nothing_within(arm[s], horizon + r + rmax, grid):
-            continue
         lo0, lo1, lo2, hi0, hi1, hi2 = _cells_within(arm[s], horizon + r + rmax, grid)
         best, best_j = clear[s], NO_OBSTACLE
         for ix in range(lo0, hi0 + 1):
@@ -240,8 +221,7 @@ def surface_normals(arm, grid, horizon, tau):
     the obstacle spheres within horizon to the arm sphere, weighted exp(-(d - d_min) / tau).
     A wall of voxel spheres then pushes along its normal, not towards the one bump nearest,
     so an arm sliding along it does not run into the next bump."""
-    centres, radii, cell_start, cell_order = grid[0], grid[1], grid[2], grid[3]
-    dims, rmax = grid[5], grid[7]
+    centres, radii, cell_start, cell_order, grid_lo, dims, cell_size, rmax = grid
     n = arm.shape[0]
     clear = np.full(n, horizon)
     normals = np.zeros((n, 3))
@@ -249,8 +229,6 @@ def surface_normals(arm, grid, horizon, tau):
         return clear, normals
     for s in range(n):
         x0, x1, x2, r = arm[s, 0], arm[s, 1], arm[s, 2], arm[s, 3]
-        if _nothing_within(arm[s], horizon + r + rmax, grid):
-            continue
         lo0, lo1, lo2, hi0, hi1, hi2 = _cells_within(arm[s], horizon + r + rmax, grid)
         # One pass: the weights are kept relative to the smallest distance seen so far.
         best = horizon
