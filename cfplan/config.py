@@ -234,8 +234,8 @@ class PlannerConfig:
     # point, arm_steps points) and its clearance and tracking error enter the agent's cost,
     # so the leader is an agent whose path the whole arm can follow. Off: point-only costs.
     arm_aware: bool = True
-    arm_stride: int = 4
-    arm_steps: int = 15
+    arm_stride: int = 8
+    arm_steps: int = 8
     w_arm_clearance: float = 0.02  # x 1 / the arm's minimum clearance (capped)
     w_arm_contact: float = 1.0e3  # if an arm sphere touches a voxel on the predicted path
     w_arm_tracking: float = 2.0  # x the end effector's distance from the path's last point
