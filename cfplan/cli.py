@@ -211,6 +211,9 @@ def plan(
     ] = "default",
     seed: Annotated[int, typer.Option("--seed", help="Seed of the random agents.")] = 0,
     gif: Annotated[bool, typer.Option("--gif", help="Also write an animation.")] = False,
+    picture: Annotated[
+        bool, typer.Option("--picture/--no-picture", help="Write trajectory.png (--depth).")
+    ] = True,
     config: ConfigOpt = None,
     set_: SetOpt = None,
 ) -> None:
@@ -223,13 +226,14 @@ def plan(
 
         if camera is None or goal is None:
             raise CfplanError("--depth needs --camera FILE and --goal X Y Z")
-        p = stage.run(depth, camera, goal, start_q, cfg, out, model, gains, seed)
+        p = stage.run(depth, camera, goal, start_q, cfg, out, model, gains, seed, picture)
         t = p.timings
+        png = ", trajectory.png" if picture else ""
         typer.echo(
             f"{p.verdict()}: final distance {p.rollout.cost.goal_distance:.3f} m, arm clearance "
             f"{p.check.clearance_min:.3f} m; perception {t['perception_s']:.2f} s, gains "
             f"{t['gains_s']:.3f} s, planning {t['planning_s']:.2f} s, check {t['check_s']:.3f} s;"
-            f" wrote {out}/trajectory.csv, summary.json, trajectory.png"
+            f" wrote {out}/trajectory.csv, summary.json{png}"
         )
         if not p.success:
             raise typer.Exit(EXIT_FAILED)

@@ -26,7 +26,6 @@ from cfplan.storage.camera import CameraFile, read_camera, read_depth
 from cfplan.storage.gains import load_gains
 from cfplan.storage.guard import FOLDER, check_output
 from cfplan.storage.run_outputs import prepare_out, provenance, write_run
-from cfplan.viz.plots import plot_trajectory
 
 ROBOT_MASK_MARGIN = 4  # pixels added round the rendered robot silhouette
 IN_FRONT_OF_ROBOT = 0.03  # m: measured this much nearer than the arm, a pixel is no arm
@@ -230,9 +229,10 @@ def run(
     model: Path | None = None,
     gains: str = "default",
     seed: int = 0,
+    picture: bool = True,
 ) -> DepthPlan:
     """The `plan --depth` command: read and check the inputs, plan, write trajectory.csv,
-    summary.json and trajectory.png into the folder `out`."""
+    summary.json and (with picture) trajectory.png into the folder `out`."""
     goal = finite_vector(goal, 3, "--goal")
     q0 = cfg.robot.home_q if start_q is None else start_q
     q0 = joint_configuration(q0, Q_LOWER, Q_UPPER)
@@ -246,7 +246,11 @@ def run(
     summary.update({"source": "depth image", "depth": str(depth_path), "seed": seed})
     r = plan.rollout
     write_run(out, r.t, r.q, r.ee, summary)
-    plot_trajectory(out / "trajectory.png", r, plan.voxels, goal, f"from depth: {plan.verdict()}")
+    if picture:  # matplotlib is imported only here: it costs a third of a second
+        from cfplan.viz.plots import plot_trajectory
+
+        title = f"from depth: {plan.verdict()}"
+        plot_trajectory(out / "trajectory.png", r, plan.voxels, goal, title)
     return plan
 
 
