@@ -219,16 +219,16 @@ def cases(f: Path) -> list[tuple[list[str], str]]:
     ]  # fmt: skip
 
 
-def test_the_battery_is_long_enough(files):
-    assert len(cases(files)) >= 40
+N_CASES = 64  # the length of cases(): one test each
 
 
-@pytest.mark.parametrize("k", range(70))
+def test_every_case_has_its_test(files):
+    assert len(cases(files)) == N_CASES >= 40
+
+
+@pytest.mark.parametrize("k", range(N_CASES))
 def test_bad_input_is_one_line_exit_2_and_changes_nothing(files, k):
-    battery = cases(files)
-    if k >= len(battery):
-        pytest.skip("fewer cases")
-    args, phrase = battery[k]
+    args, phrase = cases(files)[k]
     before = hashes(files)
     code, _, err = invoke(*args)
     lines = [line for line in err.splitlines() if line.strip()]
