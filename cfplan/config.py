@@ -139,6 +139,14 @@ class CameraConfig:
     eye: Vec3 = (1.8, 0.0, 1.3)
     target: Vec3 = (0.3, 0.0, 0.35)
     up: Vec3 = (0.0, 0.0, 1.0)
+    # fixed: the paper's camera at eye, looking at target. shell: per scene a pose drawn on
+    # a shell round target (distance, azimuth about z from the base x axis, elevation above
+    # the horizontal), looking at target moved by up to target_jitter in each axis.
+    placement: Literal["fixed", "shell"] = "fixed"
+    shell_distance: Range = (1.4, 2.2)  # m
+    shell_azimuth_deg: Range = (-120.0, 120.0)
+    shell_elevation_deg: Range = (15.0, 60.0)
+    target_jitter: float = 0.1  # m
 
     def problems(self) -> Problems:
         out: Problems = []
@@ -149,6 +157,11 @@ class CameraConfig:
         _positive(self, out, "near")
         _check(out, self.far > self.near, "far", "must be greater than near")
         _check(out, self.eye != self.target, "eye", "must differ from target")
+        _ordered(self, out, "shell_distance", "shell_azimuth_deg", low=None)
+        _ordered(self, out, "shell_elevation_deg", low=-89.0)
+        _check(out, self.shell_distance[0] > 0, "shell_distance", "must be positive")
+        _check(out, self.shell_elevation_deg[1] <= 89.0, "shell_elevation_deg", "must be <= 89")
+        _non_negative(self, out, "target_jitter")
         return out
 
 

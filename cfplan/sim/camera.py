@@ -36,13 +36,24 @@ class Camera:
     far: float
 
     @staticmethod
-    def from_config(cfg: CameraConfig) -> Camera:
+    def from_config(cfg: CameraConfig, rng: np.random.Generator | None = None) -> Camera:
+        """The configured camera; with placement 'shell', a pose drawn from rng."""
         fy = (cfg.height / 2.0) / np.tan(np.deg2rad(cfg.fov_deg) / 2.0)
         K = np.array(
             [[fy, 0.0, (cfg.width - 1) / 2.0], [0.0, fy, (cfg.height - 1) / 2.0], [0, 0, 1]]
         )
-        T = look_at(cfg.eye, cfg.target, cfg.up)
+        if cfg.placement == "shell":
+            if rng is None:
+                raise ValueError("a camera on a shell needs a random generator")
+            T = shell_pose(cfg, rng)
+        else:
+            T = look_at(cfg.eye, cfg.target, cfg.up)
         return Camera(cfg.width, cfg.height, K, T, cfg.near, cfg.far)
+
+    @staticmethod
+    def from_record(width: int, height: int, K, base_T_camera, near: float, far: float):
+        """The camera a stored scene was rendered with."""
+        return Camera(width, height, np.asarray(K, float), np.asarray(base_T_camera), near, far)
 
     def view_matrix(self) -> np.ndarray:
         """OpenGL view matrix (4, 4), column-vector convention."""
@@ -69,6 +80,24 @@ class Camera:
         depth = buffer_to_metric_depth(buffer, self.near, self.far)
         depth[body < 0] = 0.0  # background: no return, like a real sensor
         return CameraImage(rgb, depth, body)
+
+
+def shell_pose(cfg: CameraConfig, rng: np.random.Generator) -> np.ndarray:
+    """base_T_camera (4, 4) on the shell round cfg.target (see CameraConfig), looking at the
+    target moved by a uniform jitter of up to cfg.target_jitter per axis."""
+    distance = rng.uniform(*cfg.shell_distance)
+    azimuth = np.deg2rad(rng.uniform(*cfg.shell_azimuth_deg))
+    elevation = np.deg2rad(rng.uniform(*cfg.shell_elevation_deg))
+    target = np.asarray(cfg.target, float)
+    direction = np.array(
+        [
+            np.cos(elevation) * np.cos(azimuth),
+            np.cos(elevation) * np.sin(azimuth),
+            np.sin(elevation),
+        ]
+    )
+    look = target + rng.uniform(-cfg.target_jitter, cfg.target_jitter, 3)
+    return look_at(target + distance * direction, look, cfg.up)
 
 
 def buffer_to_metric_depth(buffer: np.ndarray, near: float, far: float) -> np.ndarray:

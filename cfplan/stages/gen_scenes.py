@@ -28,6 +28,7 @@ MAX_SCENES = 1_000_000  # per file: ~0.1 MB each at the smoke size, far more at 
 class GeneratedScene:
     scene: Scene
     start_ee: np.ndarray
+    camera: Camera  # the one this scene was rendered with
     image: CameraImage
     perception: Perception
 
@@ -48,7 +49,7 @@ def run(
     with RecordWriter(out, SCENES_KIND, SCENES_SCHEMA, header) as writer:
         done = writer.committed()
         todo = [k for k in range(n) if k not in done]
-        camera = Camera.from_config(cfg.camera)
+        camera = Camera.from_config(cfg.camera) if cfg.camera.placement == "fixed" else None
         bar = tqdm(
             total=n, initial=n - len(todo), desc="scenes", unit="scene", disable=not progress
         )
@@ -59,8 +60,8 @@ def run(
                     generated.scene,
                     generated.start_ee,
                     generated.image.depth,
-                    camera.K,
-                    camera.base_T_camera,
+                    generated.camera.K,
+                    generated.camera.base_T_camera,
                     generated.perception,
                 )
                 writer.write(k, datasets, attrs)
@@ -68,10 +69,16 @@ def run(
     return len(todo), n - len(todo)
 
 
+def camera_rng(seed: int, index: int) -> np.random.Generator:
+    """The generator of scene `index`'s camera pose (placement 'shell')."""
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(index, 1)))
+
+
 def generate_one(
-    world: SimWorld, camera: Camera, cfg: Config, seed: int, index: int
+    world: SimWorld, camera: Camera | None, cfg: Config, seed: int, index: int
 ) -> GeneratedScene:
-    """Scene `index` of the run with root `seed`: a function of (cfg, seed, index) alone."""
+    """Scene `index` of the run with root `seed`: a function of (cfg, seed, index) alone.
+    camera: the fixed camera (None with camera.placement 'shell': drawn per scene)."""
     rng = scene_rng(seed, index)
     sc = cfg.scenes
     for _ in range(sc.max_attempts):
@@ -86,10 +93,12 @@ def generate_one(
     world.set_obstacles(scene.primitives)
     world.set_q(scene.start_q)
     start_ee = world.ee_position()
+    if cfg.camera.placement == "shell":  # its own stream: the scene's draws stay as they are
+        camera = Camera.from_config(cfg.camera, camera_rng(seed, index))
     image = camera.render(world)
     keep = image.body != world.robot
     perception = perceive(image.depth, camera.K, camera.base_T_camera, cfg.perception, rng, keep)
-    return GeneratedScene(scene, start_ee, image, perception)
+    return GeneratedScene(scene, start_ee, camera, image, perception)
 
 
 def _try_scene(

@@ -34,9 +34,11 @@ def run(
     check_output(Path(out), FOLDER, {"--scenes": Path(scenes)})
     with ScenesFile(scenes) as f:
         rec = f.read(index)
-        camera = Camera.from_config(f.config.camera)
+        cc = f.config.camera
         fingerprint = f.fingerprint
     gains = load_gains(gains, cfg.planner, index, fingerprint)
+    height, width = rec.depth.shape
+    camera = Camera.from_record(width, height, rec.intrinsics, rec.base_T_camera, cc.near, cc.far)
     out = prepare_out(out)
     with SimWorld() as world:
         world.set_obstacles(rec.primitives)

@@ -20,7 +20,9 @@ def run(scenes: str | Path, index: int, out: str | Path) -> Path:
     check_output(out, PNG, {"scenes": Path(scenes)})
     with ScenesFile(scenes) as f:
         rec = f.read(index)
-        camera = Camera.from_config(f.config.camera)
+        cc = f.config.camera
+    height, width = rec.depth.shape
+    camera = Camera.from_record(width, height, rec.intrinsics, rec.base_T_camera, cc.near, cc.far)
     with SimWorld() as world:
         world.set_obstacles(rec.primitives)
         world.set_q(rec.start_q)
