@@ -7,6 +7,7 @@ compiled with numba: one pass over a 640 x 480 image costs about a millisecond.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numba
@@ -108,25 +109,95 @@ def sample_points(points: np.ndarray, n: int, rng: np.random.Generator) -> np.nd
     return points[farthest_point_indices(points, n, start)]
 
 
+FPS_CELL = 0.05  # m: the spatial index of farthest_point_indices
+
+
 @numba.njit(cache=True)
 def farthest_point_indices(points: np.ndarray, n: int, start: int) -> np.ndarray:
-    """Indices (n,) of a farthest-point sample of points (M, 3), starting at `start`."""
+    """Indices (n,) of a farthest-point sample of points (M, 3), starting at `start`; ties
+    go to the lowest index. Exact, but fast: the distances to the sample only shrink for
+    points nearer the new pick than the current largest distance R, so only the grid cells
+    within R of it are visited, and a segment tree over the occupied cells keeps the
+    farthest point (R falls to the point spacing within a few hundred picks)."""
     m = points.shape[0]
-    chosen = np.empty(n, np.int64)
+    h = FPS_CELL
+    lo = np.empty(3)
+    dims = np.empty(3, np.int64)
+    for a in range(3):
+        lo[a] = points[:, a].min()
+        dims[a] = int((points[:, a].max() - lo[a]) / h) + 1
+    cell_of = np.empty(m, np.int64)
+    counts = np.zeros(dims[0] * dims[1] * dims[2] + 1, np.int64)
+    for i in range(m):
+        ix = int((points[i, 0] - lo[0]) / h)
+        iy = int((points[i, 1] - lo[1]) / h)
+        iz = int((points[i, 2] - lo[2]) / h)
+        cell_of[i] = (ix * dims[1] + iy) * dims[2] + iz
+        counts[cell_of[i] + 1] += 1
+    cell_start = np.cumsum(counts)
+    fill = cell_start[:-1].copy()
+    order = np.empty(m, np.int64)  # point indices by cell, ascending within a cell
+    for i in range(m):
+        order[fill[cell_of[i]]] = i
+        fill[cell_of[i]] += 1
+    # occupied cells and the segment tree over them (value, point index; ties: lower index)
+    n_cells = dims[0] * dims[1] * dims[2]
+    slot_of = np.full(n_cells, -1, np.int64)
+    occupied = 0
+    for c in range(n_cells):
+        if cell_start[c + 1] > cell_start[c]:
+            slot_of[c] = occupied
+            occupied += 1
+    size = 1
+    while size < occupied:
+        size *= 2
+    tree_val = np.full(2 * size, -1.0)
+    tree_idx = np.full(2 * size, m, np.int64)
     best = np.full(m, np.inf)
-    current = start
+    chosen = np.empty(n, np.int64)
+    current, reach2 = start, np.inf
     for k in range(n):
         chosen[k] = current
         cx, cy, cz = points[current, 0], points[current, 1], points[current, 2]
-        far_i, far_d = 0, -1.0
-        for i in range(m):
-            dx, dy, dz = points[i, 0] - cx, points[i, 1] - cy, points[i, 2] - cz
-            d = dx * dx + dy * dy + dz * dz
-            if d < best[i]:
-                best[i] = d
-            if best[i] > far_d:
-                far_d, far_i = best[i], i
-        current = far_i
+        if reach2 == np.inf:
+            lo0 = lo1 = lo2 = 0
+            hi0, hi1, hi2 = dims[0] - 1, dims[1] - 1, dims[2] - 1
+        else:
+            r = math.sqrt(reach2)
+            lo0 = max(int(math.floor((cx - r - lo[0]) / h)), 0)
+            lo1 = max(int(math.floor((cy - r - lo[1]) / h)), 0)
+            lo2 = max(int(math.floor((cz - r - lo[2]) / h)), 0)
+            hi0 = min(int(math.floor((cx + r - lo[0]) / h)), dims[0] - 1)
+            hi1 = min(int(math.floor((cy + r - lo[1]) / h)), dims[1] - 1)
+            hi2 = min(int(math.floor((cz + r - lo[2]) / h)), dims[2] - 1)
+        for ix in range(lo0, hi0 + 1):
+            for iy in range(lo1, hi1 + 1):
+                for iz in range(lo2, hi2 + 1):
+                    c = (ix * dims[1] + iy) * dims[2] + iz
+                    if slot_of[c] < 0:
+                        continue
+                    cell_val, cell_idx = -1.0, m
+                    for slot in range(cell_start[c], cell_start[c + 1]):
+                        i = order[slot]
+                        dx, dy, dz = points[i, 0] - cx, points[i, 1] - cy, points[i, 2] - cz
+                        d = dx * dx + dy * dy + dz * dz
+                        if d < best[i]:
+                            best[i] = d
+                        if best[i] > cell_val:  # ascending i: ties keep the lower index
+                            cell_val, cell_idx = best[i], i
+                    node = size + slot_of[c]
+                    tree_val[node], tree_idx[node] = cell_val, cell_idx
+                    node //= 2
+                    while node >= 1:
+                        a, b = 2 * node, 2 * node + 1
+                        if tree_val[a] > tree_val[b] or (
+                            tree_val[a] == tree_val[b] and tree_idx[a] < tree_idx[b]
+                        ):
+                            tree_val[node], tree_idx[node] = tree_val[a], tree_idx[a]
+                        else:
+                            tree_val[node], tree_idx[node] = tree_val[b], tree_idx[b]
+                        node //= 2
+        current, reach2 = tree_idx[1], tree_val[1]
     return chosen
 
 

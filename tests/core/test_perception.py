@@ -106,3 +106,29 @@ def test_fill_behind_extends_voxels_away_from_the_camera():
     out = fill_behind(seen, camera, cfg)
     assert len(out) == 3
     np.testing.assert_allclose(np.sort(out[:, 0]), [0.42, 0.46, 0.5], atol=1e-9)
+
+
+def reference_farthest_points(points: np.ndarray, n: int, start: int) -> np.ndarray:
+    """Farthest-point sampling by the book: O(n M), ties to the lowest index."""
+    best = np.full(len(points), np.inf)
+    chosen, current = [], start
+    for _ in range(n):
+        chosen.append(current)
+        best = np.minimum(best, ((points - points[current]) ** 2).sum(axis=1))
+        current = int(np.argmax(best))  # argmax: the first of equal maxima
+    return np.array(chosen)
+
+
+@pytest.mark.parametrize("lattice", [False, True])
+def test_fast_farthest_point_sampling_equals_the_book(lattice):
+    from cfplan.core.perception import farthest_point_indices
+
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        pts = rng.uniform(-1.0, 1.0, (int(rng.integers(800, 1500)), 3))
+        if lattice:  # many equal distances: the tie-breaking must match too
+            pts = np.round(pts * 10) / 10
+        start = int(rng.integers(0, len(pts)))
+        np.testing.assert_array_equal(
+            farthest_point_indices(pts, 600, start), reference_farthest_points(pts, 600, start)
+        )
