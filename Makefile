@@ -56,7 +56,8 @@ demo: setup
 	$(CF) evaluate --scenes $(DEMO)/test.h5 --model $(DEMO)/model.pt --fixed $(DEMO)/fixed.yaml --labels $(DEMO)/test_labels.h5 --out $(DEMO)/report $(SMOKE)
 	$(CF) plan --depth $(EX)/depth_0.png --camera $(EX)/camera_0.yaml --model $(DEMO)/model.pt --out $(DEMO)/plan_depth_0 \
 	  --goal $$($(PY) -c "import yaml; print(*yaml.safe_load(open('$(EX)/task_0.yaml'))['goal'])") \
-	  --start-q $$($(PY) -c "import yaml; print(*yaml.safe_load(open('$(EX)/task_0.yaml'))['start_q'])")
+	  --start-q $$($(PY) -c "import yaml; print(*yaml.safe_load(open('$(EX)/task_0.yaml'))['start_q'])") \
+	  || [ $$? -eq 1 ]  # 1: planned, but unsafe or short of the goal (the line above says which)
 	@echo
 	@echo "demo outputs in $(DEMO)/:"
 	@echo "  scenes      train.h5, test.h5 (picture: scene_0.png)"

@@ -116,10 +116,17 @@ class DepthPlan:
     voxels: np.ndarray
     check: PathCheck
     timings: dict
+    success_distance: float  # m, cost.success_distance of the config planned with
 
     @property
     def success(self) -> bool:
-        return self.rollout.reached and not self.arm_contact
+        return self.reached and not self.arm_contact
+
+    @property
+    def reached(self) -> bool:
+        """The goal counts as reached as everywhere in cfplan: final distance within
+        cost.success_distance (the rollout stops earlier, at rollout.stop_distance)."""
+        return self.rollout.cost.goal_distance <= self.success_distance
 
     @property
     def arm_contact(self) -> bool:
@@ -140,6 +147,7 @@ class DepthPlan:
         out.update(
             {
                 "success": self.success,
+                "reached": self.reached,
                 "contact": self.arm_contact,
                 "arm_contact": self.arm_contact,
                 "arm_clearance_min": self.check.clearance_min,
@@ -161,7 +169,7 @@ class DepthPlan:
             where = self.check.first_contact_body or "an arm link"
             at = f" at t = {when:.2f} s" if when is not None else ""
             return f"unsafe: {where} touches the perceived scene{at}"
-        if not self.rollout.reached:
+        if not self.reached:
             return "goal not reached"
         return "reached the goal, no arm contact"
 
@@ -216,7 +224,7 @@ def plan_from_depth(
     t0 = time.perf_counter()
     check = check_path(result.q, grid)
     timings["check_s"] = time.perf_counter() - t0
-    return DepthPlan(result, gains, seen.voxels, check, timings)
+    return DepthPlan(result, gains, seen.voxels, check, timings, cfg.cost.success_distance)
 
 
 def run(
