@@ -60,11 +60,18 @@ def build_obstacles(spheres: np.ndarray, agent_radius: float, cell_size: float) 
     radii = np.ascontiguousarray(spheres[:, 3])
     labels = cluster_labels(centres, radii, 2.0 * agent_radius)
     topology = np.hstack([neighbour_vectors(centres, labels), cluster_centroids(centres, labels)])
+    start, order, lo, dims = grid_of(centres, cell_size)
+    return ObstacleSet(centres, radii, topology, start, order, lo, dims, float(cell_size))
+
+
+def grid_of(centres: np.ndarray, cell_size: float):
+    """The uniform culling grid of centres (N, 3): cell_start (C+1,), cell_order (N,), the
+    grid's corner lo (3,) and its size in cells dims (3,)."""
     lo = centres.min(axis=0) - 1e-6 if len(centres) else np.zeros(3)
     hi = centres.max(axis=0) + 1e-6 if len(centres) else np.zeros(3)
     dims = np.maximum(np.ceil((hi - lo) / cell_size).astype(np.int64), 1)
     start, order = build_grid(centres, lo, cell_size, dims)
-    return ObstacleSet(centres, radii, topology, start, order, lo, dims, float(cell_size))
+    return start, order, lo, dims
 
 
 def cluster_labels(centres: np.ndarray, radii: np.ndarray, gap: float) -> np.ndarray:

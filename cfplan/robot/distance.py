@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cfplan.planner.obstacles import build_grid
+from cfplan.planner.obstacles import grid_of
 from cfplan.robot import kinematics as kin
 from cfplan.robot.kinematics import FAR, path_check, sphere_clearances
 
@@ -35,10 +35,7 @@ class VoxelGrid:
         spheres = np.asarray(spheres, float).reshape(-1, 4)
         centres = np.ascontiguousarray(spheres[:, :3])
         radii = np.ascontiguousarray(spheres[:, 3])
-        lo = centres.min(axis=0) - 1e-6 if len(centres) else np.zeros(3)
-        hi = centres.max(axis=0) + 1e-6 if len(centres) else np.zeros(3)
-        dims = np.maximum(np.ceil((hi - lo) / cell_size).astype(np.int64), 1)
-        start, order = build_grid(centres, lo, cell_size, dims)
+        start, order, lo, dims = grid_of(centres, cell_size)
         rmax = float(radii.max()) if len(radii) else 0.0
         return VoxelGrid(centres, radii, start, order, lo, dims, float(cell_size), rmax)
 
