@@ -41,7 +41,7 @@ def clearance_loop(qs, grid, horizon, joint_origins, link7_to_hand, body, local,
     for i in range(qs.shape[0]):
         F = kin.body_frames(qs[i], joint_origins, link7_to_hand)
         arm = kin.spheres_in_world(F, body, local, radius)
-        clear, _ = kin.sphere_clearances(arm, grid, horizon)
+        clear = kin.sphere_clearances(arm, grid, horizon)
         total += clear.min()
     return total
 

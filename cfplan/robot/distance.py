@@ -99,5 +99,5 @@ def check_path(q_path: np.ndarray, grid: VoxelGrid, step: float = CHECK_STEP) ->
 
 def arm_clearance(q: np.ndarray, grid: VoxelGrid, horizon: float = FAR) -> float:
     """The arm's clearance (m) to the obstacle spheres at q (7,), capped at horizon."""
-    clear, _ = sphere_clearances(kin.arm_spheres(q), grid.args(), horizon)
+    clear = sphere_clearances(kin.arm_spheres(q), grid.args(), horizon)
     return float(clear.min())

@@ -23,7 +23,6 @@ from cfplan.robot.sphere_table import SPHERES
 
 N_BODIES = 9
 HAND = 8
-NO_OBSTACLE = -1
 NORMAL_SOFTNESS = 0.01  # m: tau of the surface normal's weights (surface_normals)
 FAR = 0.25  # m: clearances are reported up to this distance (beyond: as FAR)
 
@@ -134,18 +133,17 @@ def _cells_within(x, reach, grid):
 
 @numba.njit(cache=True)
 def sphere_clearances(arm, grid, horizon):
-    """Per arm sphere (S,): clearance to the nearest obstacle sphere (capped at horizon) and
-    that obstacle's index (NO_OBSTACLE when none lies within horizon). arm (S, 4)."""
+    """Per arm sphere (S,): clearance to the nearest obstacle sphere, capped at horizon.
+    arm (S, 4)."""
     centres, radii, cell_start, cell_order, grid_lo, dims, cell_size, rmax = grid
     n = arm.shape[0]
     clear = np.full(n, horizon)
-    nearest = np.full(n, NO_OBSTACLE, np.int64)
     if centres.shape[0] == 0:
-        return clear, nearest
+        return clear
     for s in range(n):
         x0, x1, x2, r = arm[s, 0], arm[s, 1], arm[s, 2], arm[s, 3]
         lo0, lo1, lo2, hi0, hi1, hi2 = _cells_within(arm[s], horizon + r + rmax, grid)
-        best, best_j = clear[s], NO_OBSTACLE
+        best = clear[s]
         for ix in range(lo0, hi0 + 1):
             for iy in range(lo1, hi1 + 1):
                 for iz in range(lo2, hi2 + 1):
@@ -154,10 +152,9 @@ def sphere_clearances(arm, grid, horizon):
                         j = cell_order[slot]
                         dx, dy, dz = centres[j, 0] - x0, centres[j, 1] - x1, centres[j, 2] - x2
                         d = math.sqrt(dx * dx + dy * dy + dz * dz) - r - radii[j]
-                        if d < best:
-                            best, best_j = d, j
-        clear[s], nearest[s] = best, best_j
-    return clear, nearest
+                        best = min(best, d)
+        clear[s] = best
+    return clear
 
 
 @numba.njit(cache=True)
@@ -182,7 +179,7 @@ def path_check(q_path, grid, step, joint_reach, joint_origins, link7_to_hand, bo
             q = a + f * (b - a)
             F = body_frames(q, joint_origins, link7_to_hand)
             arm = spheres_in_world(F, body, local, radius)
-            clear, _ = sphere_clearances(arm, grid, FAR)
+            clear = sphere_clearances(arm, grid, FAR)
             for s in range(clear.shape[0]):
                 if clear[s] < min_clear:
                     min_clear = clear[s]
@@ -389,7 +386,7 @@ def follow_paths(
                 break
         F = body_frames(q, joint_origins, link7_to_hand)
         arm = spheres_in_world(F, body, local, radius)
-        clear, _ = sphere_clearances(arm, grid, avoid[0])
+        clear = sphere_clearances(arm, grid, avoid[0])
         min_clear[a] = min(worst, clear.min())
         ee = ee_point(F, ee_local)
         d = paths[a, s] - ee

@@ -98,10 +98,10 @@ class ArmAvoidance:
     dampers on the sphere model of every link, hand and finger (cfplan/robot), with priority
     over the end-effector task."""
 
-    def __init__(self, spheres: np.ndarray, cfg: RolloutConfig):
+    def __init__(self, grid: VoxelGrid | None, cfg: RolloutConfig):
+        """grid: the voxel spheres (None: nothing to avoid)."""
         self.cfg = cfg
-        spheres = np.asarray(spheres, float).reshape(-1, 4)
-        self.grid = VoxelGrid.build(spheres) if len(spheres) and cfg.arm_avoidance else None
+        self.grid = grid if cfg.arm_avoidance else None
 
     def dampers(self, q: np.ndarray) -> tuple | None:
         """(A, bound, active, dt) for dls_step at q, or None when avoidance is off."""
@@ -128,11 +128,10 @@ class ArmAwareCost:
     angles, follows each path with the rollout's controller; a path the arm cannot follow
     without touching a voxel, or cannot follow at all, costs more."""
 
-    def __init__(self, spheres: np.ndarray, cfg: Config):
+    def __init__(self, grid: VoxelGrid | None, cfg: Config):
         pc, rc = cfg.planner, cfg.rollout
-        spheres = np.asarray(spheres, float).reshape(-1, 4)
-        self.on = pc.arm_aware and len(spheres) > 0
-        self.grid = VoxelGrid.build(spheres) if self.on else None
+        self.on = pc.arm_aware and grid is not None
+        self.grid = grid
         self.pc, self.rc = pc, rc
         self.step_time = pc.arm_stride * pc.prediction_dt
         self.avoid = np.array([rc.avoid_influence, rc.avoid_stop, rc.avoid_speed])
@@ -219,8 +218,10 @@ def run_rollout(
     world.set_q(q)
     ee = world.ee_position()
     planner.reset(ee)
-    avoidance = ArmAvoidance(spheres, rc)
-    arm_cost = ArmAwareCost(spheres, cfg)
+    spheres = np.asarray(spheres, float).reshape(-1, 4)
+    grid = VoxelGrid.build(spheres) if len(spheres) else None  # one grid for both users
+    avoidance = ArmAvoidance(grid, rc)
+    arm_cost = ArmAwareCost(grid, cfg)
     per_control = int(round(rc.control_dt / pc.dt))
     max_dq = rc.max_joint_speed * rc.control_dt
     ts, qs, ees, agents, leaders = [0.0], [q.copy()], [ee], [ee.copy()], [0]

@@ -148,11 +148,6 @@ def run(
         )
 
 
-def _recheck(world: SimWorld, q_path: np.ndarray) -> tuple[bool, np.ndarray]:
-    contact, _, ee = recheck_contact(world, q_path)
-    return contact, ee
-
-
 def _metrics(ee, clear, arm, goal, contact, cfg: Config, wall: float, solved: bool = True):
     cost = path_cost(ee, clear, goal, contact, cfg)
     values = (
@@ -171,7 +166,7 @@ def _metrics(ee, clear, arm, goal, contact, cfg: Config, wall: float, solved: bo
 
 def run_gains(world: SimWorld, rec: SceneRecord, gains: np.ndarray, cfg: Config) -> MethodRun:
     r = run_rollout(world, rec.primitives, rec.voxels, rec.start_q, rec.goal, gains, cfg)
-    fine_contact, _ = _recheck(world, r.q)
+    fine_contact, _, _ = recheck_contact(world, r.q)
     arm = arm_clearance_along(world, r.q)
     return MethodRun(
         _metrics(r.ee, r.clearance, arm, rec.goal, r.contact or fine_contact, cfg, r.wall_time),
@@ -182,7 +177,7 @@ def run_gains(world: SimWorld, rec: SceneRecord, gains: np.ndarray, cfg: Config)
 def run_rrt(world: SimWorld, rec: SceneRecord, cfg: Config, time_limit: float) -> MethodRun:
     q_goal = world.inverse_kinematics(rec.goal, rec.start_q)
     res = plan_rrt_connect(world, rec.start_q, q_goal, time_limit=time_limit)
-    contact, ee = _recheck(world, res.q)
+    contact, _, ee = recheck_contact(world, res.q)
     arm = arm_clearance_along(world, res.q)
     clear = clearance(ee, rec.primitives)
     return MethodRun(

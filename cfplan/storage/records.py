@@ -93,7 +93,7 @@ class RecordWriter:
         self._file: h5py.File | None = None
         if self.path.is_dir():
             raise StoreError(f"{self.path} is a folder; name a file to write")
-        if self.path.exists():
+        if self.path.exists():  # read-only first: a foreign file is never opened for writing
             with _open(self.path, "r") as existing:
                 _check_kind(existing, self.path, kind, schema)
         if resumable and self.path.exists():

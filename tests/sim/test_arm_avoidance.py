@@ -121,7 +121,7 @@ def test_avoidance_never_reduces_the_clearance_while_the_target_is_held():
     q = Q_READY.copy()
     voxels = wall_beside_the_arm(q, 0.5 * cfg.avoid_stop)
     grid = VoxelGrid.build(voxels)
-    avoidance = ArmAvoidance(voxels, cfg)
+    avoidance = ArmAvoidance(grid, cfg)
     clearances = [arm_clearance(c, grid) for c in hold_target(q, q, avoidance.dampers, 0.0)]
     assert np.all(np.diff(clearances) >= -1e-9), np.diff(clearances).min()
     assert clearances[-1] >= cfg.avoid_stop - 1e-4
@@ -139,7 +139,7 @@ def test_dampers_halt_a_pull_into_a_wall_that_alone_would_hit_it():
     )
     voxels = wall_beside_the_arm(q, 0.03, side)
     grid = VoxelGrid.build(voxels)
-    avoidance = ArmAvoidance(voxels, cfg)
+    avoidance = ArmAvoidance(grid, cfg)
     held = [arm_clearance(c, grid) for c in hold_target(q, rest, avoidance.dampers, 1.0)]
     free = [arm_clearance(c, grid) for c in hold_target(q, rest, lambda q: None, 1.0)]
     assert min(free) < 0  # without dampers: into the wall
