@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
+from cfplan.config import Config
+from cfplan.sim.rollout import Rollout, path_cost
 from cfplan.sim.world import SimWorld, arm_in_contact
 
 RECHECK_STEP = 0.01  # m of end-effector travel between two contact checks
@@ -43,3 +47,13 @@ def arm_clearance_along(world: SimWorld, q_path: np.ndarray, cap: float = 0.5) -
         world.set_q(q)
         best = min(best, world.arm_min_distance(cap))
     return float(best)
+
+
+def fine_checked(world: SimWorld, r: Rollout, goal: np.ndarray, cfg: Config) -> Rollout:
+    """The rollout with its path re-checked densely (recheck_contact): a contact between two
+    control steps counts as contact, with the cost and success that follow. `world` holds
+    the true obstacles."""
+    contact, _, _ = recheck_contact(world, r.q)
+    if not contact or r.contact:
+        return r
+    return replace(r, contact=True, cost=path_cost(r.ee, r.clearance, goal, True, cfg))

@@ -21,7 +21,7 @@ from cfplan.config import Config, config_to_yaml
 from cfplan.core.geometry import clearance
 from cfplan.errors import CfplanError
 from cfplan.planner.gains import default_gains
-from cfplan.sim.check import arm_clearance_along, recheck_contact
+from cfplan.sim.check import arm_clearance_along, fine_checked, recheck_contact
 from cfplan.sim.rollout import path_cost, run_rollout
 from cfplan.sim.world import SimWorld
 from cfplan.storage.atomic import atomic_write_text
@@ -166,12 +166,9 @@ def _metrics(ee, clear, arm, goal, contact, cfg: Config, wall: float, solved: bo
 
 def run_gains(world: SimWorld, rec: SceneRecord, gains: np.ndarray, cfg: Config) -> MethodRun:
     r = run_rollout(world, rec.primitives, rec.voxels, rec.start_q, rec.goal, gains, cfg)
-    fine_contact, _, _ = recheck_contact(world, r.q)
+    r = fine_checked(world, r, rec.goal, cfg)
     arm = arm_clearance_along(world, r.q)
-    return MethodRun(
-        _metrics(r.ee, r.clearance, arm, rec.goal, r.contact or fine_contact, cfg, r.wall_time),
-        r.ee,
-    )
+    return MethodRun(_metrics(r.ee, r.clearance, arm, rec.goal, r.contact, cfg, r.wall_time), r.ee)
 
 
 def run_rrt(world: SimWorld, rec: SceneRecord, cfg: Config, time_limit: float) -> MethodRun:

@@ -8,7 +8,7 @@ import numpy as np
 
 from cfplan.config import Config
 from cfplan.sim.camera import Camera
-from cfplan.sim.check import arm_clearance_along
+from cfplan.sim.check import arm_clearance_along, fine_checked
 from cfplan.sim.rollout import Rollout, run_rollout
 from cfplan.sim.world import SimWorld
 from cfplan.storage.atomic import atomic_write
@@ -45,6 +45,7 @@ def run(
         result = run_rollout(
             world, rec.primitives, rec.voxels, rec.start_q, rec.goal, gains, cfg, seed
         )
+        result = fine_checked(world, result, rec.goal, cfg)  # success: no contact anywhere
         arm = arm_clearance_along(world, result.q)
         if gif:
             atomic_write(out / "trajectory.gif", lambda tmp: write_gif(world, camera, result, tmp))

@@ -114,3 +114,21 @@ def test_rollout_config_time_limit_is_respected(world):
     prims = make_primitive(BOX, (5, 5, 5), (0.1, 0.1, 0.1))
     r = run_rollout(world, prims, np.zeros((0, 4)), Q_READY, goal, default_gains(CFG.planner), cfg)
     assert not r.reached and r.t[-1] <= 0.5 + 1e-9
+
+
+def test_a_contact_the_fine_recheck_finds_is_never_a_success(world):
+    from cfplan.sim.check import fine_checked
+
+    world.set_obstacles(Primitives.empty())
+    world.set_q(Q_READY)
+    start = world.ee_position()
+    goal = start + np.array([0.0, 0.3, 0.0])
+    free = run_rollout(
+        world, Primitives.empty(), np.zeros((0, 4)), Q_READY, goal, default_gains(CFG.planner), CFG
+    )
+    assert free.cost.success and fine_checked(world, free, goal, CFG) is free
+    # a slab 1 cm thick across the path, put there after planning
+    world.set_obstacles(make_primitive(BOX, start + np.array([0.0, 0.15, 0.0]), (0.3, 0.005, 0.3)))
+    checked = fine_checked(world, free, goal, CFG)
+    assert checked.contact and not checked.cost.success
+    assert checked.cost.J >= CFG.cost.contact_penalty
