@@ -106,7 +106,15 @@ class RecordWriter:
             self._file = _open(self.work, "a")
             _check_kind(self._file, self.work, kind, schema)
             self._check_header(header)
-            self._drop_uncommitted()
+            try:
+                self._drop_uncommitted()
+            except (KeyError, OSError, RuntimeError):  # the file's own index is damaged
+                self._file.close()
+                self._file = None
+                raise StoreError(
+                    f"{self.work} was damaged by a writer killed inside an HDF5 update; "
+                    "move it away and rerun to start over"
+                ) from None
         else:
             self._file = self._create(header)
 
@@ -138,8 +146,8 @@ class RecordWriter:
 
     def _drop_uncommitted(self) -> None:
         for name in list(self._file.keys()):
-            if not self._file[name].attrs.get(COMMITTED, False):
-                del self._file[name]
+            if not _is_committed(self._file, name):
+                del self._file[name]  # unlinking needs no readable object header
         self._file.flush()
 
     def committed(self) -> set[int]:
@@ -230,10 +238,18 @@ class RecordReader:
 
 def committed_indices(f: h5py.File) -> list[int]:
     return sorted(
-        record_index(name)
-        for name, group in f.items()
-        if name.startswith("scene_") and group.attrs.get(COMMITTED, False)
+        record_index(name) for name in f if name.startswith("scene_") and _is_committed(f, name)
     )
+
+
+def _is_committed(f: h5py.File, name: str) -> bool:
+    """Whether record `name` carries its commit marker. A writer killed inside an HDF5 call
+    can leave the record it was writing with a damaged object header; it was not
+    committed, and counts as absent."""
+    try:
+        return bool(f[name].attrs.get(COMMITTED, False))
+    except (KeyError, OSError, RuntimeError):
+        return False
 
 
 def _open(path: Path, mode: str) -> h5py.File:
