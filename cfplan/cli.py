@@ -49,13 +49,23 @@ def gen_scenes(
     seed: Annotated[
         int, typer.Option("--seed", help="Root seed; scene k depends on it and k only.")
     ] = 0,
+    family: Annotated[
+        str | None,
+        typer.Option(
+            "--family",
+            help="paper (default), shelf, cubby, cage, bin, table or mixed (weights in "
+            "scenes.mixed); sets scenes.family.",
+        ),
+    ] = None,
     config: ConfigOpt = None,
     set_: SetOpt = None,
 ) -> None:
-    """Generate randomized cluttered scenes with depth images, point clouds and voxels."""
+    """Generate randomized scenes (the paper's clutter or workcells) with depth images,
+    point clouds and voxels."""
     from cfplan.stages import gen_scenes as stage
 
-    made, present = stage.run(_config(config, set_), n, seed, out, progress=True)
+    cfg = _config(config, set_, **{"scenes.family": family})
+    made, present = stage.run(cfg, n, seed, out, progress=True)
     typer.echo(f"wrote {made} scenes to {out} ({present} were already there)")
 
 

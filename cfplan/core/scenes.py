@@ -16,6 +16,7 @@ from cfplan.core.geometry import (
     CYLINDER,
     SPHERE,
     Primitives,
+    clearance,
     make_primitive,
     random_quaternion,
 )
@@ -30,6 +31,16 @@ class Scene:
     goal: np.ndarray  # (3,)
     seed: int  # root seed of the run
     index: int  # scene index within the run
+    family: str = "paper"
+    attempts: int = 1  # candidate scenes drawn until this one passed (the rest: rejected)
+
+
+def straight_line_blocked(start: np.ndarray, goal: np.ndarray, prims: Primitives) -> bool:
+    """Whether the straight segment start (3,) -> goal (3,) passes through a primitive
+    (checked every 5 mm)."""
+    n = max(2, int(np.ceil(np.linalg.norm(goal - start) / 0.005)) + 1)
+    points = start + np.linspace(0.0, 1.0, n)[:, None] * (goal - start)
+    return bool(len(prims) and clearance(points, prims).min() <= 0.0)
 
 
 def scene_rng(root_seed: int, index: int) -> np.random.Generator:

@@ -75,6 +75,24 @@ class TickResult:
     leader: int
 
 
+GOAL_MARGIN = 0.1  # m of workspace kept round a goal outside the configured box
+
+
+def planning_workspace(
+    cfg: PlannerConfig, spheres: np.ndarray, goal: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The box (lo (3,), hi (3,)) the agents are kept in: cfg.workspace grown to hold every
+    obstacle sphere (N, 4) and the goal (3,) with GOAL_MARGIN. A robot on a pedestal reaches
+    into bins below its base, so no floor is assumed; what bounds the agents below is what
+    was seen there."""
+    lo = np.asarray(cfg.workspace.lo, float)
+    hi = np.asarray(cfg.workspace.hi, float)
+    if len(spheres):
+        lo = np.minimum(lo, (spheres[:, :3] - spheres[:, 3:]).min(axis=0))
+        hi = np.maximum(hi, (spheres[:, :3] + spheres[:, 3:]).max(axis=0))
+    return np.minimum(lo, goal - GOAL_MARGIN), np.maximum(hi, goal + GOAL_MARGIN)
+
+
 class PMAF:
     """One planner instance for one scene and one gain vector."""
 
@@ -103,8 +121,7 @@ class PMAF:
         self.rand_vecs = random_vectors(seed, G.N_AGENTS)
         self.params = kernel_params(cfg, self.obstacles.max_radius)
         self.weights = cost_weights(cfg)
-        self.ws_lo = np.asarray(cfg.workspace.lo, float)
-        self.ws_hi = np.asarray(cfg.workspace.hi, float)
+        self.ws_lo, self.ws_hi = planning_workspace(cfg, spheres, self.goal)
         n = len(self.obstacles)
         self.mem_axes = np.zeros((1, n, 3))
         self.mem_has = np.zeros((1, n), np.bool_)

@@ -36,18 +36,24 @@ class Camera:
     far: float
 
     @staticmethod
-    def from_config(cfg: CameraConfig, rng: np.random.Generator | None = None) -> Camera:
-        """The configured camera; with placement 'shell', a pose drawn from rng."""
+    def from_config(
+        cfg: CameraConfig,
+        rng: np.random.Generator | None = None,
+        view: tuple[np.ndarray, float] | None = None,
+    ) -> Camera:
+        """The configured camera: at cfg.eye (placement fixed), or with placement shell a pose
+        drawn from rng round cfg.target, or round view = (focus (3,), azimuth rad) if given
+        (a workcell's). Placement auto: shell round `view` if given, else fixed."""
         fy = (cfg.height / 2.0) / np.tan(np.deg2rad(cfg.fov_deg) / 2.0)
         K = np.array(
             [[fy, 0.0, (cfg.width - 1) / 2.0], [0.0, fy, (cfg.height - 1) / 2.0], [0, 0, 1]]
         )
-        if cfg.placement == "shell":
+        if cfg.placement == "fixed" or (cfg.placement == "auto" and view is None):
+            T = look_at(cfg.eye, cfg.target, cfg.up)
+        else:
             if rng is None:
                 raise ValueError("a camera on a shell needs a random generator")
-            T = shell_pose(cfg, rng)
-        else:
-            T = look_at(cfg.eye, cfg.target, cfg.up)
+            T = shell_pose(cfg, rng, view)
         return Camera(cfg.width, cfg.height, K, T, cfg.near, cfg.far)
 
     @staticmethod
@@ -82,13 +88,23 @@ class Camera:
         return CameraImage(rgb, depth, body)
 
 
-def shell_pose(cfg: CameraConfig, rng: np.random.Generator) -> np.ndarray:
-    """base_T_camera (4, 4) on the shell round cfg.target (see CameraConfig), looking at the
-    target moved by a uniform jitter of up to cfg.target_jitter per axis."""
+def shell_pose(
+    cfg: CameraConfig, rng: np.random.Generator, view: tuple[np.ndarray, float] | None = None
+) -> np.ndarray:
+    """base_T_camera (4, 4) on a shell (see CameraConfig), looking at its centre moved by a
+    uniform jitter of up to cfg.target_jitter per axis. The shell is centred on cfg.target
+    with azimuths from the base x axis, or on view = (focus (3,), azimuth rad) with azimuths
+    in cfg.shell_cell_azimuth_deg from that azimuth (a workcell's: the robot's side)."""
     distance = rng.uniform(*cfg.shell_distance)
-    azimuth = np.deg2rad(rng.uniform(*cfg.shell_azimuth_deg))
+    if view is None:
+        target, azimuth = (
+            np.asarray(cfg.target, float),
+            np.deg2rad(rng.uniform(*cfg.shell_azimuth_deg)),
+        )
+    else:
+        target = np.asarray(view[0], float)
+        azimuth = view[1] + np.deg2rad(rng.uniform(*cfg.shell_cell_azimuth_deg))
     elevation = np.deg2rad(rng.uniform(*cfg.shell_elevation_deg))
-    target = np.asarray(cfg.target, float)
     direction = np.array(
         [
             np.cos(elevation) * np.cos(azimuth),

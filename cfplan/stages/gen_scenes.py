@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -9,6 +10,7 @@ import numpy as np
 from tqdm import tqdm
 
 from cfplan.config import Config, ScenesConfig, config_to_yaml
+from cfplan.core import families
 from cfplan.core import scenes as sampling
 from cfplan.core.geometry import Primitives, clearance
 from cfplan.core.perception import Perception, perceive
@@ -49,7 +51,7 @@ def run(
     with RecordWriter(out, SCENES_KIND, SCENES_SCHEMA, header) as writer:
         done = writer.committed()
         todo = [k for k in range(n) if k not in done]
-        camera = Camera.from_config(cfg.camera) if cfg.camera.placement == "fixed" else None
+        camera = _fixed_camera(cfg)
         bar = tqdm(
             total=n, initial=n - len(todo), desc="scenes", unit="scene", disable=not progress
         )
@@ -69,6 +71,14 @@ def run(
     return len(todo), n - len(todo)
 
 
+def _fixed_camera(cfg: Config) -> Camera | None:
+    """The one camera of every scene, or None where each scene draws its own pose."""
+    placement, family = cfg.camera.placement, cfg.scenes.family
+    if placement == "fixed" or (placement == "auto" and family == "paper"):
+        return Camera.from_config(dataclasses.replace(cfg.camera, placement="fixed"))
+    return None
+
+
 def camera_rng(seed: int, index: int) -> np.random.Generator:
     """The generator of scene `index`'s camera pose (placement 'shell')."""
     return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(index, 1)))
@@ -78,32 +88,37 @@ def generate_one(
     world: SimWorld, camera: Camera | None, cfg: Config, seed: int, index: int
 ) -> GeneratedScene:
     """Scene `index` of the run with root `seed`: a function of (cfg, seed, index) alone.
-    camera: the fixed camera (None with camera.placement 'shell': drawn per scene)."""
+    camera: the fixed camera, or None where each scene draws its own."""
     rng = scene_rng(seed, index)
     sc = cfg.scenes
-    for _ in range(sc.max_attempts):
-        scene = _try_scene(world, rng, cfg, seed, index)
-        if scene is not None:
+    family = families.draw_family(rng, sc)  # once per scene: rejections do not bias the mix
+    for attempt in range(1, sc.max_attempts + 1):
+        if family == "paper":
+            found = _try_scene(world, rng, cfg, seed, index)
+        else:
+            found = _try_cell(world, rng, cfg, family, seed, index)
+        if found is not None:
+            scene, view = found
+            scene = dataclasses.replace(scene, attempts=attempt)
             break
     else:
         raise CfplanError(
-            f"scene {index}: no valid scene in {sc.max_attempts} attempts; widen the ranges in "
-            "the 'scenes' config section"
+            f"scene {index} ({family}): no valid scene in {sc.max_attempts} attempts; widen the "
+            f"ranges in the 'scenes' config section (scenes.{family} for a workcell)"
         )
     world.set_obstacles(scene.primitives)
     world.set_q(scene.start_q)
     start_ee = world.ee_position()
-    if cfg.camera.placement == "shell":  # its own stream: the scene's draws stay as they are
-        camera = Camera.from_config(cfg.camera, camera_rng(seed, index))
+    if camera is None:  # its own stream: the scene's draws stay as they are
+        camera = Camera.from_config(cfg.camera, camera_rng(seed, index), view)
     image = camera.render(world)
     keep = image.body != world.robot
     perception = perceive(image.depth, camera.K, camera.base_T_camera, cfg.perception, rng, keep)
     return GeneratedScene(scene, start_ee, camera, image, perception)
 
 
-def _try_scene(
-    world: SimWorld, rng: np.random.Generator, cfg: Config, seed: int, index: int
-) -> Scene | None:
+def _try_scene(world: SimWorld, rng: np.random.Generator, cfg: Config, seed: int, index: int):
+    """A paper scene (pillar, wall, desk, floating primitives) and no workcell view, or None."""
     sc = cfg.scenes
     furniture = sampling.sample_furniture(rng, sc)
     world.set_obstacles(furniture)
@@ -115,10 +130,53 @@ def _try_scene(
     if found is None:
         return None
     goal, goal_q = found
-    prims = _add_floating(world, rng, sc, furniture, start_q, start_ee, goal, goal_q)
+    wanted = sampling.sample_floating_count(rng, sc)
+    prims = _add_floating(
+        world,
+        rng,
+        sc,
+        furniture,
+        (start_q, start_ee),
+        (goal, goal_q),
+        wanted,
+        sc.blockers,
+        sc.goal_clearance,
+        sc.arm_clearance,
+    )
     if prims is None:
         return None
-    return Scene(prims, start_q, goal, seed, index)
+    return Scene(prims, start_q, goal, seed, index), None
+
+
+def _try_cell(world: SimWorld, rng, cfg: Config, family: str, seed: int, index: int):
+    """A workcell scene of `family` and its camera view (focus, azimuth), or None."""
+    sc = cfg.scenes
+    layout = families.sample_layout(family, rng, sc)
+    world.set_obstacles(layout.primitives)
+    start_q = _sample_start(world, rng, sc, cfg.robot.home_q, layout.primitives)
+    if start_q is None:
+        return None
+    start_ee = world.ee_position()
+    found = _sample_surface_goal(world, rng, cfg, layout, start_q, start_ee)
+    if found is None:
+        return None
+    goal, goal_q = found
+    wanted = int(rng.integers(sc.clutter[0], sc.clutter[1] + 1))
+    prims = _add_floating(
+        world,
+        rng,
+        sc,
+        layout.primitives,
+        (start_q, start_ee),
+        (goal, goal_q),
+        wanted,
+        0,
+        sc.surface_distance[0],
+        sc.goal_arm_clearance,
+    )
+    if prims is None:
+        return None
+    return Scene(prims, start_q, goal, seed, index, family), (layout.focus, layout.view_azimuth)
 
 
 def _sample_start(world, rng, sc: ScenesConfig, home_q, prims: Primitives) -> np.ndarray | None:
@@ -153,25 +211,65 @@ def _sample_goal(world, rng, sc: ScenesConfig, prims, start_q, start_ee):
     return found
 
 
-def _add_floating(world, rng, sc: ScenesConfig, prims, start_q, start_ee, goal, goal_q):
-    """Add floating primitives, the first `sc.blockers` of them near the straight segment
-    from start to goal, each clear of the start, the goal and the arm at both ends."""
-    wanted = sampling.sample_floating_count(rng, sc)
+def _sample_surface_goal(world, rng, cfg: Config, layout, start_q, start_ee):
+    """A pre-grasp goal in one of the layout's regions, sc.surface_distance from the nearest
+    surface, far enough from the start, reached by IK (from the start, then from home) with
+    every link sc.goal_arm_clearance clear: (goal, its joint configuration), or None."""
+    sc = cfg.scenes
+    lo, hi = sc.surface_distance
+    seeds = (start_q, np.asarray(cfg.robot.home_q, float))
+    found = None
+    for _ in range(sc.max_attempts):
+        goal = layout.sample_goal(rng)
+        if np.linalg.norm(goal - start_ee) < sc.goal_min_distance:
+            continue
+        if not lo <= clearance(goal, layout.primitives)[0] <= hi:
+            continue
+        for rest in seeds:
+            q_goal = world.inverse_kinematics(goal, rest)
+            world.set_q(q_goal)
+            reached = np.linalg.norm(world.ee_position() - goal) <= IK_TOLERANCE
+            if reached and not world.arm_clearance_below(sc.goal_arm_clearance):
+                found = (goal, q_goal)
+                break
+        if found is not None:
+            break
+    world.set_q(start_q)
+    return found
+
+
+def _add_floating(
+    world,
+    rng,
+    sc: ScenesConfig,
+    prims,
+    start,
+    goal,
+    wanted: int,
+    blockers: int,
+    goal_clearance: float,
+    goal_arm_clearance: float,
+):
+    """Add `wanted` floating primitives, the first `blockers` of them near the straight
+    segment from start to goal, each clear of the start's end effector (start_clearance),
+    the goal (goal_clearance) and the arm at the start (arm_clearance) and at the goal
+    (goal_arm_clearance). start, goal: (joint configuration, end-effector position) pairs."""
+    (start_q, start_ee), (goal_p, goal_q) = start, goal
     added = 0
     for _ in range(sc.max_attempts):
         if added == wanted:
             break
-        if added < sc.blockers:
-            candidate = sampling.sample_blocker(rng, sc, start_ee, goal)
+        if added < blockers:
+            candidate = sampling.sample_blocker(rng, sc, start_ee, goal_p)
         else:
             candidate = sampling.sample_floating(rng, sc)
         if clearance(start_ee, candidate)[0] < sc.start_clearance:
             continue
-        if clearance(goal, candidate)[0] < sc.goal_clearance:
+        if clearance(goal_p, candidate)[0] < goal_clearance:
             continue
         body = world.add_obstacle(candidate)
         world.set_q(goal_q)
-        near = world.body_near_arm(body, sc.arm_clearance)
+        near = world.body_near_arm(body, goal_arm_clearance)
         world.set_q(start_q)
         if near or world.body_near_arm(body, sc.arm_clearance):
             world.remove_obstacle(body)

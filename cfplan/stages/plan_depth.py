@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 from scipy.ndimage import binary_dilation, minimum_filter
 
-from cfplan.config import BoxRegion, Config, replace_section
+from cfplan.config import BoxRegion, Config
 from cfplan.core.geometry import SPHERE, Primitives
 from cfplan.core.perception import perceive
 from cfplan.core.validate import finite_vector, joint_configuration
@@ -64,25 +64,14 @@ def spheres_as_primitives(voxels: np.ndarray) -> Primitives:
     return Primitives(np.full(n, SPHERE, np.int64), voxels[:, :3].copy(), quat, size)
 
 
-def perceived_workspace(cfg: Config, voxels: np.ndarray) -> BoxRegion:
-    """The planner's workspace: the configured box grown to hold every perceived voxel (a
-    robot on a pedestal reaches into bins below its base), within perception.workspace."""
-    ws, bound = cfg.planner.workspace, cfg.perception.workspace
-    lo, hi = np.asarray(ws.lo, float), np.asarray(ws.hi, float)
-    if len(voxels):
-        lo = np.minimum(lo, voxels[:, :3].min(axis=0) - voxels[:, 3].max())
-        hi = np.maximum(hi, voxels[:, :3].max(axis=0) + voxels[:, 3].max())
-    lo, hi = np.maximum(lo, bound.lo), np.minimum(hi, bound.hi)
-    return BoxRegion(tuple(lo.tolist()), tuple(hi.tolist()))
-
-
 def check_goal(goal: np.ndarray, voxels: np.ndarray, ws: BoxRegion) -> None:
+    """CfplanError if the goal lies outside what perception keeps (ws) or inside a voxel."""
     if np.any(goal < np.asarray(ws.lo)) or np.any(goal > np.asarray(ws.hi)):
         lo = ", ".join(f"{v:.2f}" for v in ws.lo)
         hi = ", ".join(f"{v:.2f}" for v in ws.hi)
         raise CfplanError(
-            f"goal {goal.tolist()} lies outside the workspace [{lo}]..[{hi}] of the planner; "
-            "if it is reachable, widen planner.workspace (and perception.workspace)"
+            f"goal {goal.tolist()} lies outside the perceived workspace [{lo}]..[{hi}], where "
+            "obstacles are not seen; if it is reachable, widen perception.workspace"
         )
     if len(voxels):
         gap = np.linalg.norm(voxels[:, :3] - goal, axis=1) - voxels[:, 3]
@@ -207,9 +196,7 @@ def plan_from_depth(
         except ValueError as exc:
             raise CfplanError(f"perception failed: {exc}") from None
         timings["perception_s"] = time.perf_counter() - t0
-        workspace = perceived_workspace(cfg, seen.voxels)
-        check_goal(goal, seen.voxels, workspace)
-        cfg = replace_section(cfg, "planner", workspace=workspace)
+        check_goal(goal, seen.voxels, cfg.perception.workspace)
         # The voxels are the only geometry known here: the planner and the controller see
         # them, and the arm's sphere model is checked against them (the simulator's world
         # stays empty; loading 2,000 voxel bodies would cost a second).

@@ -22,7 +22,7 @@ from cfplan.config import Config, config_from_yaml
 from cfplan.errors import ConfigError, StoreError
 
 SCENES_KIND = "cfplan.scenes"
-SCENES_SCHEMA = 1
+SCENES_SCHEMA = 2  # 2: family, goal clearance, blocked straight line, attempts
 LABELS_KIND = "cfplan.labels"
 LABELS_SCHEMA = 1
 COMMITTED = "committed"

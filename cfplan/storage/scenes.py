@@ -10,9 +10,9 @@ from typing import Any
 import numpy as np
 
 from cfplan.config import Config
-from cfplan.core.geometry import Primitives
+from cfplan.core.geometry import Primitives, clearance
 from cfplan.core.perception import Perception
-from cfplan.core.scenes import Scene
+from cfplan.core.scenes import Scene, straight_line_blocked
 from cfplan.errors import StoreError
 from cfplan.storage.records import SCENES_KIND, SCENES_SCHEMA, RecordReader, stored_config
 
@@ -33,6 +33,10 @@ class SceneRecord:
     goal: np.ndarray
     primitives: Primitives
     root_seed: int
+    family: str = "paper"
+    goal_clearance: float = float("inf")  # m, goal to the nearest primitive surface
+    straight_blocked: bool = False  # the straight end-effector segment hits a primitive
+    attempts: int = 1  # candidates drawn for this scene (attempts - 1 were rejected)
 
 
 def scene_record(
@@ -59,7 +63,15 @@ def scene_record(
         "prim_quaternion": s.primitives.quaternion,
         "prim_size": s.primitives.size,
     }
-    attrs = {"index": s.index, "root_seed": s.seed, "n_cloud": seen.n_cloud}
+    attrs = {
+        "index": s.index,
+        "root_seed": s.seed,
+        "n_cloud": seen.n_cloud,
+        "family": s.family,
+        "goal_clearance": float(clearance(s.goal, s.primitives)[0]),
+        "straight_blocked": straight_line_blocked(start_ee, s.goal, s.primitives),
+        "attempts": int(s.attempts),
+    }
     return datasets, attrs
 
 
@@ -125,6 +137,10 @@ class ScenesFile:
             goal=g["goal"][()],
             primitives=prims,
             root_seed=int(g.attrs["root_seed"]),
+            family=str(g.attrs["family"]),
+            goal_clearance=float(g.attrs["goal_clearance"]),
+            straight_blocked=bool(g.attrs["straight_blocked"]),
+            attempts=int(g.attrs["attempts"]),
         )
 
     def close(self) -> None:

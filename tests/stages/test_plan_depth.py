@@ -93,7 +93,7 @@ def test_bad_camera_goal_and_model(tmp_path):
     err(run_cli(*depth_args(0, camera=broken), "--out", str(tmp_path)), "lacks key 'fx'")
     err(
         run_cli(*depth_args(0, goal=[5.0, 0.0, 0.5]), "--out", str(tmp_path)),
-        "outside the workspace",
+        "outside the perceived workspace",
     )
     # A goal on the desk's or wall's seen surface: inside an obstacle voxel.
     inside = _a_voxel_centre(tmp_path)
