@@ -191,7 +191,7 @@ def cases(f: Path) -> list[tuple[list[str], str]]:
         ([*depth_task(f, start=big_q), "--out", out_dir(f)], "joint 1 = 5.0000 rad"),
         ([*depth_task(f, start=nan_q), "--out", out_dir(f)], "finite"),
         ([*depth_task(f, goal=["nan", "0", "0.5"]), "--out", out_dir(f)], "finite"),
-        ([*depth_task(f, goal=[5, 0, 0.5]), "--out", out_dir(f)], "outside the perceived workspace"),
+        ([*depth_task(f, goal=[5, 0, 0.5]), "--out", out_dir(f)], "outside the perceived"),
         (
             [*depth_task(f, start=[0, 1.2, 0, -1.0, 0, 2.0, 0.785]), "--out", out_dir(f)],
             "in collision",

@@ -31,6 +31,7 @@ class Scene:
     goal: np.ndarray  # (3,)
     seed: int  # root seed of the run
     index: int  # scene index within the run
+    goal_q: np.ndarray  # (7,) a collision-free IK pose at the goal (checked at generation)
     family: str = "paper"
     attempts: int = 1  # candidate scenes drawn until this one passed (the rest: rejected)
 

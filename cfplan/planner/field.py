@@ -36,7 +36,9 @@ DEFAULT_HEURISTICS = (HAD, GOAL, OBSTACLE, GOAL_OBSTACLE, VELOCITY, RANDOM, RAND
 
 # Layout of the `params` array shared by the kernels.
 P_AGENT_RADIUS, P_VMAX, P_AMAX, P_DREF, P_DFLOOR, P_APPROACH, P_RMAX = 0, 1, 2, 3, 4, 5, 6
-N_PARAMS = 7
+# The agent's radius at the goal: it grows back to P_AGENT_RADIUS over the approach distance.
+P_GOAL_RADIUS = 7
+N_PARAMS = 8
 
 # Columns of an agent's gain row.
 K_P, K_V, K_CF, K_MANIP, K_R = 0, 1, 2, 3, 4
@@ -224,6 +226,13 @@ def steering(x, v, goal, agent, memory, obstacles, params):
     d_ref, d_floor = params[P_DREF], params[P_DFLOOR]
     acc = attractor(x, v, goal, k[K_P], k[K_V], v_max)
     dist_goal = _norm(goal - x)
+    # A pre-grasp goal a few cm from a board must stay reachable: the agent shrinks to the
+    # goal's own clearance as it comes within the approach distance (the arm's sphere model,
+    # not this radius, keeps the hand off the board).
+    approach = params[P_APPROACH]
+    if approach > 0.0 and dist_goal < approach:
+        goal_r = params[P_GOAL_RADIUS]
+        agent_r = goal_r + (agent_r - goal_r) * (dist_goal / approach)
     speed = _norm(v)
     if speed > 1e-6:
         w = v / speed
@@ -300,7 +309,6 @@ def steering(x, v, goal, agent, memory, obstacles, params):
     # Repulsion and manipulability fade out near the goal (full beyond the approach
     # distance, none within a quarter of it): a goal near an obstacle or at a stretched arm
     # pose must stay reachable, the attractor has the last word.
-    approach = params[P_APPROACH]
     fade = min(1.0, max(0.0, (dist_goal - 0.25 * approach) / (0.75 * approach))) ** 2
     if w_r > 0.0:
         dmin_r = max(clearance, d_floor)

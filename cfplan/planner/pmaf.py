@@ -23,6 +23,7 @@ from cfplan.planner.field import (
     P_APPROACH,
     P_DFLOOR,
     P_DREF,
+    P_GOAL_RADIUS,
     P_RMAX,
     P_VMAX,
     Agent,
@@ -47,10 +48,26 @@ def heuristic_ids(names: tuple[str, ...]) -> np.ndarray:
     return np.array(out, np.int64)
 
 
-def kernel_params(cfg: PlannerConfig, max_radius: float = 0.0) -> np.ndarray:
-    """The kernels' scalar settings; max_radius: the largest obstacle sphere radius."""
+GOAL_RADIUS_MARGIN = 0.01  # m the shrunk agent keeps from the voxels nearest the goal
+
+
+def goal_radius(cfg: PlannerConfig, spheres: np.ndarray, goal: np.ndarray) -> float:
+    """The agent's radius at the goal: its full radius, or less where the goal lies closer
+    than that (plus GOAL_RADIUS_MARGIN) to an obstacle sphere (N, 4)."""
+    if not len(spheres):
+        return cfg.agent_radius
+    gap = float((np.linalg.norm(spheres[:, :3] - goal, axis=1) - spheres[:, 3]).min())
+    return float(np.clip(gap - GOAL_RADIUS_MARGIN, 0.0, cfg.agent_radius))
+
+
+def kernel_params(
+    cfg: PlannerConfig, max_radius: float = 0.0, goal_r: float | None = None
+) -> np.ndarray:
+    """The kernels' scalar settings; max_radius: the largest obstacle sphere radius;
+    goal_r: the agent's radius at the goal (default: its full radius)."""
     p = np.empty(N_PARAMS)
     p[P_RMAX] = max_radius
+    p[P_GOAL_RADIUS] = cfg.agent_radius if goal_r is None else goal_r
     p[P_AGENT_RADIUS], p[P_VMAX], p[P_AMAX] = cfg.agent_radius, cfg.max_speed, cfg.max_accel
     p[P_DREF], p[P_DFLOOR] = cfg.reference_distance, cfg.distance_floor
     p[P_APPROACH] = cfg.approach_distance
@@ -119,7 +136,9 @@ class PMAF:
         reach = self.r_d + cfg.agent_radius + (spheres[:, 3].max() if len(spheres) else 0.0)
         self.obstacles: ObstacleSet = build_obstacles(spheres, cfg.agent_radius, reach / 2)
         self.rand_vecs = random_vectors(seed, G.N_AGENTS)
-        self.params = kernel_params(cfg, self.obstacles.max_radius)
+        self.params = kernel_params(
+            cfg, self.obstacles.max_radius, goal_radius(cfg, spheres, self.goal)
+        )
         self.weights = cost_weights(cfg)
         self.ws_lo, self.ws_hi = planning_workspace(cfg, spheres, self.goal)
         n = len(self.obstacles)

@@ -172,8 +172,7 @@ def run_gains(world: SimWorld, rec: SceneRecord, gains: np.ndarray, cfg: Config)
 
 
 def run_rrt(world: SimWorld, rec: SceneRecord, cfg: Config, time_limit: float) -> MethodRun:
-    q_goal = world.inverse_kinematics(rec.goal, rec.start_q)
-    res = plan_rrt_connect(world, rec.start_q, q_goal, time_limit=time_limit)
+    res = plan_rrt_connect(world, rec.start_q, rec.goal_q, time_limit=time_limit)
     contact, _, ee = recheck_contact(world, res.q)
     arm = arm_clearance_along(world, res.q)
     clear = clearance(ee, rec.primitives)
@@ -195,6 +194,7 @@ def evaluate(
     Returns method -> metric -> values (S,); writes results.h5, report.md and plots."""
     names = [*gain_methods] + (["rrt-connect"] if rrt_time_limit is not None else [])
     table: dict[str, list[dict[str, float]]] = {m: [] for m in names}
+    families: list[str] = []
     examples: list[tuple[SceneRecord, dict[str, np.ndarray]]] = []
     with ScenesFile(scenes) as sf:
         if not sf.indices:
@@ -214,17 +214,24 @@ def evaluate(
                     runs["rrt-connect"] = run_rrt(world, rec, cfg, rrt_time_limit)
                 for name, r in runs.items():
                     table[name].append(r.metrics)
-                writer.write(k, {name: r.metrics for name, r in runs.items()}, {"index": k})
+                families.append(rec.family)
+                attrs = {
+                    "index": k,
+                    "family": rec.family,
+                    "straight_blocked": rec.straight_blocked,
+                    "goal_clearance": rec.goal_clearance,
+                }
+                writer.write(k, {name: r.metrics for name, r in runs.items()}, attrs)
                 if len(examples) < 3:
                     examples.append((rec, {name: r.ee for name, r in runs.items()}))
-        n_scenes = len(sf.indices)
     arrays = {
         m: {k: np.array([row[k] for row in rows]) for k in METRICS} for m, rows in table.items()
     }
-    atomic_write_text(out / "report.md", report_markdown(arrays, n_scenes, command))
+    family = np.array(families)
+    atomic_write_text(out / "report.md", report_markdown(arrays, family, command))
     from cfplan.viz.plots import plot_evaluation
 
-    plot_evaluation(out, arrays, examples)
+    plot_evaluation(out, arrays, family, examples)
     return arrays
 
 
@@ -236,23 +243,63 @@ def _warm_up(world: SimWorld, rec: SceneRecord, cfg: Config) -> None:
     )
 
 
-def report_markdown(arrays: dict[str, dict[str, np.ndarray]], n_scenes: int, command: str) -> str:
+def family_groups(family: np.ndarray) -> dict[str, np.ndarray]:
+    """'all' and, when the scenes hold more than one family, each family: name -> mask (S,)."""
+    groups = {"all": np.ones(len(family), bool)}
+    names = sorted(set(family.tolist()))
+    if len(names) > 1:
+        groups.update({name: family == name for name in names})
+    return groups
+
+
+def report_markdown(
+    arrays: dict[str, dict[str, np.ndarray]], family: np.ndarray, command: str
+) -> str:
+    """The report: one table over all scenes, then success by family and one table per
+    family. family: (S,) the family of each scene."""
+    n_scenes = len(family)
+    names, counts = np.unique(family, return_counts=True)
+    kinds = ", ".join(f"{n} {name}" for name, n in zip(names, counts, strict=True))
+    made = f" Made by: `{command}`" if command else ""
     lines = [
         "# cfplan evaluation",
         "",
-        f"{n_scenes} held-out scenes. Made by: `{command}`" if command else f"{n_scenes} scenes.",
+        f"{n_scenes} held-out scenes ({kinds}).{made}",
         "",
         "Success: no contact (re-checked every <= 1 cm of end-effector travel) and final "
         "distance <= 0.03 m. Medians over scenes unless marked. Clearance: end effector "
         "to the true primitives; arm clearance: every link mesh to them (PyBullet), the "
         "smallest along each path.",
         "",
+    ]
+    groups = family_groups(family)
+    if len(groups) > 1:
+        lines += ["## Success by family", "", _success_matrix(arrays, groups), ""]
+    for group, mask in groups.items():
+        title = "All scenes" if group == "all" else f"Family: {group}"
+        lines += [f"## {title} ({int(mask.sum())})", "", _method_table(arrays, mask), ""]
+    lines += ["Plots: `success.png`, `cost.png`, `examples.png`.", ""]
+    return "\n".join(lines)
+
+
+def _success_matrix(arrays: dict, groups: dict[str, np.ndarray]) -> str:
+    head = "| method | " + " | ".join(f"{g} ({int(m.sum())})" for g, m in groups.items()) + " |"
+    lines = [head, "| --- |" + " --- |" * len(groups)]
+    for name, a in arrays.items():
+        cells = [f"{a['success'][m].mean():.0%}" for m in groups.values()]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def _method_table(arrays: dict, mask: np.ndarray) -> str:
+    lines = [
         "| method | success | contact | final dist [m] | path length [m] | min clearance [m] "
         "| arm clearance p50 [m] | arm clearance min [m] | smoothness | J "
         "| wall time p50 [s] | wall time p90 [s] |",
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
-    for name, a in arrays.items():
+    for name, full in arrays.items():
+        a = {k: v[mask] for k, v in full.items()}
         med = {k: float(np.median(v)) for k, v in a.items()}
         lines.append(
             f"| {name} | {a['success'].mean():.0%} | {a['contact'].mean():.0%} "
@@ -262,5 +309,4 @@ def report_markdown(arrays: dict[str, dict[str, np.ndarray]], n_scenes: int, com
             f"| {med['J']:.3f} | {med['wall_time']:.3f} "
             f"| {np.percentile(a['wall_time'], 90):.3f} |"
         )
-    lines += ["", "Plots: `success.png`, `cost.png`, `examples.png`.", ""]
     return "\n".join(lines)

@@ -145,7 +145,7 @@ def _try_scene(world: SimWorld, rng: np.random.Generator, cfg: Config, seed: int
     )
     if prims is None:
         return None
-    return Scene(prims, start_q, goal, seed, index), None
+    return Scene(prims, start_q, goal, seed, index, goal_q), None
 
 
 def _try_cell(world: SimWorld, rng, cfg: Config, family: str, seed: int, index: int):
@@ -176,7 +176,8 @@ def _try_cell(world: SimWorld, rng, cfg: Config, family: str, seed: int, index: 
     )
     if prims is None:
         return None
-    return Scene(prims, start_q, goal, seed, index, family), (layout.focus, layout.view_azimuth)
+    scene = Scene(prims, start_q, goal, seed, index, goal_q, family)
+    return scene, (layout.focus, layout.view_azimuth)
 
 
 def _sample_start(world, rng, sc: ScenesConfig, home_q, prims: Primitives) -> np.ndarray | None:

@@ -27,6 +27,9 @@ def run(scenes: str | Path, index: int, out: str | Path) -> Path:
         world.set_obstacles(rec.primitives)
         world.set_q(rec.start_q)
         image = camera.render(world)
-    title = f"{Path(scenes).name}  scene {index}  ({len(rec.primitives)} primitives)"
+    title = (
+        f"{Path(scenes).name}  scene {index}: {rec.family}, {len(rec.primitives)} primitives, "
+        f"goal {rec.goal_clearance * 100:.1f} cm from a surface"
+    )
     plot_scene(out, image.rgb, rec.depth, rec.voxels, rec.start_ee, rec.goal, title)
     return out

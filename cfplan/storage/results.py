@@ -9,7 +9,7 @@ import numpy as np
 
 from cfplan.storage.records import RecordReader, RecordWriter
 
-RESULTS_KIND, RESULTS_SCHEMA = "cfplan.results", 2
+RESULTS_KIND, RESULTS_SCHEMA = "cfplan.results", 3  # 3: each scene's family
 METRICS = (
     "success",
     "contact",
@@ -65,3 +65,9 @@ def read_results(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
                 for k in METRICS:
                     out[m][k].append(float(g[f"{method_key(m)}/{k}"][()]))
     return {m: {k: np.array(v) for k, v in d.items()} for m, d in out.items()}
+
+
+def read_families(path: str | Path) -> np.ndarray:
+    """The family of each scene (S,), in file order."""
+    with RecordReader(path, RESULTS_KIND, RESULTS_SCHEMA) as reader:
+        return np.array([str(reader.group(i).attrs["family"]) for i in reader.indices])

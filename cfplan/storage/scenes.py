@@ -20,7 +20,8 @@ from cfplan.storage.records import SCENES_KIND, SCENES_SCHEMA, RecordReader, sto
 @dataclass(frozen=True)
 class SceneRecord:
     """One stored scene: depth (H, W) metres, intrinsics (3, 3), base_T_camera (4, 4),
-    points (2500, 3), voxels (V, 4), start_q (7,), start_ee (3,), goal (3,), primitives."""
+    points (2500, 3), voxels (V, 4), start_q (7,), start_ee (3,), goal (3,), goal_q (7,),
+    primitives."""
 
     index: int
     depth: np.ndarray
@@ -33,6 +34,7 @@ class SceneRecord:
     goal: np.ndarray
     primitives: Primitives
     root_seed: int
+    goal_q: np.ndarray  # (7,) the collision-free IK pose at the goal found at generation
     family: str = "paper"
     goal_clearance: float = float("inf")  # m, goal to the nearest primitive surface
     straight_blocked: bool = False  # the straight end-effector segment hits a primitive
@@ -58,6 +60,7 @@ def scene_record(
         "start_q": s.start_q,
         "start_ee": start_ee,
         "goal": s.goal,
+        "goal_q": s.goal_q,
         "prim_kind": s.primitives.kind,
         "prim_position": s.primitives.position,
         "prim_quaternion": s.primitives.quaternion,
@@ -84,6 +87,7 @@ SCENE_DATASETS = (
     "start_q",
     "start_ee",
     "goal",
+    "goal_q",
     "prim_kind",
     "prim_position",
     "prim_quaternion",
@@ -137,6 +141,7 @@ class ScenesFile:
             goal=g["goal"][()],
             primitives=prims,
             root_seed=int(g.attrs["root_seed"]),
+            goal_q=g["goal_q"][()],
             family=str(g.attrs["family"]),
             goal_clearance=float(g.attrs["goal_clearance"]),
             straight_blocked=bool(g.attrs["straight_blocked"]),

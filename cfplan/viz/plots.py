@@ -103,20 +103,27 @@ def plot_trajectory(out, rollout, voxels: np.ndarray, goal: np.ndarray, title: s
     plt.close(fig)
 
 
-def plot_evaluation(out, arrays: dict, examples: list) -> None:
-    """success.png (success and contact rate per method), cost.png (J distributions) and
-    examples.png (end-effector paths of every method on a few scenes).
-    arrays: method -> metric -> values (S,)."""
+def plot_evaluation(out, arrays: dict, family: np.ndarray, examples: list) -> None:
+    """success.png (success and contact rate per method, over all scenes and per family),
+    cost.png (J distributions) and examples.png (end-effector paths of every method on a few
+    scenes). arrays: method -> metric -> values (S,); family: (S,) each scene's family."""
     out = Path(out)
     names = list(arrays)
-    fig, ax = plt.subplots(figsize=(1.4 * len(names) + 2, 4))
-    x = np.arange(len(names))
-    ax.bar(x - 0.2, [arrays[n]["success"].mean() for n in names], 0.4, label="success")
-    ax.bar(x + 0.2, [arrays[n]["contact"].mean() for n in names], 0.4, label="contact")
-    ax.set_xticks(x, names, rotation=20)
-    ax.set_ylim(0, 1)
-    ax.set_ylabel("rate over scenes")
-    ax.legend()
+    groups = {"all": np.ones(len(family), bool)}
+    if len(set(family.tolist())) > 1:
+        groups.update({f: family == f for f in sorted(set(family.tolist()))})
+    fig, axes = plt.subplots(1, 2, figsize=(2 * (1.2 * len(groups) + 2), 4), sharey=True)
+    x = np.arange(len(groups))
+    width = 0.8 / len(names)
+    for ax, metric in zip(axes, ("success", "contact"), strict=True):
+        for i, n in enumerate(names):
+            rates = [arrays[n][metric][m].mean() for m in groups.values()]
+            ax.bar(x - 0.4 + (i + 0.5) * width, rates, width, label=n)
+        ax.set_xticks(x, [f"{g}\n({int(m.sum())})" for g, m in groups.items()])
+        ax.set_ylim(0, 1)
+        ax.set_title(f"{metric} rate")
+    axes[0].set_ylabel("rate over scenes")
+    axes[0].legend(fontsize=8)
     fig.tight_layout()
     _save(fig, out / "success.png", 90)
     plt.close(fig)

@@ -2,7 +2,9 @@ import numpy as np
 import pybullet
 import pytest
 
+from cfplan.config import replace_section
 from cfplan.core.geometry import clearance
+from cfplan.core.scenes import straight_line_blocked
 from cfplan.sim.world import SimWorld
 from cfplan.stages.gen_scenes import run as generate_scenes
 from cfplan.storage.scenes import ScenesFile
@@ -79,3 +81,61 @@ def test_other_seed_on_existing_file_is_refused(smoke_cfg, smoke_scenes):
 
     with pytest.raises(StoreError, match="root_seed"):
         generate_scenes(smoke_cfg, 4, 999, smoke_scenes)
+
+
+CELLS = ["shelf", "cubby", "cage", "bin", "table"]
+
+
+@pytest.fixture(scope="module")
+def cell_scenes(tmp_path_factory, smoke_cfg):
+    """Two smoke scenes of every workcell family, seed 9."""
+    root = tmp_path_factory.mktemp("cells")
+    paths = {}
+    for family in CELLS:
+        paths[family] = root / f"{family}.h5"
+        cfg = replace_section(smoke_cfg, "scenes", family=family)
+        generate_scenes(cfg, 2, 9, paths[family])
+    return paths
+
+
+@pytest.mark.parametrize("family", CELLS)
+def test_workcell_scenes_have_pre_grasp_goals_and_clear_arm_poses(smoke_cfg, cell_scenes, family):
+    sc = smoke_cfg.scenes
+    lo, hi = sc.surface_distance
+    with SimWorld() as world:
+        for rec in read_all(cell_scenes[family]).values():
+            assert rec.family == family
+            gap = clearance(rec.goal, rec.primitives)[0]
+            assert lo - 1e-9 <= gap <= hi + 1e-9
+            assert rec.goal_clearance == pytest.approx(gap)
+            assert rec.straight_blocked == straight_line_blocked(
+                rec.start_ee, rec.goal, rec.primitives
+            )
+            assert rec.attempts >= 1
+            world.set_obstacles(rec.primitives)
+            world.set_q(rec.goal_q)
+            assert np.linalg.norm(world.ee_position() - rec.goal) <= 0.01
+            assert world.arm_min_distance(0.1) >= sc.goal_arm_clearance - 1e-6
+            world.set_q(rec.start_q)
+            assert world.arm_min_distance(0.1) >= sc.arm_clearance - 1e-6
+            assert len(rec.voxels) > 0
+
+
+def test_workcell_scene_k_depends_on_config_family_seed_and_k_only(
+    smoke_cfg, cell_scenes, tmp_path
+):
+    cfg = replace_section(smoke_cfg, "scenes", family="bin")
+    path = tmp_path / "bins.h5"
+    generate_scenes(cfg, 3, 9, path)
+    assert_same_scene(read_all(cell_scenes["bin"])[1], read_all(path)[1])
+    other = tmp_path / "tables.h5"
+    generate_scenes(replace_section(smoke_cfg, "scenes", family="table"), 1, 9, other)
+    assert not np.array_equal(read_all(other)[0].goal, read_all(path)[0].goal)
+
+
+def test_mixed_stores_each_scenes_family(smoke_cfg, tmp_path):
+    cfg = replace_section(smoke_cfg, "scenes", family="mixed")
+    path = tmp_path / "mixed.h5"
+    generate_scenes(cfg, 6, 4, path)
+    drawn = {rec.family for rec in read_all(path).values()}
+    assert len(drawn) >= 2 and drawn <= {"paper", *CELLS}

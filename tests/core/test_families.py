@@ -1,0 +1,70 @@
+"""Workcell layouts: each family's structure, goal regions and determinism (numpy only)."""
+
+import numpy as np
+import pytest
+
+from cfplan.config import FAMILIES, load_config
+from cfplan.core import families
+from cfplan.core.geometry import BOX, clearance
+
+CFG = load_config(None).scenes
+CELLS = [f for f in FAMILIES if f != "paper"]
+
+
+def layouts(family: str, n: int, seed: int = 0):
+    rng = np.random.default_rng(seed)
+    return [families.sample_layout(family, rng, CFG) for _ in range(n)]
+
+
+@pytest.mark.parametrize("family", CELLS)
+def test_layouts_are_seeded_and_have_goal_regions(family):
+    first, again = layouts(family, 5), layouts(family, 5)
+    for a, b in zip(first, again, strict=True):
+        np.testing.assert_array_equal(a.primitives.position, b.primitives.position)
+        assert a.family == family and len(a.primitives) >= 4
+        assert len(a.regions) == len(a.weights) >= 1 and np.all(a.weights >= 0)
+        assert np.all(np.isfinite(a.primitives.size)) and np.all(a.primitives.size >= 0)
+
+
+@pytest.mark.parametrize("family", CELLS)
+def test_goal_draws_include_pre_grasp_points_near_a_surface(family):
+    """Within the regions, a useful share of points lies 3-10 cm from the nearest surface
+    (the generator keeps those), and none of them is far outside the structure."""
+    rng = np.random.default_rng(1)
+    shares = []
+    for layout in layouts(family, 8):
+        goals = np.array([layout.sample_goal(rng) for _ in range(300)])
+        gap = clearance(goals, layout.primitives)
+        shares.append(np.mean((gap >= 0.03) & (gap <= 0.10)))
+        assert gap.max() < 0.5
+    assert np.mean(shares) > 0.15, shares
+
+
+def test_shelf_boards_follow_the_config():
+    """Boards are the flat boxes as wide as the shelf: their count is in scenes.shelf.boards."""
+    lo, hi = CFG.shelf.boards
+    for layout in layouts("shelf", 20):
+        p = layout.primitives
+        flat = (p.kind == BOX) & (p.size[:, 2] <= CFG.shelf.thickness[1] / 2 + 1e-9)
+        flat &= p.size[:, 1] >= CFG.shelf.width[0] / 2 - 1e-9
+        assert lo <= flat.sum() <= hi
+        assert len(layout.regions) == flat.sum() - 1  # one cell between two boards
+
+
+def test_bins_reach_below_the_base_and_tables_have_goals_underneath():
+    floors = [lay.regions[0].centre[2] - lay.regions[0].half[2] for lay in layouts("bin", 30)]
+    assert min(floors) < 0.0 < max(floors)
+    for layout in layouts("table", 5):
+        top = layout.primitives.position[0, 2] + layout.primitives.size[0, 2]
+        under = [r for r in layout.regions if r.centre[2] < top - 0.03]
+        assert len(under) == 1 and under[0].centre[2] + under[0].half[2] < top
+
+
+def test_mixed_draws_families_by_weight():
+    rng = np.random.default_rng(3)
+    mixed = load_config(None, ["scenes.family=mixed", "scenes.mixed.cage=0"]).scenes
+    drawn = [families.draw_family(rng, mixed) for _ in range(600)]
+    assert "cage" not in drawn
+    assert set(drawn) == set(FAMILIES) - {"cage"}
+    shelf = load_config(None, ["scenes.family=shelf"]).scenes
+    assert families.draw_family(rng, shelf) == "shelf"
