@@ -304,12 +304,12 @@ def steering(x, v, goal, agent, memory, obstacles, params):
                     dmin_cf = min(dmin_cf, dd)
     s_cf = np.array([scx, scy, scz])
     s_r = np.array([srx, sry, srz])
-    if w_cf > 0.0:
-        acc += k[K_CF] * (d_ref / dmin_cf) ** 2 * (s_cf / w_cf)
-    # Repulsion and manipulability fade out near the goal (full beyond the approach
-    # distance, none within a quarter of it): a goal near an obstacle or at a stretched arm
-    # pose must stay reachable, the attractor has the last word.
+    # The circular field, repulsion and manipulability fade out near the goal (full beyond
+    # the approach distance, none within a quarter of it): a goal between two boards or at
+    # a stretched arm pose must stay reachable, the attractor has the last word.
     fade = min(1.0, max(0.0, (dist_goal - 0.25 * approach) / (0.75 * approach))) ** 2
+    if w_cf > 0.0:
+        acc += fade * k[K_CF] * (d_ref / dmin_cf) ** 2 * (s_cf / w_cf)
     if w_r > 0.0:
         dmin_r = max(clearance, d_floor)
         acc += fade * k[K_R] * d_ref**3 * repulsion_law(dmin_r, r_d) * (s_r / w_r)

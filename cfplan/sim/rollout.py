@@ -128,10 +128,11 @@ class ArmAwareCost:
     angles, follows each path with the rollout's controller; a path the arm cannot follow
     without touching a voxel, or cannot follow at all, costs more."""
 
-    def __init__(self, grid: VoxelGrid | None, cfg: Config):
+    def __init__(self, grid: VoxelGrid | None, cfg: Config, goal: np.ndarray):
         pc, rc = cfg.planner, cfg.rollout
         self.on = pc.arm_aware and grid is not None
         self.grid = grid
+        self.goal = np.asarray(goal, float)
         self.pc, self.rc = pc, rc
         self.step_time = pc.arm_stride * pc.prediction_dt
         self.avoid = np.array([rc.avoid_influence, rc.avoid_stop, rc.avoid_speed])
@@ -163,7 +164,14 @@ class ArmAwareCost:
                 kin.SPHERE_RADIUS,
                 kin.EE_IN_HAND,
             )
-            extra = pc.w_arm_clearance / np.maximum(clear, 1e-3) + pc.w_arm_tracking * error
+            # Like the field's repulsion, the wish for clearance fades for paths that end near
+            # the goal: a pre-grasp pose a few cm from a board is close to it by design.
+            # Contact is charged in full everywhere.
+            end = np.linalg.norm(paths[:, -1] - self.goal, axis=1)
+            approach = max(pc.approach_distance, 1e-9)
+            fade = np.clip((end - 0.25 * approach) / (0.75 * approach), 0.0, 1.0) ** 2
+            extra = fade * pc.w_arm_clearance / np.maximum(clear, 1e-3)
+            extra += pc.w_arm_tracking * error
             return extra + np.where(clear <= 0.0, pc.w_arm_contact, 0.0)
 
         return cost
@@ -221,7 +229,7 @@ def run_rollout(
     spheres = np.asarray(spheres, float).reshape(-1, 4)
     grid = VoxelGrid.build(spheres) if len(spheres) else None  # one grid for both users
     avoidance = ArmAvoidance(grid, rc)
-    arm_cost = ArmAwareCost(grid, cfg)
+    arm_cost = ArmAwareCost(grid, cfg, goal)
     per_control = int(round(rc.control_dt / pc.dt))
     max_dq = rc.max_joint_speed * rc.control_dt
     ts, qs, ees, agents, leaders = [0.0], [q.copy()], [ee], [ee.copy()], [0]
