@@ -309,6 +309,8 @@ def constrained_step(H, g, A, bound, active, dt):
     for _ in range(200):
         change = 0.0
         for i in range(m):
+            if P[i, i] <= 1e-12:  # no joint moves this sphere (the base link's): no row
+                continue
             w = slack[i]
             for j in range(m):
                 w += P[i, j] * lam[j]

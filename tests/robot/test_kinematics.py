@@ -69,3 +69,17 @@ def test_sphere_model_covers_every_collision_mesh_sample():
         gap = np.linalg.norm(points[:, None] - sph[None, :, :3], axis=2) - sph[None, :, 3]
         assert gap.min(axis=1).max() <= 1e-9, name
     assert len(table) <= 60
+
+
+def test_constrained_step_ignores_a_row_no_joint_can_change():
+    """A sphere on the fixed base link near a voxel gives a zero constraint row (seen beside
+    a bin wall): the step must still solve the other rows, not divide by zero."""
+    H = np.eye(7)
+    g = np.zeros(7)
+    g[0] = -1.0  # the task pulls joint 0 negative
+    A = np.zeros((2, 7))
+    A[1, 0] = 1.0  # ... but row 1 wants dq_0 >= 0
+    bound = np.array([0.5, 0.0])  # row 0 (all zeros) cannot be met by any step
+    dq = kin.constrained_step(H, g, A, bound, np.array([True, True]), 0.01)
+    assert np.all(np.isfinite(dq))
+    assert dq[0] >= -1e-9
