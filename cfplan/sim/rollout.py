@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -21,7 +22,10 @@ from cfplan.planner.pmaf import PMAF
 from cfplan.robot import kinematics as kin
 from cfplan.robot.distance import VoxelGrid
 from cfplan.robot.panda import Q_LOWER, Q_UPPER
-from cfplan.sim.world import SimWorld, arm_in_contact
+
+if TYPE_CHECKING:  # the rollout drives either: pybullet is imported only by a SimWorld's user
+    from cfplan.robot.arm import KinematicArm
+    from cfplan.sim.world import SimWorld
 
 MANIP_PROBE = 0.01  # m of end-effector motion used to find which way sigma_min rises
 
@@ -177,7 +181,9 @@ class ArmAwareCost:
         return cost
 
 
-def manipulability_force_direction(world: SimWorld, q: np.ndarray, threshold: float) -> np.ndarray:
+def manipulability_force_direction(
+    world: SimWorld | KinematicArm, q: np.ndarray, threshold: float
+) -> np.ndarray:
     J = world.jacobian(q)
     sigma, w = smallest_singular(J)
     if sigma >= threshold:
@@ -207,7 +213,7 @@ def path_cost(
 
 
 def run_rollout(
-    world: SimWorld,
+    world: SimWorld | KinematicArm,
     primitives: Primitives,
     spheres: np.ndarray,
     start_q: np.ndarray,
@@ -254,7 +260,7 @@ def run_rollout(
             ees.append(ee)
             agents.append(target.copy())
             leaders.append(tick.leader)
-            if arm_in_contact(world):
+            if world.in_contact():
                 contact = True
                 break
             if np.linalg.norm(ee - goal) <= rc.stop_distance:

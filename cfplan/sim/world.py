@@ -165,6 +165,10 @@ class SimWorld:
                 best = min(best, pt[8])
         return best
 
+    def in_contact(self) -> bool:
+        """True if any arm link touches or penetrates an obstacle body."""
+        return arm_in_contact(self)
+
     # ----------------------------------------------------------------- camera
     def render(
         self, view: np.ndarray, projection: np.ndarray, width: int, height: int

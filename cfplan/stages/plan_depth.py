@@ -3,7 +3,6 @@ given), a PMAF trajectory with the voxel spheres as the only obstacles."""
 
 from __future__ import annotations
 
-import contextlib
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -17,11 +16,10 @@ from cfplan.core.geometry import SPHERE, Primitives
 from cfplan.core.perception import perceive
 from cfplan.core.validate import finite_vector, joint_configuration
 from cfplan.errors import CfplanError
+from cfplan.robot.arm import KinematicArm, sphere_silhouette
 from cfplan.robot.distance import CHECK_STEP, FAR, PathCheck, VoxelGrid, check_path
 from cfplan.robot.panda import Q_LOWER, Q_UPPER
-from cfplan.sim.camera import Camera
 from cfplan.sim.rollout import Rollout, run_rollout
-from cfplan.sim.world import SimWorld
 from cfplan.storage.camera import CameraFile, read_camera, read_depth
 from cfplan.storage.gains import load_gains
 from cfplan.storage.guard import FOLDER, check_output
@@ -33,24 +31,18 @@ GainsFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
 def robot_mask(
-    world: SimWorld,
-    camera: CameraFile,
-    start_q: np.ndarray,
-    near: float,
-    far: float,
-    depth: np.ndarray | None = None,
+    camera: CameraFile, start_q: np.ndarray, depth: np.ndarray | None = None
 ) -> np.ndarray:
-    """(H, W) True where the Panda at start_q is what the image shows: its rendered
-    silhouette plus a margin, except where the measured depth lies clearly in front of
-    the rendered arm (an obstacle between camera and robot stays in the scene)."""
-    world.set_q(start_q)
-    cam = Camera(camera.width, camera.height, camera.K, camera.base_T_camera, near, far)
-    view = cam.render(world)
-    silhouette = view.body == world.robot
+    """(H, W) True where the Panda at start_q is what the image shows: the silhouette of its
+    sphere model plus a margin, except where the measured depth lies clearly in front of
+    the arm (an obstacle between camera and robot stays in the scene)."""
+    robot_depth = sphere_silhouette(
+        start_q, camera.K, camera.base_T_camera, camera.width, camera.height
+    )
+    silhouette = np.isfinite(robot_depth)
     mask = binary_dilation(silhouette, iterations=ROBOT_MASK_MARGIN)
     if depth is None:
         return mask
-    robot_depth = np.where(silhouette, view.depth, np.inf)
     nearest = minimum_filter(robot_depth, size=2 * ROBOT_MASK_MARGIN + 1)
     in_front = (depth > 0) & (depth < nearest - IN_FRONT_OF_ROBOT)
     return mask & ~in_front
@@ -171,43 +163,41 @@ def plan_from_depth(
     gains_fn: GainsFn,
     cfg: Config,
     seed: int = 0,
-    world: SimWorld | None = None,
 ) -> DepthPlan:
     """Plan from one depth image (H, W) metres. gains_fn(points (2500, 3), task (6,)) ->
-    gains (36,). world: a simulator to reuse (an empty one is made otherwise; it holds the
-    Panda for the robot mask and the Jacobians, never the obstacles). Writes nothing."""
+    gains (36,). No simulator: the arm is the numba model (robot.arm.KinematicArm), the
+    voxels the only geometry. Writes nothing."""
     goal = finite_vector(goal, 3, "--goal")
     start_q = joint_configuration(start_q, Q_LOWER, Q_UPPER)
     timings = {}
-    with contextlib.nullcontext(world) if world is not None else SimWorld() as world:
-        t0 = time.perf_counter()
-        keep = ~robot_mask(world, camera, start_q, cfg.camera.near, cfg.camera.far, depth)
-        world.set_q(start_q)
-        start_ee = world.ee_position()
-        try:
-            seen = perceive(
-                depth,
-                camera.K,
-                camera.base_T_camera,
-                cfg.perception,
-                np.random.default_rng(seed),
-                keep,
-            )
-        except ValueError as exc:
-            raise CfplanError(f"perception failed: {exc}") from None
-        timings["perception_s"] = time.perf_counter() - t0
-        check_goal(goal, seen.voxels, cfg.perception.workspace)
-        # The voxels are the only geometry known here: the planner and the controller see
-        # them, and the arm's sphere model is checked against them (the simulator's world
-        # stays empty; loading 2,000 voxel bodies would cost a second).
-        grid = VoxelGrid.build(seen.voxels)
-        check_start(start_q, grid)
-        obstacles = spheres_as_primitives(seen.voxels)
-        t0 = time.perf_counter()
-        gains = np.asarray(gains_fn(seen.points, np.concatenate([start_ee, goal])), float)
-        timings["gains_s"] = time.perf_counter() - t0
-        result = run_rollout(world, obstacles, seen.voxels, start_q, goal, gains, cfg, seed)
-        timings["planning_s"] = result.wall_time
+    world = KinematicArm()
+    t0 = time.perf_counter()
+    keep = ~robot_mask(camera, start_q, depth)
+    world.set_q(start_q)
+    start_ee = world.ee_position()
+    try:
+        seen = perceive(
+            depth,
+            camera.K,
+            camera.base_T_camera,
+            cfg.perception,
+            np.random.default_rng(seed),
+            keep,
+        )
+    except ValueError as exc:
+        raise CfplanError(f"perception failed: {exc}") from None
+    timings["perception_s"] = time.perf_counter() - t0
+    check_goal(goal, seen.voxels, cfg.perception.workspace)
+    # The voxels are the only geometry known here: the planner and the controller see
+    # them, and the arm's sphere model is checked against them.
+    grid = VoxelGrid.build(seen.voxels)
+    check_start(start_q, grid)
+    obstacles = spheres_as_primitives(seen.voxels)
+    t0 = time.perf_counter()
+    gains = np.asarray(gains_fn(seen.points, np.concatenate([start_ee, goal])), float)
+    timings["gains_s"] = time.perf_counter() - t0
+    result = run_rollout(world, obstacles, seen.voxels, start_q, goal, gains, cfg, seed)
+    timings["planning_s"] = result.wall_time
     t0 = time.perf_counter()
     check = check_path(result.q, grid)
     timings["check_s"] = time.perf_counter() - t0
@@ -283,12 +273,12 @@ class DepthPlanner:
         if plan.success:
             send(plan.rollout.t, plan.rollout.q)              # checked for the whole arm
 
-    Keeps the model, the config, a simulator world and the compiled kernels between plans;
-    writes no file. plan() returns a DepthPlan (trajectory, whole-arm check, timings)."""
+    Keeps the model, the config and the compiled kernels between plans; starts no
+    simulator and writes no file. plan() returns a DepthPlan (trajectory, whole-arm check,
+    timings)."""
 
     def __init__(self, gains_fn: GainsFn, cfg: Config):
         self.gains_fn, self.cfg = gains_fn, cfg
-        self.world = SimWorld()
 
     @staticmethod
     def load(
@@ -306,10 +296,10 @@ class DepthPlanner:
         """Plan to goal (3,) from start_q (7,; robot.home_q if None) in the scene the depth
         image (H, W) metres shows."""
         q0 = self.cfg.robot.home_q if start_q is None else start_q
-        return plan_from_depth(depth, camera, goal, q0, self.gains_fn, self.cfg, seed, self.world)
+        return plan_from_depth(depth, camera, goal, q0, self.gains_fn, self.cfg, seed)
 
     def close(self) -> None:
-        self.world.close()
+        """Nothing to release (kept so that `with DepthPlanner.load(...)` reads naturally)."""
 
     def __enter__(self) -> DepthPlanner:
         return self
