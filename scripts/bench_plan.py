@@ -1,5 +1,6 @@
 """Time of `plan --depth` on a shipped example: after loading (perception incl. the robot
-mask, gain inference, planning) and the whole process.
+mask, gain inference, planning, the whole-arm check: what `DepthPlanner.plan` does) and the
+whole process, with and without the picture.
 
     python scripts/bench_plan.py [--model model.pt] [--repeats 5]
 """
@@ -67,14 +68,18 @@ def main() -> None:
             *map(str, goal),
             "--start-q",
             *map(str, q0),
-            "--out",
-            tmp,
         ]
         if args.model:
             cmd += ["--model", args.model]
-        t0 = time.perf_counter()
-        subprocess.run(cmd, check=True, capture_output=True)
-        whole = time.perf_counter() - t0
+        whole = {}
+        for name, extra in (("", []), (" --no-picture", ["--no-picture"])):
+            out = Path(tmp) / f"run{len(whole)}"
+            t0 = time.perf_counter()
+            run = [*cmd, "--out", str(out), *extra]
+            done = subprocess.run(run, capture_output=True, text=True)
+            whole[name] = time.perf_counter() - t0
+            if done.returncode not in (0, 1):  # 1: planned, but not a safe success
+                raise SystemExit(done.stderr)
     print(
         f"plan --depth on data/examples/depth_0.png ({'learned' if args.model else 'default'} "
         "gains)"
@@ -82,10 +87,11 @@ def main() -> None:
     for name, v in rows.items():
         print(f"  {name:<30} median {np.median(v) * 1e3:8.1f} ms")
     print(
-        f"  {'after loading, incl. writing':<30} median {np.median(rows['total']):8.2f} s "
-        "(target <= 1 s)"
+        f"  {'after loading (API plan)':<30} median {np.median(rows['total']):8.2f} s "
+        "(target <= 0.2 s)"
     )
-    print(f"  {'whole process (cfplan plan)':<30} {whole:8.2f} s")
+    for name, seconds in whole.items():
+        print(f"  {'whole process (cfplan plan' + name + ')':<30} {seconds:8.2f} s")
 
 
 if __name__ == "__main__":
