@@ -22,18 +22,59 @@ from cfplan.label import space as S  # noqa: N812
 FALLBACK_MARKERS = ("random predictions", "give up fitting GP")
 
 
+def _exact_duplicates_by_hash():
+    """pymoo's MixedVariableDuplicateElimination with the same answer in O(n) hashing:
+    individual i of pop is a duplicate if a later one (other None) or one of `other` holds
+    the same variables with equal values (every individual holds all of the problem's).
+    pymoo compares every pair in Python, which took half of HEBO's time per suggestion (15
+    of 32 s per labelled scene)."""
+    from pymoo.core.mixed import MixedVariableDuplicateElimination
+
+    class ExactDuplicates(MixedVariableDuplicateElimination):
+        def _do(self, pop, other, is_duplicate):
+            if len(pop) == 0:
+                return is_duplicate
+            rows = [frozenset(ind.X.items()) for ind in pop]
+            if other is None:
+                later: set = set()
+                for i in range(len(pop) - 1, -1, -1):
+                    if rows[i] in later:
+                        is_duplicate[i] = True
+                    later.add(rows[i])
+                return is_duplicate
+            known = {frozenset(o.X.items()) for o in other}
+            for i, row in enumerate(rows):
+                if row in known:
+                    is_duplicate[i] = True
+            return is_duplicate
+
+    return ExactDuplicates
+
+
 def _seed_hebo_acquisition_search() -> None:
     """HEBO calls pymoo's minimize() without a seed, and pymoo 0.6.2 then draws OS entropy
     (np.random.default_rng(None)): suggestions would differ run to run. Route a seed drawn
-    from numpy's global generator (which we seed before every call) into that call."""
+    from numpy's global generator (which we seed before every call) into that call, and
+    swap pymoo's pairwise duplicate test for an exact hashed one (same populations)."""
     from hebo.acq_optimizers import evolution_optimizer as evo
+    from pymoo.core.mixed import MixedVariableDuplicateElimination
 
     if getattr(evo.minimize, "_cfplan_seeded", False):
         return
     original = evo.minimize
+    fast = _exact_duplicates_by_hash()
+
+    def faster(holder) -> None:
+        if isinstance(
+            getattr(holder, "eliminate_duplicates", None), MixedVariableDuplicateElimination
+        ):
+            holder.eliminate_duplicates = fast()
 
     def seeded_minimize(*args, **kwargs):
         kwargs.setdefault("seed", int(np.random.randint(0, 2**31 - 1)))
+        if len(args) > 1:
+            faster(args[1])
+            faster(getattr(args[1], "mating", None))
         return original(*args, **kwargs)
 
     seeded_minimize._cfplan_seeded = True
