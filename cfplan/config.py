@@ -485,9 +485,14 @@ class RolloutConfig:
     avoid_influence: float = 0.08  # m, surface to surface
     avoid_stop: float = 0.005  # m
     avoid_speed: float = 0.3  # m/s of approach allowed at the influence distance
+    # A rollout whose end effector has come no nearer the goal by stall_progress for
+    # stall_time simulated seconds has stalled and ends there (0: run to the time limit).
+    stall_time: float = 0.0  # s; 3 s: 22 % less rollout time, 5 points less success (cells)
+    stall_progress: float = 0.01  # m
 
     def problems(self) -> Problems:
         out: Problems = []
+        _non_negative(self, out, "stall_time", "stall_progress")
         _positive(self, out, "control_dt", "time_limit", "stop_distance", "max_joint_speed")
         _positive(self, out, "clearance_cap")
         _non_negative(self, out, "ik_damping", "null_space_gain", "avoid_speed")
@@ -534,13 +539,16 @@ class LabelConfig:
     gp_epochs: int = 100
     gp_noise_lb: float = 8e-4
     gp_optimizer: Literal["adam", "lbfgs", "psgld"] = "adam"  # HEBO's psgld diverges in 36-d
+    # Generations of HEBO's evolutionary search of the acquisition (population 100); HEBO
+    # 0.3.6 itself runs 100.
+    acq_generations: int = 100
     # The searcher is told min(J, fit_cap): the contact penalty (+10) would otherwise swamp
     # the GP's view of the small differences between successes. 0 = tell the raw J.
     fit_cap: float = 0.0
 
     def problems(self) -> Problems:
         out: Problems = []
-        _positive(self, out, "batch", "gp_lr", "gp_epochs", "gp_noise_lb")
+        _positive(self, out, "batch", "gp_lr", "gp_epochs", "gp_noise_lb", "acq_generations")
         _check(out, self.evals >= self.batch, "evals", f"must be at least batch ({self.batch})")
         _check(out, self.evals <= 100_000, "evals", "must be at most 100,000")
         _ordered(self, out, "k_p", "k_v", "k_cf", "k_manip", "k_r", "r_d", low=1e-9)

@@ -22,6 +22,16 @@ from cfplan.label import space as S  # noqa: N812
 FALLBACK_MARKERS = ("random predictions", "give up fitting GP")
 
 
+class _Acquisition:
+    """Settings for HEBO's acquisition search, set by the searcher around each suggest()
+    (HEBO builds that search inside suggest, out of our reach otherwise)."""
+
+    generations: int | None = None
+
+
+ACQUISITION = _Acquisition()
+
+
 def _exact_duplicates_by_hash():
     """pymoo's MixedVariableDuplicateElimination with the same answer in O(n) hashing:
     individual i of pop is a duplicate if a later one (other None) or one of `other` holds
@@ -75,6 +85,8 @@ def _seed_hebo_acquisition_search() -> None:
         if len(args) > 1:
             faster(args[1])
             faster(getattr(args[1], "mating", None))
+        if len(args) > 2 and ACQUISITION.generations is not None:
+            args = (*args[:2], ("n_gen", ACQUISITION.generations), *args[3:])
         return original(*args, **kwargs)
 
     seeded_minimize._cfplan_seeded = True
@@ -117,6 +129,7 @@ class HeboSearch:
         torch.set_num_threads(1)  # importing HEBO already does; make it explicit
         _seed_hebo_acquisition_search()
         self.names = S.parameter_names(cfg.space)
+        self.generations = cfg.acq_generations
         self.seed = seed
         self.round = 0
         self.seconds = 0.0
@@ -156,8 +169,12 @@ class HeboSearch:
         self.fallbacks += sum(any(m in line for m in FALLBACK_MARKERS) for line in lines)
 
     def suggest(self, n: int) -> np.ndarray:
-        with self._seeded():
-            frame = self.opt.suggest(n_suggestions=n)
+        ACQUISITION.generations = self.generations
+        try:
+            with self._seeded():
+                frame = self.opt.suggest(n_suggestions=n)
+        finally:
+            ACQUISITION.generations = None
         return frame[self.names].to_numpy(dtype=float)
 
     def observe(self, X: np.ndarray, y: np.ndarray) -> None:

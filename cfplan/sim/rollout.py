@@ -45,6 +45,7 @@ class Rollout:
     reached: bool
     cost: CostTerms
     wall_time: float
+    stalled: bool = False  # ended early: no progress towards the goal for rollout.stall_time
 
     def summary(self) -> dict:
         """The rollout's outcome and cost terms as plain numbers (summary.json)."""
@@ -53,6 +54,7 @@ class Rollout:
             "success": c.success,
             "contact": c.contact,
             "reached": self.reached,
+            "stalled": self.stalled,
             "final_distance": c.goal_distance,
             "J": c.J,
             "cost_terms": {
@@ -239,8 +241,9 @@ def run_rollout(
     per_control = int(round(rc.control_dt / pc.dt))
     max_dq = rc.max_joint_speed * rc.control_dt
     ts, qs, ees, agents, leaders = [0.0], [q.copy()], [ee], [ee.copy()], [0]
-    contact = reached = False
+    contact = reached = stalled = False
     t = 0.0
+    best, best_t = np.linalg.norm(ee - goal), 0.0  # the stall watch
     n_ticks = int(np.ceil(rc.time_limit / pc.tick))
     for _ in range(n_ticks):
         manip = manipulability_force_direction(world, q, pc.manip_sigma)
@@ -263,10 +266,16 @@ def run_rollout(
             if world.in_contact():
                 contact = True
                 break
-            if np.linalg.norm(ee - goal) <= rc.stop_distance:
+            distance = np.linalg.norm(ee - goal)
+            if distance <= rc.stop_distance:
                 reached = True
                 break
-        if contact or reached:
+            if distance < best - rc.stall_progress:
+                best, best_t = distance, t
+            elif rc.stall_time > 0 and t - best_t >= rc.stall_time:
+                stalled = True
+                break
+        if contact or reached or stalled:
             break
     ee_arr = np.array(ees)
     clear = clearance(ee_arr, primitives)
@@ -282,4 +291,5 @@ def run_rollout(
         reached=reached,
         cost=cost,
         wall_time=time.perf_counter() - wall0,
+        stalled=stalled,
     )

@@ -132,3 +132,21 @@ def test_a_contact_the_fine_recheck_finds_is_never_a_success(world):
     checked = fine_checked(world, free, goal, CFG)
     assert checked.contact and not checked.cost.success
     assert checked.cost.J >= CFG.cost.contact_penalty
+
+
+def test_a_rollout_that_stops_making_progress_ends_as_stalled(world):
+    """A goal beyond the arm's reach: the end effector stops short, and after
+    rollout.stall_time (here 3 s; off by default) without 1 cm of progress the rollout ends,
+    not at the time limit."""
+    world.set_obstacles(Primitives.empty())
+    goal = np.array([1.3, 0.0, 0.5])
+    none = np.zeros((0, 4))
+    gains = default_gains(CFG.planner)
+    watchful = replace_section(CFG, "rollout", stall_time=3.0)
+    r = run_rollout(world, Primitives.empty(), none, Q_READY, goal, gains, watchful)
+    assert r.stalled and not r.reached and not r.cost.success
+    assert r.t[-1] < CFG.rollout.time_limit - 1.0
+    assert np.linalg.norm(r.ee[-1] - goal) > 0.2
+    patient = replace_section(CFG, "rollout", stall_time=0.0, time_limit=6.0)
+    r = run_rollout(world, Primitives.empty(), none, Q_READY, goal, gains, patient)
+    assert not r.stalled and r.t[-1] == pytest.approx(6.0)
