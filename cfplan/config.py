@@ -539,9 +539,10 @@ class LabelConfig:
     gp_epochs: int = 100
     gp_noise_lb: float = 8e-4
     gp_optimizer: Literal["adam", "lbfgs", "psgld"] = "adam"  # HEBO's psgld diverges in 36-d
-    # Generations of HEBO's evolutionary search of the acquisition (population 100); HEBO
-    # 0.3.6 itself runs 100.
-    acq_generations: int = 100
+    # Generations of HEBO's evolutionary search of the acquisition (population 100). HEBO
+    # 0.3.6 runs 100; 30 took HEBO's share of labelling from 39 % to 21 % with an equal or
+    # lower J on the 10 scenes of scripts/bench_label.py (README).
+    acq_generations: int = 30
     # The searcher is told min(J, fit_cap): the contact penalty (+10) would otherwise swamp
     # the GP's view of the small differences between successes. 0 = tell the raw J.
     fit_cap: float = 0.0
