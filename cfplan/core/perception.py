@@ -250,3 +250,33 @@ def _cell_centroids(points, lo, pitch, dims, min_count):
             out[keep] = sums[s] / counts[s]
             keep += 1
     return out[:keep].copy()
+
+
+def dilate_cross(mask: np.ndarray, iterations: int) -> np.ndarray:
+    """mask (H, W) bool grown by `iterations` steps of the 4-neighbour cross (pixels within
+    L1 distance `iterations`): scipy.ndimage.binary_dilation's default, without scipy's
+    import time."""
+    out = mask.copy()
+    for _ in range(iterations):
+        grown = out.copy()
+        grown[1:] |= out[:-1]
+        grown[:-1] |= out[1:]
+        grown[:, 1:] |= out[:, :-1]
+        grown[:, :-1] |= out[:, 1:]
+        out = grown
+    return out
+
+
+def minimum_filter_square(image: np.ndarray, size: int) -> np.ndarray:
+    """The minimum over the size x size window (size odd) round each pixel of image (H, W),
+    borders mirrored: scipy.ndimage.minimum_filter(image, size)."""
+    half = size // 2
+    padded = np.pad(image, half, mode="symmetric")
+    h, w = image.shape
+    rows = padded[:, half : half + w].copy()
+    for k in range(size):
+        np.minimum(rows, padded[:, k : k + w], out=rows)
+    out = rows[half : half + h].copy()
+    for k in range(size):
+        np.minimum(out, rows[k : k + h], out=out)
+    return out

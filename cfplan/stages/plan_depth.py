@@ -9,11 +9,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.ndimage import binary_dilation, minimum_filter
 
 from cfplan.config import BoxRegion, Config
 from cfplan.core.geometry import SPHERE, Primitives
-from cfplan.core.perception import perceive
+from cfplan.core.perception import dilate_cross, minimum_filter_square, perceive
 from cfplan.core.validate import finite_vector, joint_configuration
 from cfplan.errors import CfplanError
 from cfplan.robot.arm import KinematicArm, sphere_silhouette
@@ -40,10 +39,10 @@ def robot_mask(
         start_q, camera.K, camera.base_T_camera, camera.width, camera.height
     )
     silhouette = np.isfinite(robot_depth)
-    mask = binary_dilation(silhouette, iterations=ROBOT_MASK_MARGIN)
+    mask = dilate_cross(silhouette, ROBOT_MASK_MARGIN)
     if depth is None:
         return mask
-    nearest = minimum_filter(robot_depth, size=2 * ROBOT_MASK_MARGIN + 1)
+    nearest = minimum_filter_square(robot_depth, 2 * ROBOT_MASK_MARGIN + 1)
     in_front = (depth > 0) & (depth < nearest - IN_FRONT_OF_ROBOT)
     return mask & ~in_front
 

@@ -132,3 +132,18 @@ def test_fast_farthest_point_sampling_equals_the_book(lattice):
         np.testing.assert_array_equal(
             farthest_point_indices(pts, 600, start), reference_farthest_points(pts, 600, start)
         )
+
+
+def test_image_filters_equal_scipys():
+    """The robot mask's dilation and minimum filter, written in numpy to spare scipy's
+    import in plan --depth, give scipy.ndimage's answers (borders included)."""
+    from scipy.ndimage import binary_dilation, minimum_filter
+
+    from cfplan.core.perception import dilate_cross, minimum_filter_square
+
+    rng = np.random.default_rng(0)
+    mask = rng.random((37, 53)) < 0.02
+    mask[0, 10] = mask[36, 52] = True
+    np.testing.assert_array_equal(dilate_cross(mask, 4), binary_dilation(mask, iterations=4))
+    image = np.where(rng.random((37, 53)) < 0.1, rng.uniform(0.5, 2.0, (37, 53)), np.inf)
+    np.testing.assert_array_equal(minimum_filter_square(image, 9), minimum_filter(image, size=9))
