@@ -426,7 +426,10 @@ class PlannerConfig:
     max_accel: float = 13.0
     reference_distance: float = 0.1  # d_ref of the force normalisation
     distance_floor: float = 1e-3
-    approach_distance: float = 0.2  # repulsion fades out within this distance of the goal
+    # The circular field, repulsion and the arm-aware clearance wish fade out within this
+    # distance of the goal. 0.3 (was 0.2): 73 % -> 81 % success on the 180 scenes of
+    # scripts/bench_families.py, contacts 4 -> 4 (README).
+    approach_distance: float = 0.3
     dt: float = 0.01  # real agent integration step
     tick: float = 0.1  # planning period (paper: 10 Hz)
     prediction_dt: float = 0.05
