@@ -602,6 +602,10 @@ class TrainConfig:
     val_fraction: float = 0.2
     seed: int = 0
     successful_only: bool = True
+    # What the network learns per scene: argmin (the label's best gains) or robust (the
+    # log-mean of the robust_k cheapest successful evaluations of its search).
+    target: Literal["argmin", "robust"] = "argmin"
+    robust_k: int = 5
     rotate_z: bool = True  # augmentation: rotate scene and task about the base z axis
     jitter: float = 0.005  # m, std. dev. of point jitter (augmentation)
     centre: Vec3 = (0.3, 0.0, 0.5)  # subtracted from points and task (base frame)
@@ -609,7 +613,7 @@ class TrainConfig:
 
     def problems(self) -> Problems:
         out: Problems = []
-        _positive(self, out, "epochs", "lr", "patience")
+        _positive(self, out, "epochs", "lr", "patience", "robust_k")
         _check(out, self.batch >= 2, "batch", "must be at least 2 (batch norm)")
         _non_negative(self, out, "weight_decay", "jitter")
         _check(out, 0 < self.val_fraction < 1, "val_fraction", "must lie strictly in (0, 1)")
@@ -655,6 +659,19 @@ def config_from_yaml(text: str) -> Config:
 def config_to_yaml(cfg: Config) -> str:
     """The resolved config as YAML (tuples written as lists), stable key order."""
     return yaml.safe_dump(_to_plain(cfg), sort_keys=False)
+
+
+# The sections that decide what a file holds: a resumed file (or a labels file's scenes) is
+# checked against these alone, so an unrelated setting (say train.epochs) changed between two
+# sessions does not strand a half-labelled dataset.
+SCENE_SECTIONS = ("robot", "scenes", "camera", "perception")
+LABEL_SECTIONS = ("robot", "planner", "rollout", "cost", "label")
+
+
+def sections_yaml(cfg: Config, sections: typing.Sequence[str]) -> str:
+    """Some sections of the resolved config as YAML, in the given order."""
+    plain = _to_plain(cfg)
+    return yaml.safe_dump({name: plain[name] for name in sections}, sort_keys=False)
 
 
 def replace_section(cfg: Config, section: str, **changes: Any) -> Config:

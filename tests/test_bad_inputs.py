@@ -161,7 +161,7 @@ def cases(f: Path) -> list[tuple[list[str], str]]:
         ([*gen, "--out", p(L)], "'cfplan.labels' file"),
         ([*gen, "--out", p(CAM)], "a camera file"),
         ([*gen, "--out", p(M)], "'cfplan.model' file"),
-        ([*gen, "--out", p(S), "--seed", "9"], "different 'config'"),
+        ([*gen, "--out", p(S), "--seed", "9"], "different 'root_seed'"),
         ([*evaluate, "--scenes", p("typo.h5"), "--out", p("report")], "not found"),
         ([*evaluate, "--scenes", p(L), "--out", p("report")], "expected a 'cfplan.scenes'"),
         ([*evaluate, "--scenes", p("empty.h5"), "--out", p("report")], "holds no scenes"),

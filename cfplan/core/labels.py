@@ -26,3 +26,17 @@ class LabelRecord:
     gp_fallbacks: int
     search_seconds: float = 0.0
     rollout_seconds: float = 0.0
+
+
+def robust_gains(
+    history_gains: np.ndarray, history_cost: np.ndarray, history_success: np.ndarray, k: int
+) -> np.ndarray | None:
+    """The log-mean (36,) of the k cheapest successful evaluations of one scene's search
+    (history_gains (E, 36), history_cost (E,), history_success (E,)), or None without a
+    success. Many gain vectors are nearly equally good; their centre is a steadier target
+    than the single argmin, which moves between HEBO seeds nearly as much as between scenes."""
+    ok = np.flatnonzero(np.asarray(history_success, bool))
+    if not len(ok):
+        return None
+    best = ok[np.argsort(np.asarray(history_cost)[ok], kind="stable")[:k]]
+    return np.exp(np.log(np.maximum(np.asarray(history_gains)[best], 1e-6)).mean(axis=0))

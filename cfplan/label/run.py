@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from cfplan.config import Config, config_to_yaml
+from cfplan.config import LABEL_SECTIONS, Config, config_to_yaml, sections_yaml
 from cfplan.core.labels import LabelRecord
 from cfplan.errors import CfplanError
 from cfplan.label import space as S  # noqa: N812
@@ -73,14 +73,15 @@ def label_scenes(
         if not indices:
             raise CfplanError(f"{scenes} holds no scenes to label")
         header = {
-            "config": config_to_yaml(cfg),
+            "label_config": sections_yaml(cfg, LABEL_SECTIONS),
             "scenes_fingerprint": sf.fingerprint,
             "scenes_file": Path(scenes).name,
         }
     t0 = time.perf_counter()
     pool = open_pool(backend, workers, scheduler)  # first: a bad address writes nothing
     try:
-        writer = RecordWriter(out, LABELS_KIND, LABELS_SCHEMA, header)
+        stored = {"config": config_to_yaml(cfg)}
+        writer = RecordWriter(out, LABELS_KIND, LABELS_SCHEMA, header, stored=stored)
     except BaseException:
         pool.close()
         raise

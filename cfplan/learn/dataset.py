@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cfplan.core.labels import robust_gains
 from cfplan.errors import CfplanError
 from cfplan.storage.labels import LabelsFile
 from cfplan.storage.scenes import ScenesFile
@@ -30,9 +31,15 @@ class GainDataset:
 
 
 def load_dataset(
-    scenes: str | Path, labels: str | Path, successful_only: bool = True
+    scenes: str | Path,
+    labels: str | Path,
+    successful_only: bool = True,
+    target: str = "argmin",
+    robust_k: int = 5,
 ) -> GainDataset:
-    """Pair each labelled scene with its label; refuse labels made from other scenes."""
+    """Pair each labelled scene with its target; refuse labels made from other scenes.
+    target: argmin (the label's best gains) or robust (core.labels.robust_gains of its
+    search history: the log-mean of the robust_k cheapest successes)."""
     with ScenesFile(scenes) as sf, LabelsFile(labels) as lf:
         lf.check_scenes(sf.fingerprint, scenes)
         rows = []
@@ -40,8 +47,14 @@ def load_dataset(
             lab = lf.read(k)
             if successful_only and not lab.success:
                 continue
+            gains = lab.gains
+            if target == "robust":
+                centre = robust_gains(
+                    lab.history_gains, lab.history_cost, lab.history_success, robust_k
+                )
+                gains = lab.gains if centre is None else centre
             rec = sf.read(k)
-            rows.append((k, rec.points, np.concatenate([rec.start_ee, rec.goal]), lab.gains))
+            rows.append((k, rec.points, np.concatenate([rec.start_ee, rec.goal]), gains))
     if not rows:
         what = "successful labels" if successful_only else "labels"
         raise CfplanError(f"{labels} holds no {what} to train on")

@@ -64,7 +64,7 @@ def train_model(
     out = Path(out)
     if not out.parent.is_dir():
         raise CfplanError(f"cannot write {out}: folder {out.parent} does not exist")
-    data = load_dataset(scenes, labels, tc.successful_only)
+    data = load_dataset(scenes, labels, tc.successful_only, tc.target, tc.robust_k)
     if len(data) < 2:
         raise CfplanError(f"need at least 2 labelled scenes to train, found {len(data)}")
     rank, world = _distributed_setup(dev)

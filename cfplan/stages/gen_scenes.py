@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from cfplan.config import Config, ScenesConfig, config_to_yaml
+from cfplan.config import SCENE_SECTIONS, Config, ScenesConfig, config_to_yaml, sections_yaml
 from cfplan.core import families
 from cfplan.core import scenes as sampling
 from cfplan.core.geometry import Primitives, clearance
@@ -47,8 +47,9 @@ def run(
     if not 1 <= n <= MAX_SCENES:
         raise CfplanError(f"--n must be between 1 and {MAX_SCENES:,}, got {n}")
     check_output(Path(out), SCENES_KIND, {})
-    header = {"config": config_to_yaml(cfg), "root_seed": int(seed)}
-    with RecordWriter(out, SCENES_KIND, SCENES_SCHEMA, header) as writer:
+    header = {"scene_config": sections_yaml(cfg, SCENE_SECTIONS), "root_seed": int(seed)}
+    stored = {"config": config_to_yaml(cfg)}
+    with RecordWriter(out, SCENES_KIND, SCENES_SCHEMA, header, stored=stored) as writer:
         done = writer.committed()
         todo = [k for k in range(n) if k not in done]
         camera = _fixed_camera(cfg)

@@ -87,8 +87,12 @@ class RecordWriter:
         schema: int,
         header: dict[str, Any],
         resumable: bool = True,
+        stored: dict[str, Any] | None = None,
     ):
+        """header: root attributes a resumed file must hold unchanged; stored: root
+        attributes written when the file is made and not compared (the full config)."""
         self.path = Path(path)
+        self._stored = stored or {}
         self.kind, self.schema = kind, schema
         self._file: h5py.File | None = None
         if self.path.is_dir():
@@ -128,7 +132,7 @@ class RecordWriter:
         f.attrs["kind"] = self.kind
         f.attrs["schema_version"] = self.schema
         f.attrs["code_version"] = code_version()
-        for key, value in header.items():
+        for key, value in {**self._stored, **header}.items():
             f.attrs[key] = value
         f.flush()
         return f

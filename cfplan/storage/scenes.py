@@ -109,9 +109,10 @@ class ScenesFile:
 
     @property
     def fingerprint(self) -> str:
-        """Identity of the file's contents (its config and root seed), not of its path."""
+        """Identity of the file's contents (the config sections that make scenes, and the
+        root seed), not of its path."""
         h = hashlib.sha256()
-        h.update(str(self.reader.attrs["config"]).encode())
+        h.update(str(self.reader.attrs["scene_config"]).encode())
         h.update(str(int(self.reader.attrs["root_seed"])).encode())
         return h.hexdigest()[:16]
 

@@ -139,3 +139,21 @@ def test_mixed_stores_each_scenes_family(smoke_cfg, tmp_path):
     generate_scenes(cfg, 6, 4, path)
     drawn = {rec.family for rec in read_all(path).values()}
     assert len(drawn) >= 2 and drawn <= {"paper", *CELLS}
+
+
+def test_resume_checks_only_the_sections_that_make_scenes(smoke_cfg, tmp_path):
+    """A setting that does not change scenes (train, planner) may differ on resume; one
+    that does (camera) is refused. The fingerprint labels check follows the same rule."""
+    from cfplan.errors import StoreError
+
+    path = tmp_path / "grow.h5"
+    generate_scenes(smoke_cfg, 1, 5, path)
+    with ScenesFile(path) as f:
+        before = f.fingerprint
+    other = replace_section(smoke_cfg, "train", epochs=3)
+    other = replace_section(other, "planner", approach_distance=0.25)
+    assert generate_scenes(other, 2, 5, path) == (1, 1)
+    with ScenesFile(path) as f:
+        assert f.fingerprint == before
+    with pytest.raises(StoreError, match="scene_config"):
+        generate_scenes(replace_section(smoke_cfg, "camera", width=80), 3, 5, path)
