@@ -56,7 +56,7 @@ def main() -> None:
     )
     print(percentile_table(stages, "ms", 1e3))
     median = np.median(stages["perceive (total)"]) * 1e3
-    print(f"median perceive: {median:.1f} ms (target <= 20 ms)")
+    print(f"median perceive: {median:.1f} ms (target <= 10 ms)")
 
 
 if __name__ == "__main__":
