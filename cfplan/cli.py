@@ -169,13 +169,17 @@ def evaluate_cmd(
         str | None,
         typer.Option(
             "--methods",
-            help="Comma-separated: default, learned, mean label, best fixed, oracle, rrt "
-            "(default: every method whose input is given).",
+            help="Comma-separated: default, learned, learned+verify, bank+verify, mean "
+            "label, best fixed, oracle, rrt (default: every method whose input is given; "
+            "the verified ones only when named).",
         ),
     ] = None,
     rrt_time: Annotated[
         float, typer.Option("--rrt-time", help="RRT-Connect limit [s].", min=0.001)
     ] = 2.0,
+    candidates: Annotated[
+        int, typer.Option("--candidates", help="K of learned+verify and bank+verify.")
+    ] = 8,
     config: ConfigOpt = None,
     set_: SetOpt = None,
 ) -> None:
@@ -195,6 +199,7 @@ def evaluate_cmd(
         rrt_time,
         command,
         progress=True,
+        candidates=candidates,
     )
     typer.echo(f"wrote {out}/report.md, {out}/results.h5, success.png, cost.png, examples.png")
 
@@ -224,6 +229,14 @@ def plan(
     picture: Annotated[
         bool, typer.Option("--picture/--no-picture", help="Write trajectory.png (--depth).")
     ] = True,
+    candidates: Annotated[
+        int,
+        typer.Option(
+            "--candidates",
+            help="--depth with --model: plan with K gain vectors (the prediction and the "
+            "model's bank of training labels), check each, return the cheapest safe one.",
+        ),
+    ] = 1,
     config: ConfigOpt = None,
     set_: SetOpt = None,
 ) -> None:
@@ -231,12 +244,16 @@ def plan(
     cfg = _config(config, set_)
     if (scenes is None) == (depth is None):
         raise CfplanError("give either --scenes FILE or --depth IMAGE (with --camera and --goal)")
+    if depth is None and candidates != 1:
+        raise CfplanError("--candidates applies to --depth")
     if depth is not None:
         from cfplan.stages import plan_depth as stage
 
         if camera is None or goal is None:
             raise CfplanError("--depth needs --camera FILE and --goal X Y Z")
-        p = stage.run(depth, camera, goal, start_q, cfg, out, model, gains, seed, picture)
+        p = stage.run(
+            depth, camera, goal, start_q, cfg, out, model, gains, seed, picture, candidates
+        )
         t = p.timings
         png = ", trajectory.png" if picture else ""
         typer.echo(

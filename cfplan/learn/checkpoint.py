@@ -68,6 +68,19 @@ class GainPredictor:
         self.device = device
         self.normaliser = GainNormaliser.from_state(state["normaliser"])
         self.centre = np.asarray(self.config.train.centre, np.float32)
+        # Representative training labels (learn.targets.gain_bank); none in older checkpoints.
+        self.bank = np.asarray(state.get("bank", []), float).reshape(-1, 36)
+
+    def __call__(self, points: np.ndarray, task: np.ndarray) -> np.ndarray:
+        return self.predict(points, task)
+
+    def candidates(self, points: np.ndarray, task: np.ndarray, k: int) -> list[np.ndarray]:
+        """Up to k gain vectors (36,) to verify: the prediction, then the bank's most
+        typical labels, then the mean label if the bank runs short."""
+        out = [self.predict(points, task), *self.bank[: max(k - 1, 0)]]
+        if len(out) < k:
+            out.append(self.mean_label())
+        return out[:k]
 
     def mean_label(self) -> np.ndarray:
         """The mean training label (36,): the centre of the normalised (log) space, i.e. the

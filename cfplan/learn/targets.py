@@ -34,3 +34,25 @@ class GainNormaliser:
     @staticmethod
     def from_state(state: dict) -> GainNormaliser:
         return GainNormaliser(np.array(state["mean"]), np.array(state["std"]))
+
+
+def gain_bank(gains: np.ndarray, normaliser: GainNormaliser, size: int = 16) -> np.ndarray:
+    """Up to `size` representative training labels (size, 36), most typical first: greedily
+    the label with the most other labels within the median pairwise distance (normalised
+    log space), then its neighbours are set aside. Candidates to verify at plan time beside
+    the network's prediction; deterministic in the labels."""
+    z = normaliser.encode(np.asarray(gains, float))
+    if len(z) == 0:
+        return np.zeros((0, z.shape[1] if z.ndim == 2 else 36))
+    d = np.linalg.norm(z[:, None] - z[None], axis=-1)
+    radius = np.median(d[np.triu_indices(len(z), 1)]) if len(z) > 1 else 0.0
+    near = d <= radius
+    free = np.ones(len(z), bool)
+    chosen: list[int] = []
+    while free.any() and len(chosen) < size:
+        support = (near & free[None]).sum(axis=1) * free  # only free labels count, and lead
+        best = int(np.argmax(support))
+        chosen.append(best)
+        free &= ~near[best]
+        free[best] = False
+    return np.asarray(gains, float)[chosen]

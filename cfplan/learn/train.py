@@ -19,7 +19,7 @@ from cfplan.errors import CfplanError
 from cfplan.learn.checkpoint import centred, read_checkpoint, save_checkpoint
 from cfplan.learn.dataset import GainDataset, augment, load_dataset, split
 from cfplan.learn.pointnet import PointNet2Regressor
-from cfplan.learn.targets import GainNormaliser
+from cfplan.learn.targets import GainNormaliser, gain_bank
 from cfplan.planner import gains as G  # noqa: N812
 from cfplan.planner.gains import default_gains
 from cfplan.storage.records import stored_config
@@ -166,6 +166,7 @@ def train_model(
             metrics=report.metrics,
             train_rows=train_set.indices.tolist(),
             val_rows=val_set.indices.tolist(),
+            bank=gain_bank(train_set.gains, normaliser).tolist(),
         )
     return report
 

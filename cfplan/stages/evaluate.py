@@ -23,6 +23,7 @@ from cfplan.errors import CfplanError
 from cfplan.planner.gains import default_gains
 from cfplan.sim.check import arm_clearance_along, fine_checked, recheck_contact
 from cfplan.sim.rollout import path_cost, run_rollout
+from cfplan.sim.verify import verify_candidates
 from cfplan.sim.world import SimWorld
 from cfplan.storage.atomic import atomic_write_text
 from cfplan.storage.gains import load_gains
@@ -33,7 +34,16 @@ from cfplan.storage.run_outputs import prepare_out
 from cfplan.storage.scenes import SceneRecord, ScenesFile
 
 GainSource = Callable[[SceneRecord], np.ndarray]
-METHOD_NAMES = ("default", "learned", "mean label", "best fixed", "oracle", "rrt")
+METHOD_NAMES = (
+    "default",
+    "learned",
+    "learned+verify",
+    "bank+verify",
+    "mean label",
+    "best fixed",
+    "oracle",
+    "rrt",
+)
 
 
 @dataclass(frozen=True)
@@ -60,6 +70,8 @@ def parse_methods(text: str | None, have_model: bool, have_fixed: bool, have_lab
         )
     needs = {
         "learned": (have_model, "--model"),
+        "learned+verify": (have_model, "--model"),
+        "bank+verify": (have_model, "--model"),
         "mean label": (have_model, "--model"),
         "best fixed": (have_fixed, "--fixed"),
         "oracle": (have_labels, "--labels"),
@@ -78,12 +90,13 @@ def gain_sources(
     fixed: Path | None,
     labels: Path | None,
     stack: contextlib.ExitStack,
+    candidates: int = 8,
 ) -> dict[str, np.ndarray | GainSource]:
     """The gain methods among `names`: name -> a gain vector (36,) or a function of the scene.
     Files opened here are closed by `stack`."""
     sources: dict[str, np.ndarray | GainSource] = {}
     predictor = None
-    if "learned" in names or "mean label" in names:
+    if {"learned", "mean label", "learned+verify", "bank+verify"} & set(names):
         from cfplan.learn.checkpoint import load_model
 
         predictor = load_model(model)
@@ -92,6 +105,9 @@ def gain_sources(
             sources[name] = default_gains(cfg.planner)
         elif name == "learned":
             sources[name] = _learned(predictor)
+        elif name in ("learned+verify", "bank+verify"):
+            propose = _proposals(predictor, candidates, with_prediction=name == "learned+verify")
+            sources[f"{name} (K={candidates})"] = _verified(propose, cfg)
         elif name == "mean label":
             sources[name] = predictor.mean_label()
         elif name == "best fixed":
@@ -109,6 +125,32 @@ def _labelled(labels: LabelsFile) -> GainSource:
         return labels.read(rec.index).gains
 
     return read
+
+
+def _proposals(predictor, k: int, with_prediction: bool):
+    """The k candidates of a scene: the model's (its prediction, then its bank), or the
+    bank's k most typical labels alone (the mean label where a bank runs short)."""
+
+    def propose(rec: SceneRecord) -> list[np.ndarray]:
+        task = np.concatenate([rec.start_ee, rec.goal])
+        if with_prediction:
+            return predictor.candidates(rec.points, task, k)
+        bank = list(predictor.bank[:k])
+        return bank if bank else [predictor.mean_label()]
+
+    return propose
+
+
+def _verified(propose, cfg: Config) -> GainSource:
+    """The candidate a robot would run: each is planned and checked against the scene's
+    perceived voxels only (sim.verify, as `plan --depth --candidates`); the true scene
+    judges the chosen one afterwards like every other method."""
+
+    def choose(rec: SceneRecord) -> np.ndarray:
+        best, tried = verify_candidates(propose(rec), rec.voxels, rec.start_q, rec.goal, cfg)
+        return tried[best].gains
+
+    return choose
 
 
 def _learned(predictor) -> GainSource:
@@ -129,14 +171,18 @@ def run(
     rrt_time_limit: float = 2.0,
     command: str = "",
     progress: bool = False,
+    candidates: int = 8,
 ) -> dict[str, dict[str, np.ndarray]]:
-    """The evaluate command: resolve the methods, evaluate, write the report into `out`."""
+    """The evaluate command: resolve the methods, evaluate, write the report into `out`.
+    candidates: K of the verified methods."""
     scenes = Path(scenes)
     inputs = {"--scenes": scenes, "--model": model, "--fixed": fixed, "--labels": labels}
     check_output(Path(out), FOLDER, inputs)
     names = parse_methods(methods, model is not None, fixed is not None, labels is not None)
     with contextlib.ExitStack() as stack:
-        sources = gain_sources(names, cfg, scenes, model, fixed, labels, stack)
+        if not 1 <= candidates <= 64:
+            raise CfplanError(f"--candidates must be between 1 and 64, got {candidates}")
+        sources = gain_sources(names, cfg, scenes, model, fixed, labels, stack, candidates)
         return evaluate(
             scenes,
             sources,

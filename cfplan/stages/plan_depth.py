@@ -11,20 +11,21 @@ from pathlib import Path
 import numpy as np
 
 from cfplan.config import BoxRegion, Config
-from cfplan.core.geometry import SPHERE, Primitives
 from cfplan.core.perception import dilate_cross, minimum_filter_square, perceive
 from cfplan.core.validate import finite_vector, joint_configuration
 from cfplan.errors import CfplanError
 from cfplan.robot.arm import KinematicArm, sphere_silhouette
 from cfplan.robot.distance import CHECK_STEP, FAR, PathCheck, VoxelGrid, check_path
 from cfplan.robot.panda import Q_LOWER, Q_UPPER
-from cfplan.sim.rollout import Rollout, run_rollout
+from cfplan.sim.rollout import Rollout
+from cfplan.sim.verify import verify_candidates
 from cfplan.storage.camera import CameraFile, read_camera, read_depth
 from cfplan.storage.gains import load_gains
 from cfplan.storage.guard import FOLDER, check_output
 from cfplan.storage.run_outputs import prepare_out, provenance, write_run
 
 ROBOT_MASK_MARGIN = 4  # pixels added round the rendered robot silhouette
+MAX_CANDIDATES = 64  # gain vectors verified per plan; each costs a rollout
 IN_FRONT_OF_ROBOT = 0.03  # m: measured this much nearer than the arm, a pixel is no arm
 GainsFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
@@ -45,14 +46,6 @@ def robot_mask(
     nearest = minimum_filter_square(robot_depth, 2 * ROBOT_MASK_MARGIN + 1)
     in_front = (depth > 0) & (depth < nearest - IN_FRONT_OF_ROBOT)
     return mask & ~in_front
-
-
-def spheres_as_primitives(voxels: np.ndarray) -> Primitives:
-    n = len(voxels)
-    size = np.zeros((n, 3))
-    size[:, 0] = voxels[:, 3]
-    quat = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
-    return Primitives(np.full(n, SPHERE, np.int64), voxels[:, :3].copy(), quat, size)
 
 
 def check_goal(goal: np.ndarray, voxels: np.ndarray, ws: BoxRegion) -> None:
@@ -97,6 +90,8 @@ class DepthPlan:
     check: PathCheck
     timings: dict
     success_distance: float  # m, cost.success_distance of the config planned with
+    # Every candidate verified (the returned one among them): J, reached, arm contact.
+    candidates: tuple[dict, ...] = ()
 
     @property
     def success(self) -> bool:
@@ -138,6 +133,7 @@ class DepthPlan:
                 ),
                 "first_contact_time_s": self.first_contact_time(),
                 "first_contact_link": self.check.first_contact_body or None,
+                "candidates": list(self.candidates),
                 "timings": self.timings,
             }
         )
@@ -162,9 +158,13 @@ def plan_from_depth(
     gains_fn: GainsFn,
     cfg: Config,
     seed: int = 0,
+    candidates: int = 1,
 ) -> DepthPlan:
     """Plan from one depth image (H, W) metres. gains_fn(points (2500, 3), task (6,)) ->
-    gains (36,). No simulator: the arm is the numba model (robot.arm.KinematicArm), the
+    gains (36,); with candidates K > 1 and a source that proposes several
+    (`candidates_of`), K gain vectors are each planned and checked, and the cheapest safe
+    success (reached, no arm contact with the perceived scene) is returned, else the
+    cheapest plan. No simulator: the arm is the numba model (robot.arm.KinematicArm), the
     voxels the only geometry. Writes nothing."""
     goal = finite_vector(goal, 3, "--goal")
     start_q = joint_configuration(start_q, Q_LOWER, Q_UPPER)
@@ -176,12 +176,7 @@ def plan_from_depth(
     start_ee = world.ee_position()
     try:
         seen = perceive(
-            depth,
-            camera.K,
-            camera.base_T_camera,
-            cfg.perception,
-            np.random.default_rng(seed),
-            keep,
+            depth, camera.K, camera.base_T_camera, cfg.perception, np.random.default_rng(seed), keep
         )
     except ValueError as exc:
         raise CfplanError(f"perception failed: {exc}") from None
@@ -191,16 +186,34 @@ def plan_from_depth(
     # them, and the arm's sphere model is checked against them.
     grid = VoxelGrid.build(seen.voxels)
     check_start(start_q, grid)
-    obstacles = spheres_as_primitives(seen.voxels)
     t0 = time.perf_counter()
-    gains = np.asarray(gains_fn(seen.points, np.concatenate([start_ee, goal])), float)
+    options = candidates_of(gains_fn, seen.points, np.concatenate([start_ee, goal]), candidates)
     timings["gains_s"] = time.perf_counter() - t0
-    result = run_rollout(world, obstacles, seen.voxels, start_q, goal, gains, cfg, seed)
-    timings["planning_s"] = result.wall_time
-    t0 = time.perf_counter()
-    check = check_path(result.q, grid)
-    timings["check_s"] = time.perf_counter() - t0
-    return DepthPlan(result, gains, seen.voxels, check, timings, cfg.cost.success_distance)
+    best, tried = verify_candidates(options, seen.voxels, start_q, goal, cfg, seed, grid)
+    timings["planning_s"] = sum(v.rollout.wall_time for v in tried)
+    timings["check_s"] = sum(v.check_seconds for v in tried)
+    chosen = tried[best]
+    table = tuple(
+        {"J": v.rollout.cost.J, "safe_success": v.safe_success, "arm_contact": v.check.contact}
+        for v in tried
+    )
+    return DepthPlan(
+        chosen.rollout,
+        chosen.gains,
+        seen.voxels,
+        chosen.check,
+        timings,
+        cfg.cost.success_distance,
+        table if len(tried) > 1 else (),
+    )
+
+
+def candidates_of(gains_fn, points: np.ndarray, task: np.ndarray, k: int) -> list[np.ndarray]:
+    """k gain vectors (36,) from a source with a `candidates(points, task, k)` method (a
+    trained model), or the one vector of a plain gains function."""
+    if k > 1 and hasattr(gains_fn, "candidates"):
+        return [np.asarray(g, float) for g in gains_fn.candidates(points, task, k)]
+    return [np.asarray(gains_fn(points, task), float)]
 
 
 def run(
@@ -214,17 +227,22 @@ def run(
     gains: str = "default",
     seed: int = 0,
     picture: bool = True,
+    candidates: int = 1,
 ) -> DepthPlan:
     """The `plan --depth` command: read and check the inputs, plan, write trajectory.csv,
     summary.json and (with picture) trajectory.png into the folder `out`."""
     goal = finite_vector(goal, 3, "--goal")
+    if not 1 <= candidates <= MAX_CANDIDATES:
+        raise CfplanError(f"--candidates must be between 1 and {MAX_CANDIDATES}, got {candidates}")
+    if candidates > 1 and model is None:
+        raise CfplanError("--candidates needs --model (fixed gains propose one vector)")
     q0 = cfg.robot.home_q if start_q is None else start_q
     q0 = joint_configuration(q0, Q_LOWER, Q_UPPER)
     check_output(out, FOLDER, {"--depth": depth_path, "--camera": camera_path})
     cam = read_camera(camera_path)
     image = read_depth(depth_path, cam)
     gains_fn = _gains_source(model, gains, cfg)
-    plan = plan_from_depth(image, cam, goal, q0, gains_fn, cfg, seed)
+    plan = plan_from_depth(image, cam, goal, q0, gains_fn, cfg, seed, candidates)
     out = prepare_out(out)
     summary = plan.summary() | provenance(plan.gains, cfg)
     summary.update({"source": "depth image", "depth": str(depth_path), "seed": seed})
@@ -244,7 +262,7 @@ def _gains_source(model: Path | None, gains: str, cfg: Config) -> GainsFn:
             raise CfplanError("give either --model or --gains, not both")
         from cfplan.learn.checkpoint import load_model
 
-        return load_model(model).predict
+        return load_model(model)  # callable, and proposes candidates
     if gains.endswith((".h5", ".hdf5")):
         raise CfplanError(
             "--gains: a labels file holds the gains of its own scenes, not of this image; "
@@ -290,12 +308,19 @@ class DepthPlanner:
         return DepthPlanner(_gains_source(Path(model) if model else None, gains, cfg), cfg)
 
     def plan(
-        self, depth: np.ndarray, camera: CameraFile, goal, start_q=None, seed: int = 0
+        self,
+        depth: np.ndarray,
+        camera: CameraFile,
+        goal,
+        start_q=None,
+        seed: int = 0,
+        candidates: int = 1,
     ) -> DepthPlan:
         """Plan to goal (3,) from start_q (7,; robot.home_q if None) in the scene the depth
-        image (H, W) metres shows."""
+        image (H, W) metres shows; with a model and candidates K > 1, the cheapest safe of
+        K verified gain vectors."""
         q0 = self.cfg.robot.home_q if start_q is None else start_q
-        return plan_from_depth(depth, camera, goal, q0, self.gains_fn, self.cfg, seed)
+        return plan_from_depth(depth, camera, goal, q0, self.gains_fn, self.cfg, seed, candidates)
 
     def close(self) -> None:
         """Nothing to release (kept so that `with DepthPlanner.load(...)` reads naturally)."""

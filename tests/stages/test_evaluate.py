@@ -117,3 +117,22 @@ def test_evaluate_writes_every_method_row(tmp_path, smoke_scenes):
     assert rrt["success"].sum() >= 1  # OMPL really ran: it solved at least one smoke scene
     for png in ("success.png", "cost.png", "examples.png"):
         assert (report / png).read_bytes()[:4] == b"\x89PNG"
+    verified = tmp_path / "verified"
+    proc = run_cli(
+        "evaluate",
+        "--scenes",
+        str(smoke_scenes),
+        "--model",
+        str(model),
+        "--methods",
+        "learned+verify,bank+verify",
+        "--candidates",
+        "3",
+        "--out",
+        str(verified),
+        *FAST,
+    )
+    assert proc.returncode == 0, proc.stderr
+    rows = read_results(verified / "results.h5")
+    assert set(rows) == {"learned+verify (K=3)", "bank+verify (K=3)"}
+    assert all(len(r["success"]) == 4 for r in rows.values())

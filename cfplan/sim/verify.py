@@ -1,0 +1,69 @@
+"""Verified candidates: plan with several gain vectors against what was perceived, check
+each path with the arm's sphere model, keep the cheapest safe one. Shared by `plan --depth
+--candidates` and evaluate's verified methods, so both choose the same way; nothing here
+sees the true scene."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from cfplan.config import Config
+from cfplan.core.geometry import SPHERE, Primitives
+from cfplan.robot.arm import KinematicArm
+from cfplan.robot.distance import PathCheck, VoxelGrid, check_path
+from cfplan.sim.rollout import Rollout, run_rollout
+
+
+@dataclass(frozen=True)
+class Verified:
+    """One candidate's plan: its gains (36,), the rollout and the whole-arm check."""
+
+    gains: np.ndarray
+    rollout: Rollout
+    check: PathCheck
+    safe_success: bool  # reached (cost.success_distance) with no arm contact
+    check_seconds: float
+
+
+def spheres_as_primitives(voxels: np.ndarray) -> Primitives:
+    """Voxel spheres (N, 4) as primitives: the only geometry a plan from perception knows."""
+    n = len(voxels)
+    size = np.zeros((n, 3))
+    size[:, 0] = voxels[:, 3]
+    quat = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
+    return Primitives(np.full(n, SPHERE, np.int64), voxels[:, :3].copy(), quat, size)
+
+
+def verify_candidates(
+    options: list[np.ndarray],
+    voxels: np.ndarray,
+    start_q: np.ndarray,
+    goal: np.ndarray,
+    cfg: Config,
+    seed: int = 0,
+    grid: VoxelGrid | None = None,
+) -> tuple[int, list[Verified]]:
+    """Plan with each gain vector (36,) against the voxels (N, 4), check each path densely;
+    returns the index of the cheapest safe success (else of the cheapest plan, safe ones
+    and then lower J first) and every candidate's result."""
+    arm = KinematicArm()
+    grid = grid if grid is not None else VoxelGrid.build(voxels)
+    obstacles = spheres_as_primitives(voxels)
+    results = []
+    for gains in options:
+        r = run_rollout(arm, obstacles, voxels, start_q, goal, gains, cfg, seed)
+        t0 = time.perf_counter()
+        check = check_path(r.q, grid)
+        seconds = time.perf_counter() - t0
+        reached = r.cost.goal_distance <= cfg.cost.success_distance
+        safe = reached and not (check.contact or r.contact)
+        results.append(Verified(np.asarray(gains, float), r, check, safe, seconds))
+    order = sorted(range(len(results)), key=lambda i: (not results[i].safe_success, _j(results[i])))
+    return order[0], results
+
+
+def _j(v: Verified) -> float:
+    return v.rollout.cost.J

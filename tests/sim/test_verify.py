@@ -1,0 +1,34 @@
+"""Verified candidates: the cheapest safe plan wins, whatever the order of the candidates."""
+
+import numpy as np
+
+from cfplan.config import load_config
+from cfplan.planner.gains import default_gains
+from cfplan.sim.verify import verify_candidates
+
+CFG = load_config(None)
+START = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785])
+
+
+def test_the_safe_success_is_chosen_over_a_cheap_failure():
+    voxels = np.array([[0.2, 0.45, 0.9, 0.03], [0.25, 0.45, 0.9, 0.03]])  # out of the way
+    goal = np.array([0.45, 0.25, 0.4])
+    good = default_gains(CFG.planner)
+    lazy = good.copy()
+    lazy[:7] = 0.02  # k_p: the attractor barely pulls, the goal is never reached in time
+    for options in ([lazy, good], [good, lazy]):
+        best, tried = verify_candidates(options, voxels, START, goal, CFG)
+        assert [v.safe_success for v in tried].count(True) == 1
+        assert tried[best].safe_success
+        np.testing.assert_array_equal(tried[best].gains, good)
+
+
+def test_without_a_safe_candidate_the_cheapest_is_returned_unsafe():
+    voxels = np.zeros((0, 4))
+    goal = np.array([1.5, 0.0, 0.4])  # beyond reach: nothing succeeds
+    g = default_gains(CFG.planner)
+    slow = g.copy()
+    slow[:7] = 0.5
+    best, tried = verify_candidates([g, slow], voxels, START, goal, CFG)
+    assert not any(v.safe_success for v in tried)
+    assert tried[best].rollout.cost.J == min(v.rollout.cost.J for v in tried)
