@@ -29,6 +29,7 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--model", default=None)
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--candidates", type=int, default=1, help="K verified (with --model)")
     args = parser.parse_args()
     cfg = load_config()
     cam = read_camera(EXAMPLES / "camera_0.yaml")
@@ -38,7 +39,7 @@ def main() -> None:
     if args.model:
         from cfplan.learn.checkpoint import load_model
 
-        gains_fn = load_model(args.model).predict
+        gains_fn = load_model(args.model)
     else:
         fixed = default_gains(cfg.planner)
 
@@ -47,10 +48,11 @@ def main() -> None:
 
     rows = {"perception (incl. robot mask)": [], "gains": [], "planning": [], "total": []}
     with tempfile.TemporaryDirectory() as tmp:
-        plan_from_depth(depth, cam, goal, q0, gains_fn, cfg)  # warm-up
+        k = args.candidates
+        plan_from_depth(depth, cam, goal, q0, gains_fn, cfg, 0, k)  # warm-up
         for _ in range(args.repeats):
             t0 = time.perf_counter()
-            t = plan_from_depth(depth, cam, goal, q0, gains_fn, cfg).timings
+            t = plan_from_depth(depth, cam, goal, q0, gains_fn, cfg, 0, k).timings
             rows["total"].append(time.perf_counter() - t0)
             rows["perception (incl. robot mask)"].append(t["perception_s"])
             rows["gains"].append(t["gains_s"])
@@ -70,7 +72,7 @@ def main() -> None:
             *map(str, q0),
         ]
         if args.model:
-            cmd += ["--model", args.model]
+            cmd += ["--model", args.model, "--candidates", str(k)]
         whole = {}
         for name, extra in (("", []), (" --no-picture", ["--no-picture"])):
             out = Path(tmp) / f"run{len(whole)}"
@@ -82,13 +84,13 @@ def main() -> None:
                 raise SystemExit(done.stderr)
     print(
         f"plan --depth on data/examples/depth_0.png ({'learned' if args.model else 'default'} "
-        "gains)"
+        f"gains, {args.candidates} candidate(s))"
     )
     for name, v in rows.items():
         print(f"  {name:<30} median {np.median(v) * 1e3:8.1f} ms")
     print(
         f"  {'after loading (API plan)':<30} median {np.median(rows['total']):8.2f} s "
-        "(target <= 0.2 s)"
+        f"(target <= {0.2 if args.candidates == 1 else 1.0} s)"
     )
     for name, seconds in whole.items():
         print(f"  {'whole process (cfplan plan' + name + ')':<30} {seconds:8.2f} s")
