@@ -122,63 +122,71 @@ def _try_scene(world: SimWorld, rng: np.random.Generator, cfg: Config, seed: int
     """A paper scene (pillar, wall, desk, floating primitives) and no workcell view, or None."""
     sc = cfg.scenes
     furniture = sampling.sample_furniture(rng, sc)
-    world.set_obstacles(furniture)
-    start_q = _sample_start(world, rng, sc, cfg.robot.home_q, furniture)
-    if start_q is None:
-        return None
-    start_ee = world.ee_position()
-    found = _sample_goal(world, rng, sc, furniture, start_q, start_ee)
+
+    def goal(start_q, start_ee):
+        return _sample_goal(world, rng, sc, furniture, start_q, start_ee)
+
+    def count() -> int:
+        return sampling.sample_floating_count(rng, sc)
+
+    clear = (sc.blockers, sc.goal_clearance, sc.arm_clearance)
+    found = _assemble(world, rng, cfg, furniture, goal, count, clear)
     if found is None:
         return None
-    goal, goal_q = found
-    wanted = sampling.sample_floating_count(rng, sc)
-    prims = _add_floating(
-        world,
-        rng,
-        sc,
-        furniture,
-        (start_q, start_ee),
-        (goal, goal_q),
-        wanted,
-        sc.blockers,
-        sc.goal_clearance,
-        sc.arm_clearance,
-    )
-    if prims is None:
-        return None
-    return Scene(prims, start_q, goal, seed, index, goal_q), None
+    prims, start_q, goal_p, goal_q = found
+    return Scene(prims, start_q, goal_p, seed, index, goal_q), None
 
 
 def _try_cell(world: SimWorld, rng, cfg: Config, family: str, seed: int, index: int):
     """A workcell scene of `family` and its camera view (focus, azimuth), or None."""
     sc = cfg.scenes
     layout = families.sample_layout(family, rng, sc)
-    world.set_obstacles(layout.primitives)
-    start_q = _sample_start(world, rng, sc, cfg.robot.home_q, layout.primitives)
+
+    def goal(start_q, start_ee):
+        return _sample_surface_goal(world, rng, cfg, layout, start_q, start_ee)
+
+    def count() -> int:
+        return int(rng.integers(sc.clutter[0], sc.clutter[1] + 1))
+
+    clear = (0, sc.surface_distance[0], sc.goal_arm_clearance)
+    found = _assemble(world, rng, cfg, layout.primitives, goal, count, clear)
+    if found is None:
+        return None
+    prims, start_q, goal_p, goal_q = found
+    scene = Scene(prims, start_q, goal_p, seed, index, goal_q, family)
+    return scene, (layout.focus, layout.view_azimuth)
+
+
+def _assemble(world, rng, cfg: Config, structure: Primitives, sample_goal, count, clear):
+    """Start, goal and floating primitives round a fixed structure, drawn in this order:
+    (primitives, start_q, goal, goal_q), or None. clear: (blockers, the floating
+    primitives' clearance to the goal, the arm's clearance at the goal pose)."""
+    sc = cfg.scenes
+    world.set_obstacles(structure)
+    start_q = _sample_start(world, rng, sc, cfg.robot.home_q, structure)
     if start_q is None:
         return None
     start_ee = world.ee_position()
-    found = _sample_surface_goal(world, rng, cfg, layout, start_q, start_ee)
+    found = sample_goal(start_q, start_ee)
     if found is None:
         return None
     goal, goal_q = found
-    wanted = int(rng.integers(sc.clutter[0], sc.clutter[1] + 1))
+    blockers, goal_clearance, goal_arm_clearance = clear
     prims = _add_floating(
         world,
         rng,
         sc,
-        layout.primitives,
+        structure,
         (start_q, start_ee),
         (goal, goal_q),
-        wanted,
-        0,
-        sc.surface_distance[0],
-        sc.goal_arm_clearance,
+        count(),
+        blockers,
+        goal_clearance,
+        goal_arm_clearance,
     )
     if prims is None:
         return None
-    scene = Scene(prims, start_q, goal, seed, index, goal_q, family)
-    return scene, (layout.focus, layout.view_azimuth)
+    return prims, start_q, goal, goal_q
 
 
 def _sample_start(world, rng, sc: ScenesConfig, home_q, prims: Primitives) -> np.ndarray | None:
