@@ -10,6 +10,7 @@ half-written one is ignored by readers and replaced by the next writer.
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 from pathlib import Path
 from typing import Any
@@ -72,10 +73,14 @@ def partial_path(path: str | Path) -> Path:
 class RecordWriter:
     """The one writer of a record file.
 
-    resumable (gen-scenes, label): an existing file of the same kind and header is extended
-    in place; a new one grows as `OUT.partial` beside the target and is renamed onto it when
-    the run completes. A failed run keeps a partial that holds records (the rerun resumes from
-    it) and removes one that holds none, so nothing blocks the corrected rerun.
+    resumable (gen-scenes, label): records grow in the folder `OUT.partial/`, one small HDF5
+    file per record, each written under a temporary name and renamed when complete (a
+    writer killed at any moment leaves every earlier record whole, and nothing half-written
+    that a reader could take for a record). When the run completes, the records are merged
+    into one file, written under a temporary name and renamed onto OUT; a finished OUT that
+    a later run extends is never written in place: the merge copies it and adds the new
+    records. A failed run keeps a partial that holds records (the rerun resumes from it)
+    and removes one that holds none, so nothing blocks the corrected rerun.
     Not resumable (evaluate): the file is written whole under a temporary name and renamed
     onto the target on success; a failure leaves the previous file as it was.
     """
@@ -92,112 +97,123 @@ class RecordWriter:
         """header: root attributes a resumed file must hold unchanged; stored: root
         attributes written when the file is made and not compared (the full config)."""
         self.path = Path(path)
-        self._stored = stored or {}
         self.kind, self.schema = kind, schema
+        self.resumable = resumable
         self._file: h5py.File | None = None
+        self._added = False
         if self.path.is_dir():
             raise StoreError(f"{self.path} is a folder; name a file to write")
-        if self.path.exists():  # read-only first: a foreign file is never opened for writing
+        self._check_folder()
+        if self.path.exists():  # read-only: a finished file is never opened for writing
             with _open(self.path, "r") as existing:
                 _check_kind(existing, self.path, kind, schema)
-        if resumable and self.path.exists():
-            self.work = self.path
-        elif resumable:
-            self.work = partial_path(self.path)
-        else:
+                if resumable:
+                    _check_header(existing.attrs, header, self.path)
+                    self._finished = set(committed_indices(existing))
+                    root = dict(existing.attrs)
+        if not resumable:
             self.work = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")
-        if self.work.exists() and resumable:
-            self._file = _open(self.work, "a")
-            _check_kind(self._file, self.work, kind, schema)
-            self._check_header(header)
-            try:
-                self._drop_uncommitted()
-            except (KeyError, OSError, RuntimeError):  # the file's own index is damaged
-                self._file.close()
-                self._file = None
-                raise StoreError(
-                    f"{self.work} was damaged by a writer killed inside an HDF5 update; "
-                    "move it away and rerun to start over"
-                ) from None
+            self._file = _open(self.work, "w")
+            _write_root(self._file.attrs, self._root(header, stored))
+            return
+        self.work = partial_path(self.path)
+        if not self.path.exists():
+            self._finished = set()
+            root = self._root(header, stored)
+        if self.work.is_file():
+            raise StoreError(
+                f"{self.work} is the partial file of an older cfplan; move it away and rerun"
+            )
+        if self.work.is_dir():
+            with _open(self.work / HEADER, "r") as head:
+                _check_kind(head, self.work, kind, schema)
+                _check_header(head.attrs, header, self.work)
+            for stale in self.work.glob(".*.tmp"):  # a record a killed writer left half-done
+                stale.unlink()
         else:
-            self._file = self._create(header)
+            self.work.mkdir()
+            _write_whole(self.work / HEADER, lambda f: _write_root(f.attrs, root))
 
-    def _create(self, header: dict[str, Any]) -> h5py.File:
+    def _root(self, header: dict[str, Any], stored: dict[str, Any] | None) -> dict[str, Any]:
+        root = {"kind": self.kind, "schema_version": self.schema, "code_version": code_version()}
+        return {**root, **(stored or {}), **header}
+
+    def _check_folder(self) -> None:
         parent = self.path.parent
         if not parent.is_dir():
             raise StoreError(f"cannot write {self.path}: folder {parent} does not exist")
         if not os.access(parent, os.W_OK):
             raise StoreError(f"cannot write {self.path}: folder {parent} is not writable")
-        f = _open(self.work, "w")
-        f.attrs["kind"] = self.kind
-        f.attrs["schema_version"] = self.schema
-        f.attrs["code_version"] = code_version()
-        for key, value in {**self._stored, **header}.items():
-            f.attrs[key] = value
-        f.flush()
-        return f
-
-    def _check_header(self, header: dict[str, Any]) -> None:
-        for key, value in header.items():
-            stored = self._file.attrs.get(key)
-            if stored is None or not _same(stored, value):
-                self._file.close()
-                self._file = None
-                raise StoreError(
-                    f"{self.work} exists with a different '{key}'; rerun with the settings it "
-                    f"was made with, choose another output file, or delete {self.work}"
-                )
-
-    def _drop_uncommitted(self) -> None:
-        for name in list(self._file.keys()):
-            if not _is_committed(self._file, name):
-                del self._file[name]  # unlinking needs no readable object header
-        self._file.flush()
 
     def committed(self) -> set[int]:
-        return set(committed_indices(self._file))
+        if not self.resumable:
+            return set(committed_indices(self._file))
+        return self._finished | set(_partial_indices(self.work))
 
     def committed_count(self) -> int:
-        return len(committed_indices(self._file))
+        return len(self.committed())
 
     def write(self, index: int, datasets: dict[str, np.ndarray], attrs: dict[str, Any]) -> None:
-        """Write one record and commit it (datasets, flush, then the commit marker, flush)."""
-        name = record_name(index)
-        if name in self._file:
-            del self._file[name]
-        group = self._file.create_group(name)
-        for key, value in datasets.items():
-            value = np.asarray(value)
-            big = value.size > 4096
-            group.create_dataset(
-                key,
-                data=value,
-                compression="gzip" if big else None,
-                compression_opts=1 if big else None,
-            )
-        for key, value in attrs.items():
-            group.attrs[key] = value
-        self._file.flush()
-        group.attrs[COMMITTED] = True
-        self._file.flush()
+        """Write one record and commit it: its own file renamed into the partial folder
+        (resumable), or a group whose commit marker is set after its datasets (whole)."""
+        if not self.resumable:
+            name = record_name(index)
+            if name in self._file:
+                del self._file[name]
+            group = self._file.create_group(name)
+            _fill(group, datasets, attrs)
+            group.attrs[COMMITTED] = True
+            return
+        target = self.work / f"{record_name(index)}.h5"
+
+        def fill(f: h5py.File) -> None:
+            _fill(f, datasets, attrs)
+            f.attrs[COMMITTED] = True
+
+        _write_whole(target, fill)
+        self._added = True
 
     def close(self, completed: bool = True) -> None:
-        """Close the file; on a completed run, rename the work file onto the target; on a
-        failed one, drop a work file that has nothing worth resuming."""
-        if self._file is None:
+        """Finish: on a completed run, write the target whole and rename it into place; on
+        a failed one, keep a partial worth resuming and drop one that is not."""
+        if not self.resumable:
+            if self._file is None:
+                return
+            self._file.close()
+            self._file = None
+            if completed:
+                _replace(self.work, self.path)
+            else:
+                self.work.unlink(missing_ok=True)
             return
-        has_records = bool(committed_indices(self._file))
-        self._file.close()
-        self._file = None
-        if self.work == self.path:
+        if not self.work.is_dir():
             return
+        partial = _partial_indices(self.work)
         if completed:
-            try:
-                os.replace(self.work, self.path)
-            except OSError as exc:
-                raise StoreError(f"cannot write {self.path}: {exc.strerror}") from None
-        elif not has_records or self.work.name.endswith(".tmp"):
-            self.work.unlink(missing_ok=True)
+            if partial or not self.path.exists():
+                self._merge(partial)
+            shutil.rmtree(self.work)
+        elif not partial:
+            shutil.rmtree(self.work)
+
+    def _merge(self, partial: list[int]) -> None:
+        """One file: the finished target's records (if any) and the partial's, whole."""
+        tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")
+        try:
+            with _open(tmp, "w") as out:
+                with _open(self.work / HEADER, "r") as head:
+                    _write_root(out.attrs, dict(head.attrs))
+                if self.path.exists():
+                    with _open(self.path, "r") as old:
+                        for k in committed_indices(old):
+                            if k not in partial:
+                                old.copy(old[record_name(k)], out, record_name(k))
+                for k in partial:
+                    with _open(self.work / f"{record_name(k)}.h5", "r") as rec:
+                        out.copy(rec["/"], out, record_name(k))
+            _replace(tmp, self.path)
+        finally:
+            tmp.unlink(missing_ok=True)
 
     def __enter__(self) -> RecordWriter:
         return self
@@ -206,16 +222,84 @@ class RecordWriter:
         self.close(completed=exc_type is None)
 
 
+HEADER = "header.h5"  # the root attributes of a partial folder
+
+
+def _fill(group, datasets: dict[str, np.ndarray], attrs: dict[str, Any]) -> None:
+    for key, value in datasets.items():
+        value = np.asarray(value)
+        big = value.size > 4096
+        group.create_dataset(
+            key,
+            data=value,
+            compression="gzip" if big else None,
+            compression_opts=1 if big else None,
+        )
+    for key, value in attrs.items():
+        group.attrs[key] = value
+
+
+def _write_root(attrs, values: dict[str, Any]) -> None:
+    for key, value in values.items():
+        attrs[key] = value
+
+
+def _write_whole(target: Path, fill) -> None:
+    """An HDF5 file written under a temporary name beside `target`, then renamed onto it."""
+    tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp")
+    try:
+        with _open(tmp, "w") as f:
+            fill(f)
+        _replace(tmp, target)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def _replace(src: Path, dst: Path) -> None:
+    try:
+        os.replace(src, dst)
+    except OSError as exc:
+        raise StoreError(f"cannot write {dst}: {exc.strerror}") from None
+
+
+def _check_header(stored, header: dict[str, Any], where: Path) -> None:
+    for key, value in header.items():
+        found = stored.get(key)
+        if found is None or not _same(found, value):
+            raise StoreError(
+                f"{where} exists with a different '{key}'; rerun with the settings it "
+                f"was made with, choose another output file, or delete {where}"
+            )
+
+
+def _partial_indices(folder: Path) -> list[int]:
+    return sorted(
+        record_index(p.name[: -len(".h5")]) for p in folder.glob("scene_*.h5") if p.is_file()
+    )
+
+
 class RecordReader:
-    """Read-only access to the committed records of one file of a known kind and schema."""
+    """Read-only access to the committed records of one file of a known kind and schema,
+    or of a partial folder (`OUT.partial/`) that a writer is growing or left behind."""
 
     def __init__(self, path: str | Path, kind: str, schema: int):
         self.path = Path(path)
         if not self.path.exists():
             raise StoreError(f"file not found: {self.path}")
-        self._file = _open(self.path, "r")
-        _check_kind(self._file, self.path, kind, schema)
-        self.indices = committed_indices(self._file)
+        self._records: dict[int, h5py.File] = {}
+        if self.path.is_dir():
+            head = self.path / HEADER
+            if not head.exists():
+                raise StoreError(f"{self.path} is a folder, not a cfplan file")
+            self._file = _open(head, "r")
+            _check_kind(self._file, self.path, kind, schema)
+            self.indices = _partial_indices(self.path)
+            self._folder = True
+        else:
+            self._file = _open(self.path, "r")
+            _check_kind(self._file, self.path, kind, schema)
+            self.indices = committed_indices(self._file)
+            self._folder = False
 
     @property
     def attrs(self) -> h5py.AttributeManager:
@@ -228,9 +312,15 @@ class RecordReader:
         if index not in self.indices:
             known = f"0..{max(self.indices)}" if self.indices else "none"
             raise StoreError(f"{self.path} has no scene {index} (scenes present: {known})")
-        return self._file[record_name(index)]
+        if not self._folder:
+            return self._file[record_name(index)]
+        if index not in self._records:
+            self._records[index] = _open(self.path / f"{record_name(index)}.h5", "r")
+        return self._records[index]
 
     def close(self) -> None:
+        for f in self._records.values():
+            f.close()
         self._file.close()
 
     def __enter__(self) -> RecordReader:

@@ -144,3 +144,25 @@ def test_a_whole_file_replaces_the_old_one_only_on_success(tmp_path):
         raise RuntimeError("evaluation failed")
     assert path.read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["results.h5"]
+
+
+def test_a_finished_file_is_extended_by_a_whole_new_file_never_in_place(tmp_path):
+    path = tmp_path / "grow.h5"
+    with RecordWriter(path, KIND, SCHEMA, {"config": "x"}) as w:
+        for k in range(2):
+            w.write(k, {"x": np.full(3, float(k))}, {})
+    before = path.read_bytes()
+    with pytest.raises(RuntimeError), RecordWriter(path, KIND, SCHEMA, {"config": "x"}) as w:
+        assert w.committed() == {0, 1}
+        w.write(2, {"x": np.full(3, 2.0)}, {})
+        raise RuntimeError("killed after scene 2")
+    assert path.read_bytes() == before  # the finished file was not touched
+    with RecordReader(partial_path(path), KIND, SCHEMA) as r:
+        assert r.indices == [2]
+    with RecordWriter(path, KIND, SCHEMA, {"config": "x"}) as w:
+        assert w.committed() == {0, 1, 2}
+        w.write(3, {"x": np.full(3, 3.0)}, {})
+    assert not partial_path(path).exists()
+    with RecordReader(path, KIND, SCHEMA) as r:
+        assert r.indices == [0, 1, 2, 3]
+        assert [r.group(k)["x"][0] for k in r.indices] == [0.0, 1.0, 2.0, 3.0]
