@@ -35,3 +35,17 @@ def test_a_loaded_planner_plans_again_and_again_like_a_fresh_one(tmp_path, monke
         assert plan.success and not plan.arm_contact
         assert plan.check.clearance_min == fresh.check.clearance_min
     assert not list(tmp_path.iterdir())  # no file written
+
+
+def test_planning_from_depth_loads_no_simulator_torch_or_matplotlib():
+    """What plan --depth with fixed gains needs to import: none of the slow packages."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; import cfplan.stages.plan_depth, cfplan.cli; "
+        "print(sorted(m for m in ('pybullet', 'torch', 'matplotlib', 'scipy.ndimage') "
+        "if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]", out.stdout

@@ -1,4 +1,6 @@
-"""The only package that imports pybullet: the world, the Panda, the camera, the rollout."""
+"""The only package that imports pybullet (in world.py: the world, the Panda, the camera);
+the rollout loop and the candidate check run on a SimWorld or on the simulator-free arm, so
+importing them loads no pybullet."""
 
 import contextlib
 import ctypes
@@ -28,6 +30,3 @@ def quiet_c_output():
         for fd in saved:
             os.close(fd)
 
-
-with quiet_c_output():
-    import pybullet  # noqa: F401

@@ -8,12 +8,14 @@ arm's links and the obstacle bodies.
 from __future__ import annotations
 
 import numpy as np
-import pybullet
-import pybullet_data
-from pybullet_utils import bullet_client
 
 from cfplan.core.geometry import BOX, CYLINDER, SPHERE, Primitives
 from cfplan.sim import quiet_c_output
+
+with quiet_c_output():  # PyBullet prints its build time on import
+    import pybullet
+    import pybullet_data
+    from pybullet_utils import bullet_client
 
 ARM_JOINTS = tuple(range(7))
 FINGER_JOINTS = (9, 10)
