@@ -29,4 +29,3 @@ def quiet_c_output():
         os.dup2(saved[1], 2)
         for fd in saved:
             os.close(fd)
-

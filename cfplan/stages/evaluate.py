@@ -19,6 +19,7 @@ from tqdm import tqdm
 from cfplan.baselines.rrt import plan_rrt_connect
 from cfplan.config import Config, config_to_yaml
 from cfplan.core.geometry import clearance
+from cfplan.core.stats import paired_bootstrap
 from cfplan.errors import CfplanError
 from cfplan.planner.gains import default_gains
 from cfplan.sim.check import arm_clearance_along, fine_checked, recheck_contact
@@ -321,10 +322,36 @@ def report_markdown(
     groups = family_groups(family)
     if len(groups) > 1:
         lines += ["## Success by family", "", _success_matrix(arrays, groups), ""]
+    if "default" in arrays and len(arrays) > 1:
+        lines += [
+            "## Success against the default gains",
+            "",
+            "Success of each method minus that of the default gains on the same scenes "
+            "(percentage points), "
+            "with a paired bootstrap 95 % interval (2,000 resamples of the scenes, seed 0).",
+            "",
+            _difference_table(arrays, groups),
+            "",
+        ]
     for group, mask in groups.items():
         title = "All scenes" if group == "all" else f"Family: {group}"
         lines += [f"## {title} ({int(mask.sum())})", "", _method_table(arrays, mask), ""]
     lines += ["Plots: `success.png`, `cost.png`, `examples.png`.", ""]
+    return "\n".join(lines)
+
+
+def _difference_table(arrays: dict, groups: dict[str, np.ndarray]) -> str:
+    head = "| method | " + " | ".join(f"{g} ({int(m.sum())})" for g, m in groups.items()) + " |"
+    lines = [head, "| --- |" + " --- |" * len(groups)]
+    base = arrays["default"]["success"]
+    for name, a in arrays.items():
+        if name == "default":
+            continue
+        cells = []
+        for mask in groups.values():
+            mean, lo, hi = paired_bootstrap(a["success"][mask], base[mask])
+            cells.append(f"{mean * 100:+.0f} [{lo * 100:+.0f}, {hi * 100:+.0f}]")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
