@@ -254,17 +254,18 @@ def steering(x, v, goal, agent, memory, obstacles, params):
     w_cf, w_r = 0.0, 0.0
     dmin_cf, clearance = r_d, r_d
     reach = r_d + agent_r + params[P_RMAX]
-    lo = np.empty(3, np.int64)
-    hi = np.empty(3, np.int64)
-    for a in range(3):
-        lo[a] = max(int(math.floor((x[a] - reach - grid_lo[a]) / cell_size)), 0)
-        hi[a] = min(int(math.floor((x[a] + reach - grid_lo[a]) / cell_size)), dims[a] - 1)
+    lo0 = max(int(math.floor((x[0] - reach - grid_lo[0]) / cell_size)), 0)
+    lo1 = max(int(math.floor((x[1] - reach - grid_lo[1]) / cell_size)), 0)
+    lo2 = max(int(math.floor((x[2] - reach - grid_lo[2]) / cell_size)), 0)
+    hi0 = min(int(math.floor((x[0] + reach - grid_lo[0]) / cell_size)), dims[0] - 1)
+    hi1 = min(int(math.floor((x[1] + reach - grid_lo[1]) / cell_size)), dims[1] - 1)
+    hi2 = min(int(math.floor((x[2] + reach - grid_lo[2]) / cell_size)), dims[2] - 1)
     axis_based = is_axis_based(heuristic)
     x0, x1, x2 = x[0], x[1], x[2]
     w0, w1, w2 = w[0], w[1], w[2]
-    for ix in range(lo[0], hi[0] + 1):
-        for iy in range(lo[1], hi[1] + 1):
-            for iz in range(lo[2], hi[2] + 1):
+    for ix in range(lo0, hi0 + 1):
+        for iy in range(lo1, hi1 + 1):
+            for iz in range(lo2, hi2 + 1):
                 cell = (ix * dims[1] + iy) * dims[2] + iz
                 for slot in range(cell_start[cell], cell_start[cell + 1]):
                     j = cell_order[slot]
