@@ -253,7 +253,7 @@ def cage(rng: np.random.Generator, cfg: CageConfig) -> Layout:
     return frame.layout("cage", ((front + back) / 2 + 0.2, 0.0, height / 2), view_azimuth=0.0)
 
 
-def bin_(rng: np.random.Generator, cfg: BinConfig) -> Layout:
+def open_bin(rng: np.random.Generator, cfg: BinConfig) -> Layout:
     """An open-top box whose inner floor may lie below the base; goals above its floor."""
     length, width = _u(rng, cfg.length), _u(rng, cfg.width)
     wall, t = _u(rng, cfg.wall_height), _u(rng, cfg.thickness)
@@ -303,7 +303,7 @@ def sample_layout(family: str, rng: np.random.Generator, cfg: ScenesConfig) -> L
         "shelf": (shelf, cfg.shelf),
         "cubby": (cubby, cfg.cubby),
         "cage": (cage, cfg.cage),
-        "bin": (bin_, cfg.bin),
+        "bin": (open_bin, cfg.bin),
         "table": (table, cfg.table),
     }
     build, section = builders[family]
