@@ -194,13 +194,18 @@ def is_axis_based(heuristic):
 
 
 @numba.njit(cache=True)
-def attractor(x, v, goal, k_p, k_v, v_max):
-    """Velocity-limited attractor k_v (v_des - v), v_des = (k_p/k_v)(goal - x), |v_des| <= v_max."""
-    v_des = (k_p / k_v) * (goal - x)
-    s = _norm(v_des)
+def attractor(g0, g1, g2, v, k_p, k_v, v_max):
+    """Velocity-limited attractor k_v (v_des - v) (3,), v_des = (k_p/k_v)(goal - x) with
+    goal - x = (g0, g1, g2), |v_des| <= v_max."""
+    kk = k_p / k_v
+    d0, d1, d2 = kk * g0, kk * g1, kk * g2
+    s = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
     if s > v_max:
-        v_des = v_des * (v_max / s)
-    return k_v * (v_des - v)
+        f = v_max / s
+        d0, d1, d2 = d0 * f, d1 * f, d2 * f
+    acc = np.empty(3)
+    acc[0], acc[1], acc[2] = k_v * (d0 - v[0]), k_v * (d1 - v[1]), k_v * (d2 - v[2])
+    return acc
 
 
 @numba.njit(cache=True)
@@ -224,8 +229,9 @@ def steering(x, v, goal, agent, memory, obstacles, params):
     centres, radii, topology, cell_start, cell_order, grid_lo, dims, cell_size = obstacles
     agent_r, v_max, a_max = params[P_AGENT_RADIUS], params[P_VMAX], params[P_AMAX]
     d_ref, d_floor = params[P_DREF], params[P_DFLOOR]
-    acc = attractor(x, v, goal, k[K_P], k[K_V], v_max)
-    dist_goal = _norm(goal - x)
+    g0, g1, g2 = goal[0] - x[0], goal[1] - x[1], goal[2] - x[2]
+    dist_goal = math.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
+    acc = attractor(g0, g1, g2, v, k[K_P], k[K_V], v_max)
     # A pre-grasp goal a few cm from a board must stay reachable: the agent shrinks to the
     # goal's own clearance as it comes within the approach distance (the arm's sphere model,
     # not this radius, keeps the hand off the board).
@@ -235,18 +241,18 @@ def steering(x, v, goal, agent, memory, obstacles, params):
         agent_r = goal_r + (agent_r - goal_r) * (dist_goal / approach)
     speed = _norm(v)
     if speed > 1e-6:
-        w = v / speed
+        w0, w1, w2 = v[0] / speed, v[1] / speed, v[2] / speed
     elif dist_goal > _EPS:
-        w = (goal - x) / dist_goal
+        w0, w1, w2 = g0 / dist_goal, g1 / dist_goal, g2 / dist_goal
     else:
-        w = np.zeros(3)
+        w0 = w1 = w2 = 0.0
     # The direction the goal and velocity heuristics project (recomputed every step).
     if heuristic == VELOCITY and speed > 1e-6:
-        pref = v / speed
+        p0, p1, p2 = w0, w1, w2
     elif dist_goal > _EPS:
-        pref = (goal - x) / dist_goal
+        p0, p1, p2 = g0 / dist_goal, g1 / dist_goal, g2 / dist_goal
     else:
-        pref = w
+        p0, p1, p2 = w0, w1, w2
     # Scalars in the loop below: numba allocates every small array, and this loop runs
     # agents x steps x nearby spheres times per tick.
     scx = scy = scz = 0.0
@@ -262,7 +268,6 @@ def steering(x, v, goal, agent, memory, obstacles, params):
     hi2 = min(int(math.floor((x[2] + reach - grid_lo[2]) / cell_size)), dims[2] - 1)
     axis_based = is_axis_based(heuristic)
     x0, x1, x2 = x[0], x[1], x[2]
-    w0, w1, w2 = w[0], w[1], w[2]
     for ix in range(lo0, hi0 + 1):
         for iy in range(lo1, hi1 + 1):
             for iz in range(lo2, hi2 + 1):
@@ -295,7 +300,7 @@ def steering(x, v, goal, agent, memory, obstacles, params):
                         a0, a1, a2, known = ax[0], ax[1], ax[2], True
                     else:
                         a0, a1, a2, known = axes[j, 0], axes[j, 1], axes[j, 2], has_axis[j]
-                    cx, cy, cz = _current(ux, uy, uz, known, a0, a1, a2, pref[0], pref[1], pref[2])
+                    cx, cy, cz = _current(ux, uy, uz, known, a0, a1, a2, p0, p1, p2)
                     cw = cx * w0 + cy * w1 + cz * w2
                     wt = 1.0 / (dd * dd)
                     scx += wt * (cx - cw * w0)
@@ -303,18 +308,25 @@ def steering(x, v, goal, agent, memory, obstacles, params):
                     scz += wt * (cz - cw * w2)
                     w_cf += wt
                     dmin_cf = min(dmin_cf, dd)
-    s_cf = np.array([scx, scy, scz])
-    s_r = np.array([srx, sry, srz])
     # The circular field, repulsion and manipulability fade out near the goal (full beyond
     # the approach distance, none within a quarter of it): a goal between two boards or at
     # a stretched arm pose must stay reachable, the attractor has the last word.
     fade = min(1.0, max(0.0, (dist_goal - 0.25 * approach) / (0.75 * approach))) ** 2
     if w_cf > 0.0:
-        acc += fade * k[K_CF] * (d_ref / dmin_cf) ** 2 * (s_cf / w_cf)
+        c = fade * k[K_CF] * (d_ref / dmin_cf) ** 2
+        acc[0] += c * (scx / w_cf)
+        acc[1] += c * (scy / w_cf)
+        acc[2] += c * (scz / w_cf)
     if w_r > 0.0:
         dmin_r = max(clearance, d_floor)
-        acc += fade * k[K_R] * d_ref**3 * repulsion_law(dmin_r, r_d) * (s_r / w_r)
-    acc += fade * k[K_MANIP] * manip
+        c = fade * k[K_R] * d_ref**3 * repulsion_law(dmin_r, r_d)
+        acc[0] += c * (srx / w_r)
+        acc[1] += c * (sry / w_r)
+        acc[2] += c * (srz / w_r)
+    c = fade * k[K_MANIP]
+    acc[0] += c * manip[0]
+    acc[1] += c * manip[1]
+    acc[2] += c * manip[2]
     a_norm = _norm(acc)
     if a_norm > a_max:
         acc *= a_max / a_norm
