@@ -359,6 +359,7 @@ def predict_agents(x0, v0, goal, agents, memories, obstacles, horizon, params, s
     touched a sphere."""
     n_steps, dt = horizon
     ws_lo, ws_hi, weights = scoring
+    v_max = params[P_VMAX]
     n_agents = x0.shape[0]
     costs = np.empty(n_agents)
     paths = np.empty((n_agents, n_steps + 1, 3))
@@ -383,16 +384,27 @@ def predict_agents(x0, v0, goal, agents, memories, obstacles, horizon, params, s
             if arrived or s == n_steps:
                 paths[a, s + 1 :] = x  # arrived: the rest of the horizon stays put
                 break
-            x_new, v = integrate(x, v, acc, dt, params[P_VMAX])
-            length += np.sqrt(np.sum((x_new - x) ** 2))
-            x = x_new
-            paths[a, s + 1] = x
+            # integrate() in place, on scalars: this loop runs agents x steps per tick.
+            step = 0.0
             for k in range(3):
+                v[k] = v[k] + dt * acc[k]
+            speed = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+            if speed > v_max:
+                for k in range(3):
+                    v[k] = v[k] * (v_max / speed)
+            gap = 0.0
+            for k in range(3):
+                before = x[k]
+                x[k] = x[k] + dt * v[k]
+                step += (x[k] - before) ** 2
+                paths[a, s + 1, k] = x[k]
                 if x[k] > ws_hi[k]:
                     ws += (x[k] - ws_hi[k]) ** 2
                 elif x[k] < ws_lo[k]:
                     ws += (x[k] - ws_lo[k]) ** 2
-            arrived = np.sqrt(np.sum((goal - x) ** 2)) < 0.5 * params[P_AGENT_RADIUS]
+                gap += (goal[k] - x[k]) ** 2
+            length += math.sqrt(step)
+            arrived = math.sqrt(gap) < 0.5 * params[P_AGENT_RADIUS]
         cost = weights[C_PATH] * length + weights[C_GOAL] * np.sqrt(np.sum((goal - x) ** 2))
         cost += weights[C_CLEARANCE] / max(min_clear, 1e-3) + weights[C_WORKSPACE] * ws
         if min_clear <= 0.0:
