@@ -269,7 +269,8 @@ def evaluate(
                     "goal_clearance": rec.goal_clearance,
                 }
                 writer.write(k, {name: r.metrics for name, r in runs.items()}, attrs)
-                if len(examples) < 3:
+                shown = {e[0].family for e in examples}
+                if len(examples) < 3 or (rec.family not in shown and len(examples) < 6):
                     examples.append((rec, {name: r.ee for name, r in runs.items()}))
     arrays = {
         m: {k: np.array([row[k] for row in rows]) for k in METRICS} for m, rows in table.items()

@@ -104,9 +104,10 @@ def plot_trajectory(out, rollout, voxels: np.ndarray, goal: np.ndarray, title: s
 
 
 def plot_evaluation(out, arrays: dict, family: np.ndarray, examples: list) -> None:
-    """success.png (success and contact rate per method, over all scenes and per family),
-    cost.png (J distributions) and examples.png (end-effector paths of every method on a few
-    scenes). arrays: method -> metric -> values (S,); family: (S,) each scene's family."""
+    """success.png (success and contact rate per method), cost.png (J distributions), both
+    over all scenes and per family, and examples.png (end-effector paths of every method on
+    a few scenes, one of each family among them). arrays: method -> metric -> values (S,);
+    family: (S,) each scene's family."""
     out = Path(out)
     names = list(arrays)
     groups = {"all": np.ones(len(family), bool)}
@@ -127,11 +128,15 @@ def plot_evaluation(out, arrays: dict, family: np.ndarray, examples: list) -> No
     fig.tight_layout()
     _save(fig, out / "success.png", 90)
     plt.close(fig)
-    fig, ax = plt.subplots(figsize=(1.4 * len(names) + 2, 4))
-    ax.boxplot([arrays[n]["J"] for n in names])
-    ax.set_xticks(np.arange(1, len(names) + 1), names, rotation=20)
-    ax.set_yscale("log")
-    ax.set_ylabel("trajectory cost J (log)")
+    fig, axes = plt.subplots(
+        1, len(groups), figsize=(len(groups) * (0.9 * len(names) + 1.5), 4), squeeze=False
+    )
+    for ax, (group, mask) in zip(axes[0], groups.items(), strict=True):
+        ax.boxplot([arrays[n]["J"][mask] for n in names])
+        ax.set_xticks(np.arange(1, len(names) + 1), names, rotation=60, fontsize=7)
+        ax.set_yscale("log")
+        ax.set_title(f"{group} ({int(mask.sum())})")
+    axes[0][0].set_ylabel("trajectory cost J (log)")
     fig.tight_layout()
     _save(fig, out / "cost.png", 90)
     plt.close(fig)
@@ -148,7 +153,7 @@ def plot_evaluation(out, arrays: dict, family: np.ndarray, examples: list) -> No
             near = d < 0.6
             ax.scatter(*v[near, :3].T, s=3, c="grey", alpha=0.3)
         ax.scatter(*rec.goal, c="red", marker="*", s=100)
-        ax.set_title(f"scene {rec.index}")
+        ax.set_title(f"scene {rec.index} ({rec.family})")
         if i == 0:
             ax.legend(fontsize=7, loc="upper left")
     fig.tight_layout()
