@@ -28,6 +28,8 @@ from collections import namedtuple
 import numba
 import numpy as np
 
+from cfplan.planner.obstacles import cells_within
+
 # Heuristic ids. The paper's 7 agents use, in order: HAD, goal, obstacle, goal-obstacle,
 # velocity, random, random.
 HAD, GOAL, OBSTACLE, GOAL_OBSTACLE, VELOCITY, RANDOM = 0, 1, 2, 3, 4, 5
@@ -260,12 +262,7 @@ def steering(x, v, goal, agent, memory, obstacles, params):
     w_cf, w_r = 0.0, 0.0
     dmin_cf, clearance = r_d, r_d
     reach = r_d + agent_r + params[P_RMAX]
-    lo0 = max(int(math.floor((x[0] - reach - grid_lo[0]) / cell_size)), 0)
-    lo1 = max(int(math.floor((x[1] - reach - grid_lo[1]) / cell_size)), 0)
-    lo2 = max(int(math.floor((x[2] - reach - grid_lo[2]) / cell_size)), 0)
-    hi0 = min(int(math.floor((x[0] + reach - grid_lo[0]) / cell_size)), dims[0] - 1)
-    hi1 = min(int(math.floor((x[1] + reach - grid_lo[1]) / cell_size)), dims[1] - 1)
-    hi2 = min(int(math.floor((x[2] + reach - grid_lo[2]) / cell_size)), dims[2] - 1)
+    lo0, lo1, lo2, hi0, hi1, hi2 = cells_within(x, reach, grid_lo, dims, cell_size)
     axis_based = is_axis_based(heuristic)
     x0, x1, x2 = x[0], x[1], x[2]
     for ix in range(lo0, hi0 + 1):

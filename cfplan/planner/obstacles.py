@@ -8,6 +8,7 @@ the nearest sphere of a *different* such cluster.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numba
@@ -130,3 +131,16 @@ def build_grid(centres, lo, h, dims):
         order[fill[cell[i]]] = i
         fill[cell[i]] += 1
     return start, order
+
+
+@numba.njit(cache=True, inline="always")
+def cells_within(x, reach, grid_lo, dims, cell_size):
+    """The grid cells (index ranges lo0, lo1, lo2, hi0, hi1, hi2, inclusive) that can hold
+    a sphere centre within `reach` of the point x (3,), for a grid from grid_of."""
+    lo0 = max(int(math.floor((x[0] - reach - grid_lo[0]) / cell_size)), 0)
+    lo1 = max(int(math.floor((x[1] - reach - grid_lo[1]) / cell_size)), 0)
+    lo2 = max(int(math.floor((x[2] - reach - grid_lo[2]) / cell_size)), 0)
+    hi0 = min(int(math.floor((x[0] + reach - grid_lo[0]) / cell_size)), dims[0] - 1)
+    hi1 = min(int(math.floor((x[1] + reach - grid_lo[1]) / cell_size)), dims[1] - 1)
+    hi2 = min(int(math.floor((x[2] + reach - grid_lo[2]) / cell_size)), dims[2] - 1)
+    return lo0, lo1, lo2, hi0, hi1, hi2

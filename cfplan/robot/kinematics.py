@@ -18,6 +18,7 @@ import math
 import numba
 import numpy as np
 
+from cfplan.planner.obstacles import cells_within
 from cfplan.robot.panda import origin_transform
 from cfplan.robot.sphere_table import SPHERES
 
@@ -121,14 +122,7 @@ def ee_point(F, ee_local):
 def _cells_within(x, reach, grid):
     """The grid cells (index ranges lo0, lo1, lo2, hi0, hi1, hi2, inclusive) that can hold
     an obstacle centre within `reach` of the point x (3,)."""
-    grid_lo, dims, cell_size = grid[4], grid[5], grid[6]
-    lo0 = max(int(math.floor((x[0] - reach - grid_lo[0]) / cell_size)), 0)
-    lo1 = max(int(math.floor((x[1] - reach - grid_lo[1]) / cell_size)), 0)
-    lo2 = max(int(math.floor((x[2] - reach - grid_lo[2]) / cell_size)), 0)
-    hi0 = min(int(math.floor((x[0] + reach - grid_lo[0]) / cell_size)), dims[0] - 1)
-    hi1 = min(int(math.floor((x[1] + reach - grid_lo[1]) / cell_size)), dims[1] - 1)
-    hi2 = min(int(math.floor((x[2] + reach - grid_lo[2]) / cell_size)), dims[2] - 1)
-    return lo0, lo1, lo2, hi0, hi1, hi2
+    return cells_within(x, reach, grid[4], grid[5], grid[6])
 
 
 @numba.njit(cache=True)

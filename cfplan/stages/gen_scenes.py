@@ -211,14 +211,21 @@ def _sample_goal(world, rng, sc: ScenesConfig, prims, start_q, start_ee):
             continue
         if clearance(goal, prims)[0] < sc.goal_clearance:
             continue
-        q_goal = world.inverse_kinematics(goal, start_q)
-        world.set_q(q_goal)
-        reached = np.linalg.norm(world.ee_position() - goal) <= IK_TOLERANCE
-        if reached and not world.arm_clearance_below(sc.arm_clearance):
+        q_goal = _clear_ik(world, goal, start_q, sc.arm_clearance)
+        if q_goal is not None:
             found = (goal, q_goal)
             break
     world.set_q(start_q)
     return found
+
+
+def _clear_ik(world, goal: np.ndarray, rest_q: np.ndarray, margin: float):
+    """The IK pose (7,) reaching `goal` (from rest_q) with every link `margin` clear of the
+    obstacles, or None. Leaves the arm at that pose."""
+    q_goal = world.inverse_kinematics(goal, rest_q)
+    world.set_q(q_goal)
+    reached = np.linalg.norm(world.ee_position() - goal) <= IK_TOLERANCE
+    return q_goal if reached and not world.arm_clearance_below(margin) else None
 
 
 def _sample_surface_goal(world, rng, cfg: Config, layout, start_q, start_ee):
@@ -236,10 +243,8 @@ def _sample_surface_goal(world, rng, cfg: Config, layout, start_q, start_ee):
         if not lo <= clearance(goal, layout.primitives)[0] <= hi:
             continue
         for rest in seeds:
-            q_goal = world.inverse_kinematics(goal, rest)
-            world.set_q(q_goal)
-            reached = np.linalg.norm(world.ee_position() - goal) <= IK_TOLERANCE
-            if reached and not world.arm_clearance_below(sc.goal_arm_clearance):
+            q_goal = _clear_ik(world, goal, rest, sc.goal_arm_clearance)
+            if q_goal is not None:
                 found = (goal, q_goal)
                 break
         if found is not None:
