@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cfplan.config import (
+    FAMILIES,
     BinConfig,
     CageConfig,
     CubbyConfig,
@@ -312,8 +313,6 @@ def sample_layout(family: str, rng: np.random.Generator, cfg: ScenesConfig) -> L
 
 def draw_family(rng: np.random.Generator, cfg: ScenesConfig) -> str:
     """The family of one scene: cfg.family, or a weighted draw for 'mixed'."""
-    from cfplan.config import FAMILIES
-
     if cfg.family != "mixed":
         return cfg.family
     w = np.asarray(cfg.mixed.weights(), float)

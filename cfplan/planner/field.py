@@ -219,6 +219,15 @@ def repulsion_law(d, r_d):
 
 
 @numba.njit(cache=True)
+def approach_fade(dist_goal, approach):
+    """Weight in [0, 1] of the obstacle terms at dist_goal from the goal: 1 beyond the
+    approach distance, 0 within a quarter of it, a smooth square ramp between."""
+    if approach <= 0.0:
+        return 1.0
+    return min(1.0, max(0.0, (dist_goal - 0.25 * approach) / (0.75 * approach))) ** 2
+
+
+@numba.njit(cache=True)
 def steering(x, v, goal, agent, memory, obstacles, params):
     """Acceleration (3,) of one agent and its clearance to the nearest sphere (capped at r_d).
 
@@ -308,7 +317,7 @@ def steering(x, v, goal, agent, memory, obstacles, params):
     # The circular field, repulsion and manipulability fade out near the goal (full beyond
     # the approach distance, none within a quarter of it): a goal between two boards or at
     # a stretched arm pose must stay reachable, the attractor has the last word.
-    fade = min(1.0, max(0.0, (dist_goal - 0.25 * approach) / (0.75 * approach))) ** 2
+    fade = approach_fade(dist_goal, approach)
     if w_cf > 0.0:
         c = fade * k[K_CF] * (d_ref / dmin_cf) ** 2
         acc[0] += c * (scx / w_cf)

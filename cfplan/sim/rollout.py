@@ -13,6 +13,7 @@ import numpy as np
 from cfplan.config import Config, RolloutConfig
 from cfplan.core.cost import CostTerms, trajectory_cost
 from cfplan.core.geometry import Primitives, clearance
+from cfplan.planner.field import approach_fade
 from cfplan.planner.manipulability import (
     joint_step_along,
     manipulability_direction,
@@ -174,8 +175,7 @@ class ArmAwareCost:
             # the goal: a pre-grasp pose a few cm from a board is close to it by design.
             # Contact is charged in full everywhere.
             end = np.linalg.norm(paths[:, -1] - self.goal, axis=1)
-            approach = max(pc.approach_distance, 1e-9)
-            fade = np.clip((end - 0.25 * approach) / (0.75 * approach), 0.0, 1.0) ** 2
+            fade = np.array([approach_fade(e, pc.approach_distance) for e in end])
             extra = fade * pc.w_arm_clearance / np.maximum(clear, 1e-3)
             extra += pc.w_arm_tracking * error
             return extra + np.where(clear <= 0.0, pc.w_arm_contact, 0.0)
