@@ -25,6 +25,7 @@ import numpy as np
 from cfplan.config import config_to_yaml, load_config
 from cfplan.label.run import label_scenes
 from cfplan.stages.gen_scenes import run as generate_scenes
+from cfplan.storage.atomic import atomic_write_text
 from cfplan.storage.labels import LabelsFile
 from cfplan.storage.records import code_version
 from cfplan.storage.scenes import ScenesFile
@@ -105,7 +106,7 @@ def write_card(out: Path, cfg, overrides: list[str], args) -> None:
         scenes, labels = out / f"{split}_scenes.h5", out / f"{split}_labels.h5"
         lines += [f"## {split}", "", label_summary(scenes, labels), ""]
     lines += ["## Config", "", "```yaml", config_to_yaml(cfg).rstrip(), "```", ""]
-    (out / "CARD.md").write_text("\n".join(lines))
+    atomic_write_text(out / "CARD.md", "\n".join(lines))
 
 
 if __name__ == "__main__":
