@@ -27,7 +27,7 @@ from cfplan.label.run import label_scenes
 from cfplan.stages.gen_scenes import run as generate_scenes
 from cfplan.storage.atomic import atomic_write_text
 from cfplan.storage.labels import LabelsFile
-from cfplan.storage.records import code_version
+from cfplan.storage.records import code_version, partial_path
 from cfplan.storage.scenes import ScenesFile
 
 SEEDS = {"train": 1000, "test": 2000}
@@ -49,7 +49,10 @@ def main() -> None:
     for split, total in (("test", args.test), ("train", args.train)):
         scenes = args.out / f"{split}_scenes.h5"
         labels = args.out / f"{split}_labels.h5"
-        for n in range(min(args.step, total), total + args.step, args.step):
+        # A step's scenes must cover what is already labelled (a new machine starts from
+        # the committed labels and no scenes), so the first step starts there.
+        first = max(args.step, -(-labelled_count(labels) // args.step) * args.step)
+        for n in range(min(first, total), total + args.step, args.step):
             n = min(n, total)
             t0 = time.perf_counter()
             generate_scenes(cfg, n, SEEDS[split], scenes)
@@ -58,6 +61,16 @@ def main() -> None:
             print(f"{split}: {n}/{total} scenes labelled ({time.perf_counter() - t0:.0f} s)")
             if n == total:
                 break
+
+
+def labelled_count(labels: Path) -> int:
+    """1 + the highest scene index labelled, in the finished file or its partial folder."""
+    count = 0
+    for path in (labels, partial_path(labels)):
+        if path.exists():
+            with LabelsFile(path) as lf:
+                count = max(count, max(lf.indices, default=-1) + 1)
+    return count
 
 
 def label_summary(scenes: Path, labels: Path) -> str:
