@@ -227,6 +227,19 @@ def approach_fade(dist_goal, approach):
     return min(1.0, max(0.0, (dist_goal - 0.25 * approach) / (0.75 * approach))) ** 2
 
 
+CULL_MARGIN = 1e-6  # m: far above the rounding of grid cells and distances
+
+
+@numba.njit(cache=True, inline="always")
+def _box_gap(c, lo, size):
+    """Squared distance from coordinate c to the interval [lo, lo + size]."""
+    if c < lo:
+        return (lo - c) ** 2
+    if c > lo + size:
+        return (c - lo - size) ** 2
+    return 0.0
+
+
 @numba.njit(cache=True)
 def steering(x, v, goal, agent, memory, obstacles, params):
     """Acceleration (3,) of one agent and its clearance to the nearest sphere (capped at r_d).
@@ -274,14 +287,28 @@ def steering(x, v, goal, agent, memory, obstacles, params):
     lo0, lo1, lo2, hi0, hi1, hi2 = cells_within(x, reach, grid_lo, dims, cell_size)
     axis_based = is_axis_based(heuristic)
     x0, x1, x2 = x[0], x[1], x[2]
+    # Exact culling, so that results stay bit for bit those of the plain cube of cells:
+    # a cell whose box lies beyond reach (plus a rounding margin) holds only spheres the
+    # test d >= r_d below would skip, and so does a centre beyond r_d + radius + agent_r.
+    cull = (reach + CULL_MARGIN) ** 2
+    shell = r_d + agent_r + CULL_MARGIN
     for ix in range(lo0, hi0 + 1):
+        gx = _box_gap(x0, grid_lo[0] + ix * cell_size, cell_size)
         for iy in range(lo1, hi1 + 1):
+            gxy = gx + _box_gap(x1, grid_lo[1] + iy * cell_size, cell_size)
+            if gxy > cull:
+                continue
             for iz in range(lo2, hi2 + 1):
+                if gxy + _box_gap(x2, grid_lo[2] + iz * cell_size, cell_size) > cull:
+                    continue
                 cell = (ix * dims[1] + iy) * dims[2] + iz
                 for slot in range(cell_start[cell], cell_start[cell + 1]):
                     j = cell_order[slot]
                     dx, dy, dz = centres[j, 0] - x0, centres[j, 1] - x1, centres[j, 2] - x2
-                    dc = math.sqrt(dx * dx + dy * dy + dz * dz)
+                    dc2 = dx * dx + dy * dy + dz * dz
+                    if dc2 > (shell + radii[j]) ** 2:
+                        continue
+                    dc = math.sqrt(dc2)
                     d = dc - radii[j] - agent_r
                     if d >= r_d:
                         continue
