@@ -222,8 +222,13 @@ def plan(
     ] = None,
     model: Annotated[Path | None, typer.Option("--model", help="Trained checkpoint.")] = None,
     gains: Annotated[
-        str, typer.Option("--gains", help="'default', a gains YAML, or a labels .h5 file.")
-    ] = "default",
+        str | None,
+        typer.Option(
+            "--gains",
+            help="'default', a gains YAML, or a labels .h5 file (--scenes). --depth without "
+            "--model or --gains plans with the shipped model (models/CARD.md).",
+        ),
+    ] = None,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the random agents.")] = 0,
     gif: Annotated[bool, typer.Option("--gif", help="Also write an animation.")] = False,
     picture: Annotated[
@@ -233,10 +238,18 @@ def plan(
         int,
         typer.Option(
             "--candidates",
-            help="--depth with --model: plan with K gain vectors (the prediction and the "
-            "model's bank of training labels), check each, return the cheapest safe one.",
+            help="--depth with a model: plan with up to K gain vectors (the prediction, "
+            "then the model's bank of training labels) and check each.",
         ),
     ] = 1,
+    pick: Annotated[
+        str,
+        typer.Option(
+            "--pick",
+            help="With --candidates: 'cheapest' safe plan of all K, or the 'first' safe one "
+            "in the model's order (stops there).",
+        ),
+    ] = "cheapest",
     config: ConfigOpt = None,
     set_: SetOpt = None,
 ) -> None:
@@ -244,15 +257,15 @@ def plan(
     cfg = _config(config, set_)
     if (scenes is None) == (depth is None):
         raise CfplanError("give either --scenes FILE or --depth IMAGE (with --camera and --goal)")
-    if depth is None and candidates != 1:
-        raise CfplanError("--candidates applies to --depth")
+    if depth is None and (candidates != 1 or pick != "cheapest"):
+        raise CfplanError("--candidates and --pick apply to --depth")
     if depth is not None:
         from cfplan.stages import plan_depth as stage
 
         if camera is None or goal is None:
             raise CfplanError("--depth needs --camera FILE and --goal X Y Z")
         p = stage.run(
-            depth, camera, goal, start_q, cfg, out, model, gains, seed, picture, candidates
+            depth, camera, goal, start_q, cfg, out, model, gains, seed, picture, candidates, pick
         )
         t = p.timings
         png = ", trajectory.png" if picture else ""
@@ -269,7 +282,7 @@ def plan(
 
     if model is not None:
         raise CfplanError("plan --scenes takes --gains, not --model")
-    r = stage.run(scenes, index, gains, cfg, out, seed, gif)
+    r = stage.run(scenes, index, gains or "default", cfg, out, seed, gif)
     verdict = "success" if r.cost.success else ("contact" if r.contact else "goal not reached")
     typer.echo(
         f"{verdict}: final distance {r.cost.goal_distance:.3f} m, J = {r.cost.J:.3f}, "

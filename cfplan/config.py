@@ -602,9 +602,10 @@ class TrainConfig:
     val_fraction: float = 0.2
     seed: int = 0
     successful_only: bool = True
-    # What the network learns per scene: argmin (the label's best gains) or robust (the
-    # log-mean of the robust_k cheapest successful evaluations of its search).
-    target: Literal["argmin", "robust"] = "argmin"
+    # What the network learns per scene: argmin (the label's best gains), robust (the
+    # log-mean of the robust_k cheapest successful evaluations of its search) or leader (the
+    # argmin, each agent's gains weighted in the loss by its share of the labelled rollout).
+    target: Literal["argmin", "robust", "leader"] = "argmin"
     robust_k: int = 5
     rotate_z: bool = True  # augmentation: rotate scene and task about the base z axis
     jitter: float = 0.005  # m, std. dev. of point jitter (augmentation)

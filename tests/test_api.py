@@ -28,7 +28,7 @@ def test_a_loaded_planner_plans_again_and_again_like_a_fresh_one(tmp_path, monke
         cfplan.fixed_gains(cfplan.default_gains(cfg.planner)),
         cfg,
     )
-    with cfplan.DepthPlanner.load() as planner:
+    with cfplan.DepthPlanner.load(gains="default") as planner:
         plans = [planner.plan(depth, camera, task["goal"], task["start_q"]) for _ in range(2)]
     for plan in plans:
         np.testing.assert_array_equal(plan.rollout.q, fresh.rollout.q)

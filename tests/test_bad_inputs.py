@@ -198,7 +198,11 @@ def cases(f: Path) -> list[tuple[list[str], str]]:
         ),
         ([*depth_task(f), "--out", out_dir(f), "--model", p(M), "--gains", p(G)], "not both"),
         ([*depth_task(f), "--out", out_dir(f), "--gains", p(L)], "labels file"),
-        ([*depth_task(f), "--out", out_dir(f), "--candidates", "8"], "needs --model"),
+        (
+            [*depth_task(f), "--out", out_dir(f), "--gains", "default", "--candidates", "8"],
+            "needs a model",
+        ),
+        ([*depth_task(f), "--out", out_dir(f), "--pick", "best"], "--pick must be one of"),
         ([*depth_task(f), "--out", out_dir(f), "--model", p(M), "--candidates", "0"], "between 1"),
         ([*depth_task(f), "--out", p(CAM)], "also the --camera input"),
         ([*depth_task(f), "--out", p("depth_0.png")], "also the --depth input"),
@@ -221,7 +225,7 @@ def cases(f: Path) -> list[tuple[list[str], str]]:
     ]  # fmt: skip
 
 
-N_CASES = 66  # the length of cases(): one test each
+N_CASES = 67  # the length of cases(): one test each
 
 
 def test_every_case_has_its_test(files):

@@ -9,6 +9,7 @@ import numpy as np
 
 from cfplan.core.labels import robust_gains
 from cfplan.errors import CfplanError
+from cfplan.learn.targets import leader_weights
 from cfplan.storage.labels import LabelsFile
 from cfplan.storage.scenes import ScenesFile
 
@@ -16,18 +17,26 @@ from cfplan.storage.scenes import ScenesFile
 @dataclass(frozen=True)
 class GainDataset:
     """Scene indices (S,), base-frame points (S, P, 3), task (S, 6) = start_ee, goal,
-    gains (S, 36) labels."""
+    gains (S, 36) labels, weights (S, 36) of each gain in the loss (ones but for the leader
+    target)."""
 
     indices: np.ndarray
     points: np.ndarray
     task: np.ndarray
     gains: np.ndarray
+    weights: np.ndarray
 
     def __len__(self) -> int:
         return len(self.indices)
 
     def subset(self, rows: np.ndarray) -> GainDataset:
-        return GainDataset(self.indices[rows], self.points[rows], self.task[rows], self.gains[rows])
+        return GainDataset(
+            self.indices[rows],
+            self.points[rows],
+            self.task[rows],
+            self.gains[rows],
+            self.weights[rows],
+        )
 
 
 def load_dataset(
@@ -36,10 +45,15 @@ def load_dataset(
     successful_only: bool = True,
     target: str = "argmin",
     robust_k: int = 5,
+    shares: dict[int, np.ndarray] | None = None,
 ) -> GainDataset:
     """Pair each labelled scene with its target; refuse labels made from other scenes.
-    target: argmin (the label's best gains) or robust (core.labels.robust_gains of its
-    search history: the log-mean of the robust_k cheapest successes)."""
+    target: argmin (the label's best gains), robust (core.labels.robust_gains of its
+    search history: the log-mean of the robust_k cheapest successes) or leader (the argmin,
+    each agent's gains weighted by its leader share: shares, scene index -> (7,), from
+    label.leaders)."""
+    if target == "leader" and shares is None:
+        raise ValueError("the leader target needs the labelled rollouts' leader shares")
     with ScenesFile(scenes) as sf, LabelsFile(labels) as lf:
         lf.check_scenes(sf.fingerprint, scenes)
         rows = []
@@ -54,17 +68,26 @@ def load_dataset(
                 )
                 gains = lab.gains if centre is None else centre
             rec = sf.read(k)
-            rows.append((k, rec.points, np.concatenate([rec.start_ee, rec.goal]), gains))
+            weights = leader_weights(shares[k][None])[0] if target == "leader" else np.ones(36)
+            task = np.concatenate([rec.start_ee, rec.goal])
+            rows.append((k, rec.points, task, gains, weights))
     if not rows:
         what = "successful labels" if successful_only else "labels"
         raise CfplanError(f"{labels} holds no {what} to train on")
-    idx, pts, task, gains = zip(*rows, strict=True)
+    idx, pts, task, gains, weights = zip(*rows, strict=True)
     return GainDataset(
         np.array(idx),
         np.stack(pts).astype(np.float32),
         np.stack(task).astype(np.float32),
         np.stack(gains),
+        np.stack(weights).astype(np.float32),
     )
+
+
+def training_indices(labels: str | Path, successful_only: bool = True) -> list[int]:
+    """The scene indices load_dataset keeps: every labelled one, or the successful ones."""
+    with LabelsFile(labels) as lf:
+        return [k for k in lf.indices if not successful_only or lf.read(k).success]
 
 
 def split(n: int, val_fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:

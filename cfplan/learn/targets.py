@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from cfplan.planner import gains as G  # noqa: N812
+
 LOG_FLOOR = 1e-6  # a gain of exactly 0 (possible in hand-made files) maps to log(1e-6)
 
 
@@ -56,3 +58,14 @@ def gain_bank(gains: np.ndarray, normaliser: GainNormaliser, size: int = 16) -> 
         free &= ~near[best]
         free[best] = False
     return np.asarray(gains, float)[chosen]
+
+
+def leader_weights(shares: np.ndarray) -> np.ndarray:
+    """Loss weights (S, 36) from leader shares (S, 7): each agent's five gains weigh what
+    share of the rollout it led (gains of an agent that never led changed nothing the arm
+    did, so any value fits them); r_d, shared by all agents, weighs 1."""
+    shares = np.asarray(shares, float)
+    w = np.ones((len(shares), G.N_GAINS))
+    for name in G.GROUPS:
+        w[:, G.group_slice(name)] = shares
+    return w

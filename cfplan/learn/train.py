@@ -58,13 +58,15 @@ def train_model(
     cfg: Config,
     device: str = "auto",
     progress: bool = False,
+    shares: dict[int, np.ndarray] | None = None,
 ) -> TrainReport:
+    """shares: the leader shares the `leader` target needs (label.leaders)."""
     tc = cfg.train
     dev = resolve_device(device)
     out = Path(out)
     if not out.parent.is_dir():
         raise CfplanError(f"cannot write {out}: folder {out.parent} does not exist")
-    data = load_dataset(scenes, labels, tc.successful_only, tc.target, tc.robust_k)
+    data = load_dataset(scenes, labels, tc.successful_only, tc.target, tc.robust_k, shares)
     if len(data) < 2:
         raise CfplanError(f"need at least 2 labelled scenes to train, found {len(data)}")
     rank, world = _distributed_setup(dev)
@@ -207,7 +209,8 @@ def _train_epoch(net, opt, data: GainDataset, targets, centre, tc, epoch, rank, 
         pts, task = augment(data.points[rows], data.task[rows], rng, tc.rotate_z, tc.jitter)
         pts, task = centred(pts, task, centre)
         pred = net(torch.from_numpy(pts).to(dev), torch.from_numpy(task).to(dev))
-        loss = ((pred - torch.from_numpy(targets[rows]).to(dev)) ** 2).mean()
+        w = torch.from_numpy(data.weights[rows]).to(dev)
+        loss = (w * (pred - torch.from_numpy(targets[rows]).to(dev)) ** 2).sum() / w.sum()
         opt.zero_grad()
         loss.backward()
         opt.step()
@@ -230,14 +233,18 @@ def predict_normalised(model, data: GainDataset, centre, dev, batch: int = 32) -
 
 
 def _mse(model, data: GainDataset, targets, centre, dev) -> float:
-    return float(np.mean((predict_normalised(model, data, centre, dev) - targets) ** 2))
+    """The loss on `data`: the weighted mean squared error in normalised log space."""
+    err = (predict_normalised(model, data, centre, dev) - targets) ** 2
+    return float((data.weights * err).sum() / data.weights.sum())
 
 
 def evaluate_split(
     model, normaliser: GainNormaliser, data: GainDataset, centre, cfg: Config, dev
 ) -> dict:
     """Normalised MSE and R^2 per gain group on `data` for the model, the mean training label
-    (zero in normalised space) and the default gains."""
+    (zero in normalised space) and the default gains; r2_acting weighs each gain by the
+    data's loss weights (the leader target's: the gains of agents that led), equal to r2
+    for the other targets."""
     truth = normaliser.encode(data.gains)
     predictions = {
         "model": predict_normalised(model, data, centre, dev),
@@ -253,11 +260,17 @@ def evaluate_split(
     for method, pred in predictions.items():
         rows = {}
         for gname, sl in groups.items():
-            err = ((pred[:, sl] - truth[:, sl]) ** 2).sum()
-            tot = ((truth[:, sl] - truth[:, sl].mean(axis=0)) ** 2).sum()
+            err = (pred[:, sl] - truth[:, sl]) ** 2
+            dev2 = (truth[:, sl] - truth[:, sl].mean(axis=0)) ** 2
+            w = data.weights[:, sl]
             rows[gname] = {
-                "mse": float(err / truth[:, sl].size),
-                "r2": float(1 - err / tot) if tot > 0 else float("nan"),
+                "mse": float(err.sum() / err.size),
+                "r2": _r2(err.sum(), dev2.sum()),
+                "r2_acting": _r2((w * err).sum(), (w * dev2).sum()),
             }
         metrics[method] = rows
     return metrics
+
+
+def _r2(err: float, tot: float) -> float:
+    return float(1 - err / tot) if tot > 0 else float("nan")

@@ -16,6 +16,8 @@ from cfplan.robot.arm import KinematicArm
 from cfplan.robot.distance import PathCheck, VoxelGrid, check_path
 from cfplan.sim.rollout import Rollout, run_rollout
 
+PICKS = ("cheapest", "first")
+
 
 @dataclass(frozen=True)
 class Verified:
@@ -45,10 +47,17 @@ def verify_candidates(
     cfg: Config,
     seed: int = 0,
     grid: VoxelGrid | None = None,
+    pick: str = "cheapest",
 ) -> tuple[int, list[Verified]]:
     """Plan with each gain vector (36,) against the voxels (N, 4), check each path densely;
-    returns the index of the cheapest safe success (else of the cheapest plan, safe ones
-    and then lower J first) and every candidate's result."""
+    returns the index of the chosen plan and the result of every candidate tried.
+
+    pick "cheapest": all are tried, the cheapest safe success is chosen (else the cheapest
+    plan, safe ones and then lower J first). pick "first": they are tried in the order
+    given and the first safe success is chosen at once (the latency of one plan when the
+    first proposal is safe; the same fallback when none is)."""
+    if pick not in PICKS:
+        raise ValueError(f"pick must be one of {', '.join(PICKS)}, got {pick!r}")
     arm = KinematicArm()
     grid = grid if grid is not None else VoxelGrid.build(voxels)
     obstacles = spheres_as_primitives(voxels)
@@ -61,6 +70,8 @@ def verify_candidates(
         reached = r.cost.goal_distance <= cfg.cost.success_distance
         safe = reached and not (check.contact or r.contact)
         results.append(Verified(np.asarray(gains, float), r, check, safe, seconds))
+        if safe and pick == "first":
+            break
     order = sorted(range(len(results)), key=lambda i: (not results[i].safe_success, _j(results[i])))
     return order[0], results
 

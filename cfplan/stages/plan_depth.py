@@ -18,7 +18,7 @@ from cfplan.robot.arm import KinematicArm, sphere_silhouette
 from cfplan.robot.distance import CHECK_STEP, FAR, PathCheck, VoxelGrid, check_path
 from cfplan.robot.panda import Q_LOWER, Q_UPPER
 from cfplan.sim.rollout import Rollout
-from cfplan.sim.verify import verify_candidates
+from cfplan.sim.verify import PICKS, verify_candidates
 from cfplan.storage.camera import CameraFile, read_camera, read_depth
 from cfplan.storage.gains import load_gains
 from cfplan.storage.guard import FOLDER, check_output
@@ -28,6 +28,9 @@ ROBOT_MASK_MARGIN = 4  # pixels added round the rendered robot silhouette
 MAX_CANDIDATES = 64  # gain vectors verified per plan; each costs a rollout
 IN_FRONT_OF_ROBOT = 0.03  # m: measured this much nearer than the arm, a pixel is no arm
 GainsFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
+# The model trained on the committed mixed-family dataset (models/CARD.md): what plan
+# --depth and DepthPlanner use when given neither a model nor gains.
+SHIPPED_MODEL = Path(__file__).resolve().parents[2] / "models" / "cfplan_mixed.pt"
 
 
 def robot_mask(
@@ -159,13 +162,14 @@ def plan_from_depth(
     cfg: Config,
     seed: int = 0,
     candidates: int = 1,
+    pick: str = "cheapest",
 ) -> DepthPlan:
     """Plan from one depth image (H, W) metres. gains_fn(points (2500, 3), task (6,)) ->
     gains (36,); with candidates K > 1 and a source that proposes several
-    (`candidates_of`), K gain vectors are each planned and checked, and the cheapest safe
-    success (reached, no arm contact with the perceived scene) is returned, else the
-    cheapest plan. No simulator: the arm is the numba model (robot.arm.KinematicArm), the
-    voxels the only geometry. Writes nothing."""
+    (`candidates_of`), up to K gain vectors are planned and checked, and the chosen one
+    (pick: the cheapest safe success, or the first safe one in the model's order; see
+    sim.verify) is returned, else the cheapest plan. No simulator: the arm is the numba
+    model (robot.arm.KinematicArm), the voxels the only geometry. Writes nothing."""
     goal = finite_vector(goal, 3, "--goal")
     start_q = joint_configuration(start_q, Q_LOWER, Q_UPPER)
     timings = {}
@@ -189,7 +193,7 @@ def plan_from_depth(
     t0 = time.perf_counter()
     options = candidates_of(gains_fn, seen.points, np.concatenate([start_ee, goal]), candidates)
     timings["gains_s"] = time.perf_counter() - t0
-    best, tried = verify_candidates(options, seen.voxels, start_q, goal, cfg, seed, grid)
+    best, tried = verify_candidates(options, seen.voxels, start_q, goal, cfg, seed, grid, pick)
     timings["planning_s"] = sum(v.rollout.wall_time for v in tried)
     timings["check_s"] = sum(v.check_seconds for v in tried)
     chosen = tried[best]
@@ -204,7 +208,7 @@ def plan_from_depth(
         chosen.check,
         timings,
         cfg.cost.success_distance,
-        table if len(tried) > 1 else (),
+        table if len(options) > 1 else (),
     )
 
 
@@ -224,28 +228,34 @@ def run(
     cfg: Config,
     out: Path,
     model: Path | None = None,
-    gains: str = "default",
+    gains: str | None = None,
     seed: int = 0,
     picture: bool = True,
     candidates: int = 1,
+    pick: str = "cheapest",
 ) -> DepthPlan:
     """The `plan --depth` command: read and check the inputs, plan, write trajectory.csv,
-    summary.json and (with picture) trajectory.png into the folder `out`."""
+    summary.json and (with picture) trajectory.png into the folder `out`. Without model
+    and gains, the shipped model plans (SHIPPED_MODEL)."""
     goal = finite_vector(goal, 3, "--goal")
     if not 1 <= candidates <= MAX_CANDIDATES:
         raise CfplanError(f"--candidates must be between 1 and {MAX_CANDIDATES}, got {candidates}")
-    if candidates > 1 and model is None:
-        raise CfplanError("--candidates needs --model (fixed gains propose one vector)")
+    if pick not in PICKS:
+        raise CfplanError(f"--pick must be one of {', '.join(PICKS)}, got {pick!r}")
+    if candidates > 1 and model is None and gains is not None:
+        raise CfplanError("--candidates needs a model (fixed gains propose one vector)")
     q0 = cfg.robot.home_q if start_q is None else start_q
     q0 = joint_configuration(q0, Q_LOWER, Q_UPPER)
     check_output(out, FOLDER, {"--depth": depth_path, "--camera": camera_path})
     cam = read_camera(camera_path)
     image = read_depth(depth_path, cam)
+    model = default_model(model, gains)
     gains_fn = _gains_source(model, gains, cfg)
-    plan = plan_from_depth(image, cam, goal, q0, gains_fn, cfg, seed, candidates)
+    plan = plan_from_depth(image, cam, goal, q0, gains_fn, cfg, seed, candidates, pick)
     out = prepare_out(out)
     summary = plan.summary() | provenance(plan.gains, cfg)
     summary.update({"source": "depth image", "depth": str(depth_path), "seed": seed})
+    summary["gains_source"] = str(model) if model is not None else (gains or "default")
     r = plan.rollout
     write_run(out, r.t, r.q, r.ee, summary)
     if picture:  # matplotlib is imported only here: it costs a third of a second
@@ -256,7 +266,21 @@ def run(
     return plan
 
 
-def _gains_source(model: Path | None, gains: str, cfg: Config) -> GainsFn:
+def default_model(model: Path | None, gains: str | None) -> Path | None:
+    """The model to plan with: the one given, else (no gains given either) the shipped
+    model; None where fixed gains plan. A missing shipped model is a broken install."""
+    if model is not None or gains is not None:
+        return model
+    if not SHIPPED_MODEL.exists():
+        raise CfplanError(
+            f"the shipped model {SHIPPED_MODEL} is missing (reinstall cfplan from its "
+            "repository), or give --model or --gains default"
+        )
+    return SHIPPED_MODEL
+
+
+def _gains_source(model: Path | None, gains: str | None, cfg: Config) -> GainsFn:
+    gains = "default" if gains is None else gains
     if model is not None:
         if gains != "default":
             raise CfplanError("give either --model or --gains, not both")
@@ -299,13 +323,15 @@ class DepthPlanner:
 
     @staticmethod
     def load(
-        model: str | Path | None = None, gains: str = "default", config: Config | None = None
+        model: str | Path | None = None, gains: str | None = None, config: Config | None = None
     ) -> DepthPlanner:
-        """From a checkpoint (--model) or a gain vector ('default' or a gains YAML)."""
+        """From a checkpoint (model), a gain vector (gains: 'default' or a gains YAML), or
+        with neither the shipped model (models/CARD.md)."""
         from cfplan.config import load_config
 
         cfg = config if config is not None else load_config()
-        return DepthPlanner(_gains_source(Path(model) if model else None, gains, cfg), cfg)
+        model = default_model(Path(model) if model else None, gains)
+        return DepthPlanner(_gains_source(model, gains, cfg), cfg)
 
     def plan(
         self,
@@ -315,12 +341,15 @@ class DepthPlanner:
         start_q=None,
         seed: int = 0,
         candidates: int = 1,
+        pick: str = "cheapest",
     ) -> DepthPlan:
         """Plan to goal (3,) from start_q (7,; robot.home_q if None) in the scene the depth
-        image (H, W) metres shows; with a model and candidates K > 1, the cheapest safe of
-        K verified gain vectors."""
+        image (H, W) metres shows; with a model and candidates K > 1, up to K verified gain
+        vectors and the one `pick` chooses ("cheapest" safe, or "first" safe)."""
         q0 = self.cfg.robot.home_q if start_q is None else start_q
-        return plan_from_depth(depth, camera, goal, q0, self.gains_fn, self.cfg, seed, candidates)
+        return plan_from_depth(
+            depth, camera, goal, q0, self.gains_fn, self.cfg, seed, candidates, pick
+        )
 
     def close(self) -> None:
         """Nothing to release (kept so that `with DepthPlanner.load(...)` reads naturally)."""

@@ -20,4 +20,11 @@ def run(
     inputs = {"--scenes": scenes, "--labels": labels}
     check_output(out, MODEL, inputs)
     check_output(last_path(out), MODEL, inputs)
-    return train_model(scenes, labels, out, cfg, device, progress)
+    shares = None
+    if cfg.train.target == "leader":  # rolls the labels out again: pybullet, imported here
+        from cfplan.label.leaders import leader_shares
+        from cfplan.learn.dataset import training_indices
+
+        kept = training_indices(labels, cfg.train.successful_only)
+        shares = leader_shares(scenes, labels, kept, cfg, progress)
+    return train_model(scenes, labels, out, cfg, device, progress, shares)

@@ -25,3 +25,14 @@ def test_bank_leads_with_the_densest_label_and_keeps_others_apart():
     assert np.abs(np.log(bank[0])).max() < 0.3  # from the cluster
     assert len({tuple(b) for b in bank}) == 4
     np.testing.assert_array_equal(bank, gain_bank(gains, norm, size=4))
+
+
+def test_leader_weights_follow_the_agents_and_keep_r_d():
+    from cfplan.learn.targets import leader_weights
+    from cfplan.planner import gains as G  # noqa: N812
+
+    shares = np.array([[0.75, 0.25, 0, 0, 0, 0, 0]])
+    w = leader_weights(shares)[0]
+    for name in G.GROUPS:
+        np.testing.assert_array_equal(w[G.group_slice(name)], shares[0])
+    assert w[G.R_D] == 1.0

@@ -191,3 +191,35 @@ def test_a_killed_and_resumed_training_equals_an_uninterrupted_one(tiny, tmp_pat
     for key in a["model"]:
         assert torch.equal(a["model"][key], b["model"][key]), key
     assert a["best_val"] == b["best_val"]
+
+
+@pytest.mark.slow
+def test_the_leader_target_weighs_each_agent_by_the_share_it_led(tiny, tmp_path):
+    """Leader shares come from rolling the labels out again; an agent that never led adds
+    nothing to the loss, so training on shares that put all weight on agent 0 fits agent 0's
+    gains (and r_d) better than the same run with equal weights does."""
+    from cfplan.label.leaders import leader_shares
+    from cfplan.learn.dataset import training_indices
+
+    scenes, labels = tiny
+    cfg = load_config(SMOKE, [*OVERFIT, "train.epochs=25"])
+    kept = training_indices(labels, successful_only=False)
+    shares = leader_shares(scenes, labels, kept[:2], cfg)
+    for s in shares.values():
+        assert s.shape == (7,) and abs(s.sum() - 1) < 1e-9 and np.all(s >= 0)
+    only_first = {k: np.eye(7)[0] for k in kept}
+    leader_cfg = load_config(SMOKE, [*OVERFIT, "train.epochs=25", "train.target=leader"])
+    with pytest.raises(ValueError, match="leader shares"):
+        load_dataset(scenes, labels, False, "leader")
+    data = load_dataset(scenes, labels, False, "leader", shares=only_first)
+    assert data.weights[:, 0].min() == 1 and data.weights[:, 1].max() == 0  # k_p[0], k_p[1]
+    assert np.all(data.weights[:, 35] == 1)  # r_d
+    weighted = train_model(
+        scenes, labels, tmp_path / "w.pt", leader_cfg, device="cpu", shares=only_first
+    )
+    plain = train_model(scenes, labels, tmp_path / "p.pt", cfg, device="cpu")
+    assert weighted.train_loss[-1] < plain.train_loss[-1]
+    assert weighted.metrics["model"]["all"]["r2_acting"] != weighted.metrics["model"]["all"]["r2"]
+    np.testing.assert_equal(  # NaN when the validation split holds one scene
+        plain.metrics["model"]["all"]["r2_acting"], plain.metrics["model"]["all"]["r2"]
+    )

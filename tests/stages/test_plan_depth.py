@@ -50,7 +50,7 @@ def example_scenes(tmp_path_factory) -> Path:
 
 @pytest.mark.parametrize("k", [0, 1])
 def test_depth_plan_reproduces_the_scene_plan(k, tmp_path, example_scenes):
-    from_depth = run_cli(*depth_args(k), "--out", str(tmp_path / "d"))
+    from_depth = run_cli(*depth_args(k), "--gains", "default", "--out", str(tmp_path / "d"))
     assert from_depth.returncode == 0, from_depth.stderr
     from_scene = run_cli(
         "plan", "--scenes", str(example_scenes), "--index", str(k), "--out", str(tmp_path / "s")
@@ -148,7 +148,8 @@ def post_in_the_forearms_sweep(tmp_path: Path) -> tuple[Path, Path, list[str]]:
 
 def test_plan_depth_exits_1_when_the_arm_would_touch_what_it_sees(tmp_path):
     depth, cam, task = post_in_the_forearms_sweep(tmp_path)
-    point_only = ["--set", "planner.arm_aware=false", "--set", "rollout.arm_avoidance=false"]
+    point_only = ["--gains", "default"]
+    point_only += ["--set", "planner.arm_aware=false", "--set", "rollout.arm_avoidance=false"]
     out = tmp_path / "point"
     proc = run_cli(
         "plan", "--depth", str(depth), "--camera", str(cam), *task, "--out", str(out), *point_only
@@ -161,8 +162,33 @@ def test_plan_depth_exits_1_when_the_arm_would_touch_what_it_sees(tmp_path):
     assert summary["first_contact_link"].startswith("panda_link")
     assert summary["first_contact_time_s"] > 0
     safe = tmp_path / "arm"
-    proc = run_cli("plan", "--depth", str(depth), "--camera", str(cam), *task, "--out", str(safe))
+    proc = run_cli(
+        "plan",
+        "--depth",
+        str(depth),
+        "--camera",
+        str(cam),
+        *task,
+        "--gains",
+        "default",
+        "--out",
+        str(safe),
+    )
     assert proc.returncode == 0, proc.stdout + proc.stderr
     summary = json.loads((safe / "summary.json").read_text())
     assert summary["success"] is True and summary["arm_contact"] is False
     assert summary["arm_clearance_min"] > 0
+
+
+def test_without_model_or_gains_the_shipped_model_plans(tmp_path):
+    from cfplan.stages.plan_depth import SHIPPED_MODEL
+
+    out = tmp_path / "shipped"
+    proc = run_cli(*depth_args(0), "--candidates", "8", "--pick", "first", "--out", str(out))
+    assert proc.returncode in (0, 1), proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["gains_source"] == str(SHIPPED_MODEL)
+    assert 1 <= len(summary["candidates"]) <= 8
+    # pick first: planning stopped at the first safe candidate
+    safe = [c["safe_success"] for c in summary["candidates"]]
+    assert safe.count(True) <= 1 and (not any(safe) or safe[-1])
