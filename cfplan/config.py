@@ -604,8 +604,10 @@ class TrainConfig:
     successful_only: bool = True
     # What the network learns per scene: argmin (the label's best gains), robust (the
     # log-mean of the robust_k cheapest successful evaluations of its search) or leader (the
-    # argmin, each agent's gains weighted in the loss by its share of the labelled rollout).
-    target: Literal["argmin", "robust", "leader"] = "argmin"
+    # argmin, each agent's gains weighted in the loss by its share of the labelled rollout)
+    # or critic (a network scoring gains for a scene, trained on every evaluation, choosing
+    # from the training labels: learn/critic.py).
+    target: Literal["argmin", "robust", "leader", "critic"] = "argmin"
     robust_k: int = 5
     rotate_z: bool = True  # augmentation: rotate scene and task about the base z axis
     jitter: float = 0.005  # m, std. dev. of point jitter (augmentation)

@@ -2,15 +2,16 @@
 of the committed dataset, then compare validation error per gain group and test success.
 
     python scripts/compare_targets.py [--data data/mixed] [--out runs/targets]
-        [--targets argmin,robust,leader] [--set section.key=value ...]
+        [--targets argmin,robust,leader,critic] [--set section.key=value ...]
 
-Trains `OUT/<target>.pt` for each target (argmin: the label's best gains; robust: the
-log-mean of the 5 cheapest successes; leader: the argmin, each agent's gains weighted by its
-share of the labelled rollout), resuming a half-trained one; then evaluates default gains,
-the mean label and each model (K = 1) on the test scenes with the true geometry (the
-evaluate stage: results.h5, report.md with paired bootstrap intervals against the default,
-plots) in OUT/eval, and writes OUT/TARGETS.md with both tables. The test scenes regenerate
-like make_dataset's (seed 2000) if missing.
+Trains `OUT/<target>.pt` for each target, resuming a half-trained one: argmin (the label's
+best gains), robust (the log-mean of the 5 cheapest successes), leader (the argmin, each
+agent's gains weighted by its share of the labelled rollout), critic (a network scoring
+gains for a scene, trained on every evaluation, choosing among the training labels). Then
+evaluates default gains, the mean label and each model (K = 1) on the test scenes with the
+true geometry (the evaluate stage: results.h5, report.md with paired bootstrap intervals
+against the default, plots) in OUT/eval, and writes OUT/TARGETS.md with both tables. The
+test scenes regenerate like make_dataset's (seed 2000) if missing.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ import numpy as np
 
 from cfplan.config import load_config
 from cfplan.learn.checkpoint import load_model
-from cfplan.learn.report import GROUP_ORDER
+from cfplan.learn.report import GROUP_ORDER, format_metrics
 from cfplan.planner.gains import default_gains
 from cfplan.stages.evaluate import evaluate
 from cfplan.stages.gen_scenes import run as generate_scenes
@@ -39,7 +40,7 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--data", type=Path, default=Path("data/mixed"))
     parser.add_argument("--out", type=Path, default=Path("runs/targets"))
-    parser.add_argument("--targets", default="argmin,robust,leader")
+    parser.add_argument("--targets", default="argmin,robust,leader,critic")
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--set", action="append", default=[], help="config override")
     args = parser.parse_args()
@@ -103,6 +104,8 @@ def summary(targets, reports, seconds, arrays, command, train_labels) -> str:
     ]
     for target in targets:
         r = reports[target]
+        if "pick_success" in r.metrics:  # the critic: no regression of the gains
+            continue
         for method in ("model", "mean label", "default gains"):
             cells = [
                 f"{r.metrics[method][g]['r2']:.2f} / {r.metrics[method][g]['r2_acting']:.2f}"
@@ -110,6 +113,9 @@ def summary(targets, reports, seconds, arrays, command, train_labels) -> str:
             ]
             tail = f"{r.best_epoch + 1} | {seconds[target]:.0f}" if method == "model" else " | "
             lines.append(f"| {target} | {method} | " + " | ".join(cells) + f" | {tail} |")
+    for target in targets:
+        if "pick_success" in reports[target].metrics:
+            lines += ["", f"{target}: " + format_metrics(reports[target].metrics)]
     lines += ["", "## Test success (true geometry, K = 1)", ""]
     lines += ["| method | success | contact | J p50 |", "| --- | --- | --- | --- |"]
     for name, m in arrays.items():

@@ -111,5 +111,13 @@ def centred(points: np.ndarray, task: np.ndarray, centre: np.ndarray):
     return points - centre, task - np.tile(centre, 2)
 
 
-def load_model(path: str | Path, device: str = "cpu") -> GainPredictor:
-    return GainPredictor(read_checkpoint(path), device)
+def load_model(path: str | Path, device: str = "cpu"):
+    """The checkpoint's gains source: a GainPredictor (regression targets) or a
+    learn.critic.CriticPredictor (the critic target); both predict, propose candidates and
+    know their mean label."""
+    state = read_checkpoint(path)
+    if state.get("model_type") == "critic":
+        from cfplan.learn.critic import CriticPredictor
+
+        return CriticPredictor(state, device)
+    return GainPredictor(state, device)

@@ -91,7 +91,9 @@ class PointNet2Regressor(nn.Module):
     """Two local set-abstraction levels, one global level, then an MLP head that also sees
     the task (start and goal points)."""
 
-    def __init__(self, cfg: NetworkConfig):
+    def __init__(self, cfg: NetworkConfig, task_dim: int | None = None, out_dim: int | None = None):
+        """task_dim, out_dim: the head's extra inputs and outputs (default: the config's);
+        the critic (learn.critic) feeds the gains too and scores them."""
         super().__init__()
         self.cfg = cfg
         self.sa1 = SetAbstraction(
@@ -102,7 +104,7 @@ class PointNet2Regressor(nn.Module):
         )
         self.sa3 = SetAbstraction(None, [1.0], 0, self.sa2.c_out, list(cfg.global_mlp))
         layers: list[nn.Module] = []
-        width = self.sa3.c_out + cfg.task_dim
+        width = self.sa3.c_out + (cfg.task_dim if task_dim is None else task_dim)
         for h in cfg.head:
             layers += [
                 nn.Linear(width, h),
@@ -111,11 +113,15 @@ class PointNet2Regressor(nn.Module):
                 nn.Dropout(cfg.dropout),
             ]
             width = h
-        layers.append(nn.Linear(width, cfg.out_dim))
+        layers.append(nn.Linear(width, cfg.out_dim if out_dim is None else out_dim))
         self.head = nn.Sequential(*layers)
 
-    def forward(self, points: torch.Tensor, task: torch.Tensor) -> torch.Tensor:
+    def encode(self, points: torch.Tensor) -> torch.Tensor:
+        """(B, P, 3) -> the global scene feature (B, C)."""
         xyz, feats = self.sa1(points, None)
         xyz, feats = self.sa2(xyz, feats)
         _, feats = self.sa3(xyz, feats)
-        return self.head(torch.cat([feats.squeeze(1), task], -1))
+        return feats.squeeze(1)
+
+    def forward(self, points: torch.Tensor, task: torch.Tensor) -> torch.Tensor:
+        return self.head(torch.cat([self.encode(points), task], -1))

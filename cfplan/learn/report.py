@@ -6,7 +6,15 @@ GROUP_ORDER = ("all", "k_p", "k_v", "k_cf", "k_manip", "k_r", "r_d")
 
 
 def format_metrics(metrics: dict) -> str:
-    """Normalised MSE and R^2 per gain group, methods as rows."""
+    """Normalised MSE and R^2 per gain group, methods as rows; for a critic, how often its
+    pick among each validation scene's evaluated gains succeeded."""
+    if "pick_success" in metrics:
+        return (
+            f"validation ({metrics['n_val']} scenes), choosing among each scene's evaluated "
+            f"gains: critic's pick succeeds {metrics['pick_success']:.0%}, the default gains "
+            f"{metrics['default_success']:.0%}, a random pick {metrics['random_success']:.0%}, "
+            f"the best of the search {metrics['best_success']:.0%}"
+        )
     methods = [m for m in ("model", "mean label", "default gains") if m in metrics]
     if not methods:
         return "no validation metrics"

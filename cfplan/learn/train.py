@@ -66,6 +66,13 @@ def train_model(
     out = Path(out)
     if not out.parent.is_dir():
         raise CfplanError(f"cannot write {out}: folder {out.parent} does not exist")
+    for existing in (out, last_path(out)):
+        if existing.exists():
+            _check_same_settings(existing, cfg)
+    if tc.target == "critic":
+        from cfplan.learn.critic import train_critic
+
+        return train_critic(scenes, labels, out, cfg, dev, progress)
     data = load_dataset(scenes, labels, tc.successful_only, tc.target, tc.robust_k, shares)
     if len(data) < 2:
         raise CfplanError(f"need at least 2 labelled scenes to train, found {len(data)}")
@@ -80,9 +87,6 @@ def train_model(
     report = TrainReport(0, -1, math.inf)
     start_epoch, stale = 0, 0
     resume = last_path(out)
-    for existing in (out, resume):
-        if existing.exists():
-            _check_same_settings(existing, cfg)
     if resume.exists():
         state = read_checkpoint(resume)
         torch.set_rng_state(state["torch_rng"])

@@ -1,0 +1,304 @@
+"""The critic target: a network that scores (scene points, task, gains) with the probability
+that the rollout succeeds and its cost J. It learns from every evaluation of every labelled
+scene's search (56 per scene, failures too) instead of one label per scene, and plans by
+scoring a pool of gain vectors (the successful training labels, the default gains) and
+taking the best: a choice among vectors that worked somewhere, never an extrapolation."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+from tqdm import tqdm
+
+from cfplan.config import Config, NetworkConfig
+from cfplan.errors import CfplanError
+from cfplan.learn.dataset import augment, split
+from cfplan.learn.pointnet import PointNet2Regressor
+from cfplan.learn.targets import GainNormaliser, gain_bank
+from cfplan.planner.gains import N_GAINS, default_gains
+from cfplan.storage.labels import LabelsFile
+from cfplan.storage.scenes import ScenesFile
+
+CRITIC = "critic"  # the checkpoint's model_type
+EVALS_PER_STEP = 16  # evaluations of each scene in one training batch
+COST_WEIGHT = 0.1  # score = P(success) - COST_WEIGHT * standardised log J
+MAX_POOL = 512  # gain vectors scored at plan time
+
+
+@dataclass(frozen=True)
+class Evaluations:
+    """Every evaluation of the labelled scenes: indices (S,), points (S, P, 3), task (S, 6),
+    gains (S, E, 36), success (S, E), cost (S, E), label (S, 36) each scene's best gains,
+    label_success (S,)."""
+
+    indices: np.ndarray
+    points: np.ndarray
+    task: np.ndarray
+    gains: np.ndarray
+    success: np.ndarray
+    cost: np.ndarray
+    label: np.ndarray
+    label_success: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.indices)
+
+    def subset(self, rows: np.ndarray) -> Evaluations:
+        return Evaluations(*(getattr(self, f)[rows] for f in self.__dataclass_fields__))
+
+
+def load_evaluations(scenes: str | Path, labels: str | Path) -> Evaluations:
+    """The search histories of every labelled scene (the first E evaluations of each, E the
+    shortest history), with the scenes' points and tasks."""
+    with ScenesFile(scenes) as sf, LabelsFile(labels) as lf:
+        lf.check_scenes(sf.fingerprint, scenes)
+        recs = [(lf.read(k), sf.read(k)) for k in lf.indices]
+    if not recs:
+        raise CfplanError(f"{labels} holds no labels to train on")
+    e = min(len(lab.history_cost) for lab, _ in recs)
+    return Evaluations(
+        np.array([lab.index for lab, _ in recs]),
+        np.stack([rec.points for _, rec in recs]).astype(np.float32),
+        np.stack([np.concatenate([rec.start_ee, rec.goal]) for _, rec in recs]).astype(np.float32),
+        np.stack([lab.history_gains[:e] for lab, _ in recs]),
+        np.stack([lab.history_success[:e] for lab, _ in recs]).astype(bool),
+        np.stack([lab.history_cost[:e] for lab, _ in recs]),
+        np.stack([lab.gains for lab, _ in recs]),
+        np.array([lab.success for lab, _ in recs]),
+    )
+
+
+class CriticNet(nn.Module):
+    """PointNet++ scene encoder once per scene, then a head per gain vector:
+    (B, P, 3), (B, 6), (B, E, 36) normalised log-gains -> (B, E, 2): success logit and
+    standardised log J."""
+
+    def __init__(self, cfg: NetworkConfig):
+        super().__init__()
+        self.net = PointNet2Regressor(cfg, task_dim=6 + N_GAINS, out_dim=2)
+
+    def forward(self, points: torch.Tensor, task: torch.Tensor, gains: torch.Tensor):
+        feats = self.net.encode(points)
+        b, e = gains.shape[:2]
+        x = torch.cat([feats[:, None].expand(b, e, -1), task[:, None].expand(b, e, -1), gains], -1)
+        return self.net.head(x.reshape(b * e, -1)).reshape(b, e, 2)
+
+
+@dataclass
+class CostScale:
+    """mean and std of log J over the training evaluations that succeeded."""
+
+    mean: float
+    std: float
+
+    @staticmethod
+    def fit(cost: np.ndarray, success: np.ndarray) -> CostScale:
+        logs = np.log(np.maximum(cost[success], 1e-6))
+        if not len(logs):
+            return CostScale(0.0, 1.0)
+        return CostScale(float(logs.mean()), float(max(logs.std(), 1e-6)))
+
+    def encode(self, cost: np.ndarray) -> np.ndarray:
+        return (np.log(np.maximum(cost, 1e-6)) - self.mean) / self.std
+
+
+def score(out: torch.Tensor) -> torch.Tensor:
+    """(..., 2) critic outputs -> (...,) the choice score: success first, then cost."""
+    return torch.sigmoid(out[..., 0]) - COST_WEIGHT * out[..., 1]
+
+
+def critic_loss(out, success, cost_z) -> torch.Tensor:
+    """Success cross-entropy on every evaluation + the log-cost error on the successes."""
+    bce = nn.functional.binary_cross_entropy_with_logits(out[..., 0], success)
+    ok = success > 0.5
+    mse = ((out[..., 1] - cost_z) ** 2)[ok].mean() if ok.any() else out.sum() * 0.0
+    return bce + mse
+
+
+def train_critic(
+    scenes: str | Path, labels: str | Path, out: Path, cfg: Config, dev, progress: bool
+):
+    """Train the critic; writes the best checkpoint (model_type critic) with its pool of
+    candidate gains. Deterministic in the config's seed; a rerun starts again."""
+    from cfplan.learn.checkpoint import save_checkpoint
+    from cfplan.learn.train import TrainReport, centred
+
+    tc = cfg.train
+    data = load_evaluations(scenes, labels)
+    if len(data) < 2:
+        raise CfplanError(f"need at least 2 labelled scenes to train, found {len(data)}")
+    train_rows, val_rows = split(len(data), tc.val_fraction, tc.seed)
+    train_set, val_set = data.subset(train_rows), data.subset(val_rows)
+    normaliser = GainNormaliser.fit(train_set.gains.reshape(-1, N_GAINS))
+    scale = CostScale.fit(train_set.cost, train_set.success)
+    pool = candidate_pool(train_set, cfg)
+    torch.manual_seed(tc.seed)
+    model = CriticNet(tc.network).to(dev)
+    opt = torch.optim.Adam(model.parameters(), lr=tc.lr, weight_decay=tc.weight_decay)
+    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(tc.epochs, 1))
+    centre = np.asarray(tc.centre, np.float32)
+    report = TrainReport(0, -1, math.inf)
+    stale, t0 = 0, time.perf_counter()
+    extra = {"model_type": CRITIC, "cost_scale": [scale.mean, scale.std], "pool": pool.tolist()}
+    for epoch in tqdm(range(tc.epochs), desc="critic", unit="epoch", disable=not progress):
+        rng = np.random.default_rng(np.random.SeedSequence(tc.seed, spawn_key=(epoch,)))
+        model.train()
+        losses = []
+        order = rng.permutation(len(train_set))
+        for start in range(0, len(order), tc.batch):
+            rows = order[start : start + tc.batch]
+            if len(rows) < 2:
+                continue
+            cols = np.stack([rng.choice(data.gains.shape[1], EVALS_PER_STEP) for _ in rows])
+            pts, task = augment(
+                train_set.points[rows], train_set.task[rows], rng, tc.rotate_z, tc.jitter
+            )
+            pts, task = centred(pts, task, centre)
+            pick = (rows[:, None], cols)
+            loss = critic_loss(
+                model(
+                    torch.from_numpy(pts).to(dev),
+                    torch.from_numpy(task).to(dev),
+                    _tensor(
+                        normaliser.encode(train_set.gains[pick].reshape(-1, N_GAINS)), dev
+                    ).reshape(len(rows), EVALS_PER_STEP, N_GAINS),
+                ),
+                _tensor(train_set.success[pick], dev),
+                _tensor(scale.encode(train_set.cost[pick]), dev),
+            )
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            losses.append(loss.item())
+        sched.step()
+        val = _val_loss(model, val_set, normaliser, scale, centre, dev)
+        report.train_loss.append(float(np.mean(losses)) if losses else math.nan)
+        report.val_loss.append(val)
+        report.epochs_run = epoch + 1
+        if val < report.best_val - 1e-9:
+            report.best_val, report.best_epoch, stale = val, epoch, 0
+            save_checkpoint(out, model, normaliser, cfg, epoch=epoch, best_val=val, **extra)
+        else:
+            stale += 1
+        if stale >= tc.patience:
+            break
+    report.seconds_per_epoch = (time.perf_counter() - t0) / max(report.epochs_run, 1)
+    best = CriticPredictor(_read(out))
+    report.metrics = pick_metrics(best, val_set)
+    save_checkpoint(
+        out,
+        best.model,
+        normaliser,
+        cfg,
+        epoch=report.best_epoch,
+        best_val=report.best_val,
+        metrics=report.metrics,
+        train_rows=train_set.indices.tolist(),
+        val_rows=val_set.indices.tolist(),
+        bank=gain_bank(train_set.label[train_set.label_success], normaliser).tolist(),
+        **extra,
+    )
+    return report
+
+
+def candidate_pool(data: Evaluations, cfg: Config) -> np.ndarray:
+    """The gain vectors scored at plan time (N, 36): the default gains, then the successful
+    training labels (at most MAX_POOL in all, the first scenes' first)."""
+    labels = data.label[data.label_success][: MAX_POOL - 1]
+    return np.concatenate([default_gains(cfg.planner)[None], labels])
+
+
+def pick_metrics(critic: CriticPredictor, data: Evaluations) -> dict:
+    """On held-out scenes, the critic choosing among each scene's own evaluated gains: how
+    often its pick succeeded, against evaluation 0 (the default gains), a random pick and the
+    best of the search (any success)."""
+    picks = [
+        int(np.argmax(critic.scores(data.points[i], data.task[i], data.gains[i])))
+        for i in range(len(data))
+    ]
+    rows = np.arange(len(data))
+    return {
+        "n_val": len(data),
+        "pick_success": float(data.success[rows, picks].mean()),
+        "default_success": float(data.success[:, 0].mean()),
+        "random_success": float(data.success.mean()),
+        "best_success": float(data.success.any(axis=1).mean()),
+    }
+
+
+def _val_loss(model, data: Evaluations, normaliser, scale, centre, dev) -> float:
+    from cfplan.learn.train import centred
+
+    model.eval()
+    with torch.no_grad():
+        pts, task = centred(data.points, data.task, centre)
+        z = normaliser.encode(data.gains.reshape(-1, N_GAINS)).reshape(data.gains.shape)
+        out = model(_tensor(pts, dev), _tensor(task, dev), _tensor(z, dev))
+        loss = critic_loss(out, _tensor(data.success, dev), _tensor(scale.encode(data.cost), dev))
+    return float(loss.item())
+
+
+def _tensor(a: np.ndarray, dev) -> torch.Tensor:
+    return torch.from_numpy(np.asarray(a, np.float32)).to(dev)
+
+
+def _read(path: Path) -> dict:
+    from cfplan.learn.checkpoint import read_checkpoint
+
+    return read_checkpoint(path)
+
+
+class CriticPredictor:
+    """A trained critic as a gains source: predict() is the best-scored vector of the pool,
+    candidates() the k best-scored, for plan --depth and evaluate alike."""
+
+    def __init__(self, state: dict, device: str = "cpu"):
+        from cfplan.storage.records import stored_config
+
+        self.config: Config = stored_config(state["config"], "the checkpoint")
+        self.model = CriticNet(self.config.train.network)
+        self.model.load_state_dict(state["model"])
+        self.model.to(device).eval()
+        self.device = device
+        self.normaliser = GainNormaliser.from_state(state["normaliser"])
+        self.scale = CostScale(*state["cost_scale"])
+        self.pool = np.asarray(state["pool"], float).reshape(-1, N_GAINS)
+        self.bank = np.asarray(state.get("bank", []), float).reshape(-1, N_GAINS)
+        self.centre = np.asarray(self.config.train.centre, np.float32)
+
+    def scores(self, points: np.ndarray, task: np.ndarray, gains: np.ndarray) -> np.ndarray:
+        """points (P, 3), task (6,), gains (N, 36) -> (N,) choice scores (higher: better)."""
+        from cfplan.learn.train import centred
+
+        pts, tsk = centred(
+            np.asarray(points, np.float32)[None], np.asarray(task, np.float32)[None], self.centre
+        )
+        z = self.normaliser.encode(np.asarray(gains, float))[None]
+        with torch.no_grad():
+            dev = self.device
+            out = self.model(_tensor(pts, dev), _tensor(tsk, dev), _tensor(z, dev))
+        return score(out[0]).cpu().numpy()
+
+    def candidates(self, points: np.ndarray, task: np.ndarray, k: int) -> list[np.ndarray]:
+        """The k best-scored vectors of the pool, best first."""
+        order = np.argsort(-self.scores(points, task, self.pool), kind="stable")
+        return [self.pool[i].copy() for i in order[:k]]
+
+    def predict(self, points: np.ndarray, task: np.ndarray) -> np.ndarray:
+        """points (P, 3) or (B, P, 3), task (6,) or (B, 6) -> gains (36,) or (B, 36)."""
+        if np.ndim(points) == 3:
+            return np.stack([self.predict(p, t) for p, t in zip(points, task, strict=True)])
+        return self.candidates(points, task, 1)[0]
+
+    def __call__(self, points: np.ndarray, task: np.ndarray) -> np.ndarray:
+        return self.predict(points, task)
+
+    def mean_label(self) -> np.ndarray:
+        """The geometric mean of the training evaluations' gains (the normaliser's centre)."""
+        return self.normaliser.decode(np.zeros((1, N_GAINS)))[0]

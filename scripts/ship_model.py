@@ -1,0 +1,88 @@
+"""Ship a trained checkpoint as the model `plan --depth` and `DepthPlanner` use by default:
+copy it to models/cfplan_mixed.pt and write models/CARD.md (data, config, code version,
+validation metrics, test figures and the commands that made them).
+
+    python scripts/ship_model.py --model runs/targets/robust.pt --eval runs/targets/eval
+        [--data data/mixed] [--made-by "python scripts/compare_targets.py"]
+
+--eval: an evaluate output folder of the held-out test scenes (its report.md is quoted).
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import sys
+from pathlib import Path
+
+from cfplan.config import config_to_yaml
+from cfplan.learn.checkpoint import read_checkpoint
+from cfplan.learn.report import format_metrics
+from cfplan.storage.atomic import atomic_write, atomic_write_text
+from cfplan.storage.labels import LabelsFile
+from cfplan.storage.records import stored_config
+
+SHIPPED = Path("models/cfplan_mixed.pt")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--model", type=Path, required=True)
+    parser.add_argument("--eval", type=Path, required=True)
+    parser.add_argument("--data", type=Path, default=Path("data/mixed"))
+    parser.add_argument("--made-by", default="python scripts/compare_targets.py")
+    args = parser.parse_args()
+    state = read_checkpoint(args.model)
+    cfg = stored_config(state["config"], args.model)
+    report = (args.eval / "report.md").read_text()
+    with LabelsFile(args.data / "train_labels.h5") as lf:
+        n_labels = len(lf.indices)
+    SHIPPED.parent.mkdir(exist_ok=True)
+    atomic_write(SHIPPED, lambda tmp: shutil.copyfile(args.model, tmp))
+    lines = [
+        "# The shipped gain predictor",
+        "",
+        f"`{SHIPPED}` is what `cfplan plan --depth` and `cfplan.DepthPlanner.load()` plan with "
+        "when given neither `--model` nor `--gains` (`--gains default` plans with the "
+        "config's default gains instead).",
+        "",
+        "## How it was made",
+        "",
+        f"- data: `{args.data}` (see its CARD.md): {n_labels} labelled mixed-family training "
+        f"scenes, {len(state.get('train_rows', []))} trained on and "
+        f"{len(state.get('val_rows', []))} held out for validation (successful labels only)",
+        f"- target: `train.target: {cfg.train.target}`; best epoch {state['epoch'] + 1}",
+        f"- code version {state['code_version']}",
+        f"- command: `{args.made_by}`, then `python scripts/ship_model.py --model {args.model} "
+        f"--eval {args.eval}`",
+        "",
+        "## Validation (normalised log-gains)",
+        "",
+        "```",
+        format_metrics(state.get("metrics", {})),
+        "```",
+        "",
+        "## Held-out test scenes (true geometry)",
+        "",
+        f"From `{args.eval}/report.md`:",
+        "",
+        demoted(report).strip(),
+        "",
+        "## Config",
+        "",
+        "```yaml",
+        config_to_yaml(cfg).rstrip(),
+        "```",
+        "",
+    ]
+    atomic_write_text(SHIPPED.parent / "CARD.md", "\n".join(lines))
+    print(f"wrote {SHIPPED} and {SHIPPED.parent / 'CARD.md'}")
+
+
+def demoted(markdown: str) -> str:
+    """The report's headings two levels down, under this card's."""
+    return "\n".join("##" + ln if ln.startswith("#") else ln for ln in markdown.splitlines())
+
+
+if __name__ == "__main__":
+    sys.exit(main())

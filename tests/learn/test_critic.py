@@ -1,0 +1,77 @@
+"""The critic target: it learns which gains succeed for a scene and chooses from its pool."""
+
+import numpy as np
+import pytest
+import torch
+
+from cfplan.config import load_config
+from cfplan.learn.checkpoint import load_model
+from cfplan.learn.critic import CriticNet, critic_loss, load_evaluations, score
+from cfplan.learn.train import train_model
+from cfplan.planner.gains import default_gains
+from tests.conftest import SMOKE
+from tests.learn.test_train import tiny  # noqa: F401  (the fixture)
+
+SMALL = [
+    "train.network.sa1_points=32",
+    "train.network.sa2_points=8",
+    "train.network.sa1_samples=8",
+    "train.network.sa2_samples=8",
+    "train.network.dropout=0.0",
+]
+
+
+def test_the_net_learns_which_gains_succeed_for_which_task():
+    """Success iff gain 0 exceeds the task's first coordinate: the critic must read the
+    gains against the context, and its score must choose succeeding gains."""
+    torch.manual_seed(0)
+    rng = np.random.default_rng(0)
+    net = CriticNet(load_config(None, SMALL).train.network)
+    opt = torch.optim.Adam(net.parameters(), lr=3e-3)
+
+    def batch(n=16, e=16):
+        task = np.zeros((n, 6))
+        task[:, 0] = rng.normal(0, 1, n)
+        gains = rng.normal(0, 1, (n, e, 36))
+        ok = gains[..., 0] > task[:, :1]
+        cost = np.where(ok, 0.5 + 0.1 * np.abs(gains[..., 1]), 5.0)
+        pts = rng.normal(0, 0.1, (n, 32, 3))
+        as_t = lambda a: torch.tensor(a, dtype=torch.float32)  # noqa: E731
+        return as_t(pts), as_t(task), as_t(gains), as_t(ok), as_t(np.log(cost))
+
+    for _ in range(150):
+        pts, task, gains, ok, cost = batch()
+        loss = critic_loss(net(pts, task, gains), ok, cost)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    net.eval()
+    pts, task, gains, ok, _ = batch(64)
+    with torch.no_grad():
+        out = net(pts, task, gains)
+    accuracy = ((out[..., 0] > 0) == (ok > 0.5)).float().mean().item()
+    assert accuracy > 0.85, accuracy
+    best = score(out).argmax(dim=1)  # the chosen gains succeed far more often than chance
+    chance = ok.mean().item()
+    assert ok[torch.arange(64), best].mean().item() > max(0.8, chance + 0.2)
+
+
+@pytest.mark.slow
+def test_a_trained_critic_chooses_from_its_pool_deterministically(tiny, tmp_path):  # noqa: F811
+    scenes, labels = tiny
+    cfg = load_config(SMOKE, [*SMALL, "train.target=critic", "train.epochs=3", "train.batch=4"])
+    ev = load_evaluations(scenes, labels)
+    assert ev.gains.shape[:2] == ev.success.shape == ev.cost.shape
+    reports = [
+        train_model(scenes, labels, tmp_path / f"c{i}.pt", cfg, device="cpu") for i in (0, 1)
+    ]
+    assert reports[0].val_loss == reports[1].val_loss
+    assert {"pick_success", "default_success", "best_success"} <= set(reports[0].metrics)
+    critic = load_model(tmp_path / "c0.pt")
+    np.testing.assert_array_equal(critic.pool[0], default_gains(cfg.planner))
+    chosen = critic.candidates(ev.points[0], ev.task[0], 3)
+    assert len(chosen) == min(3, len(critic.pool))
+    assert all(any(np.array_equal(c, p) for p in critic.pool) for c in chosen)
+    np.testing.assert_array_equal(critic.predict(ev.points[0], ev.task[0]), chosen[0])
+    scores = critic.scores(ev.points[0], ev.task[0], np.stack(chosen))
+    assert np.all(np.diff(scores) <= 0)  # best first
