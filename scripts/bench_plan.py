@@ -2,7 +2,10 @@
 mask, gain inference, planning, the whole-arm check: what `DepthPlanner.plan` does) and the
 whole process, with and without the picture.
 
-    python scripts/bench_plan.py [--model model.pt] [--repeats 5]
+    python scripts/bench_plan.py [--model model.pt|shipped] [--repeats 5] [--candidates K]
+        [--pick cheapest|first]
+
+Without --model: the config's default gains; `--model shipped`: models/cfplan_mixed.pt.
 """
 
 from __future__ import annotations
@@ -19,7 +22,7 @@ import yaml
 
 from cfplan.config import load_config
 from cfplan.planner.gains import default_gains
-from cfplan.stages.plan_depth import plan_from_depth
+from cfplan.stages.plan_depth import SHIPPED_MODEL, plan_from_depth
 from cfplan.storage.camera import read_camera, read_depth
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "data" / "examples"
@@ -30,7 +33,10 @@ def main() -> None:
     parser.add_argument("--model", default=None)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--candidates", type=int, default=1, help="K verified (with --model)")
+    parser.add_argument("--pick", default="cheapest", help="cheapest or first (of K)")
     args = parser.parse_args()
+    if args.model == "shipped":
+        args.model = str(SHIPPED_MODEL)
     cfg = load_config()
     cam = read_camera(EXAMPLES / "camera_0.yaml")
     depth = read_depth(EXAMPLES / "depth_0.png", cam)
@@ -49,10 +55,13 @@ def main() -> None:
     rows = {"perception (incl. robot mask)": [], "gains": [], "planning": [], "total": []}
     with tempfile.TemporaryDirectory() as tmp:
         k = args.candidates
-        plan_from_depth(depth, cam, goal, q0, gains_fn, cfg, 0, k)  # warm-up
+        plan_from_depth(depth, cam, goal, q0, gains_fn, cfg, 0, k, args.pick)  # warm-up
+        tried = []
         for _ in range(args.repeats):
             t0 = time.perf_counter()
-            t = plan_from_depth(depth, cam, goal, q0, gains_fn, cfg, 0, k).timings
+            plan = plan_from_depth(depth, cam, goal, q0, gains_fn, cfg, 0, k, args.pick)
+            t = plan.timings
+            tried.append(max(len(plan.candidates), 1))
             rows["total"].append(time.perf_counter() - t0)
             rows["perception (incl. robot mask)"].append(t["perception_s"])
             rows["gains"].append(t["gains_s"])
@@ -72,7 +81,9 @@ def main() -> None:
             *map(str, q0),
         ]
         if args.model:
-            cmd += ["--model", args.model, "--candidates", str(k)]
+            cmd += ["--model", args.model, "--candidates", str(k), "--pick", args.pick]
+        else:
+            cmd += ["--gains", "default"]
         whole = {}
         for name, extra in (("", []), (" --no-picture", ["--no-picture"])):
             out = Path(tmp) / f"run{len(whole)}"
@@ -84,7 +95,8 @@ def main() -> None:
                 raise SystemExit(done.stderr)
     print(
         f"plan --depth on data/examples/depth_0.png ({'learned' if args.model else 'default'} "
-        f"gains, {args.candidates} candidate(s))"
+        f"gains, {args.candidates} candidate(s), pick {args.pick}: {np.median(tried):.0f} "
+        "planned)"
     )
     for name, v in rows.items():
         print(f"  {name:<30} median {np.median(v) * 1e3:8.1f} ms")
