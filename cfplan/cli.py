@@ -141,6 +141,12 @@ def tune_fixed_cmd(
     evals: Annotated[int | None, typer.Option("--evals", help="Evaluations.")] = None,
     batch: Annotated[int | None, typer.Option("--batch", help="Candidates per round.")] = None,
     workers: WorkersOpt = 1,
+    family: Annotated[
+        str | None, typer.Option("--family", help="Tune on this family's scenes only.")
+    ] = None,
+    max_scenes: Annotated[
+        int | None, typer.Option("--max-scenes", help="Tune on the first N (of the family).")
+    ] = None,
     config: ConfigOpt = None,
     set_: SetOpt = None,
 ) -> None:
@@ -148,7 +154,7 @@ def tune_fixed_cmd(
     from cfplan.stages import tune_fixed as stage
 
     cfg = _config(config, set_, **{"label.evals": evals, "label.batch": batch})
-    _, reused = stage.run(scenes, out, cfg, workers)
+    _, reused = stage.run(scenes, out, cfg, workers, True, family, max_scenes)
     typer.echo(f"{'reused' if reused else 'wrote'} {out}")
 
 
@@ -170,8 +176,8 @@ def evaluate_cmd(
         typer.Option(
             "--methods",
             help="Comma-separated: default, learned, learned+verify, bank+verify, mean "
-            "label, best fixed, oracle, rrt (default: every method whose input is given; "
-            "the verified ones only when named).",
+            "label, best fixed, fixed per family, oracle, rrt (default: every method whose "
+            "input is given; the verified ones only when named).",
         ),
     ] = None,
     rrt_time: Annotated[
@@ -180,6 +186,17 @@ def evaluate_cmd(
     candidates: Annotated[
         int, typer.Option("--candidates", help="K of learned+verify and bank+verify.")
     ] = 8,
+    pick: Annotated[
+        str,
+        typer.Option("--pick", help="Verified methods: keep the 'cheapest' or 'first' safe."),
+    ] = "cheapest",
+    fixed_family: Annotated[
+        Path | None,
+        typer.Option(
+            "--fixed-family",
+            help="Folder of FAMILY.yaml tuned per family (tune-fixed --family): that row.",
+        ),
+    ] = None,
     config: ConfigOpt = None,
     set_: SetOpt = None,
 ) -> None:
@@ -200,6 +217,8 @@ def evaluate_cmd(
         command,
         progress=True,
         candidates=candidates,
+        pick=pick,
+        family_fixed=fixed_family,
     )
     typer.echo(f"wrote {out}/report.md, {out}/results.h5, success.png, cost.png, examples.png")
 

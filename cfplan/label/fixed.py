@@ -10,6 +10,7 @@ import yaml
 from tqdm import tqdm
 
 from cfplan.config import Config
+from cfplan.errors import CfplanError
 from cfplan.label.loop import optimise
 from cfplan.label.pool import LocalPool
 from cfplan.planner.gains import default_gains
@@ -75,17 +76,34 @@ def _savez(path: Path, **arrays) -> None:
         np.savez(f, **arrays)
 
 
+def scenes_of_family(sf: ScenesFile, family: str | None) -> list[int]:
+    """The scene indices of one family (all, for None)."""
+    if family is None:
+        return list(sf.indices)
+    return [k for k in sf.indices if sf.read(k).family == family]
+
+
 def tune_fixed(
-    scenes: str | Path, out: str | Path, cfg: Config, workers: int = 1, progress: bool = True
+    scenes: str | Path,
+    out: str | Path,
+    cfg: Config,
+    workers: int = 1,
+    progress: bool = True,
+    family: str | None = None,
+    max_scenes: int | None = None,
 ) -> tuple[np.ndarray, bool]:
     """Tune (or reuse, if `out` was tuned on the same scenes and settings) one 36-vector.
-    A candidate's cost is its mean J over the scenes; a killed run resumes from
-    OUT.partial.npz. Returns (gains, reused)."""
+    A candidate's cost is its mean J over the scenes (those of `family` only, if given;
+    the first max_scenes of them, if given); a killed run resumes from OUT.partial.npz.
+    Returns (gains, reused)."""
     out = Path(out)
     with ScenesFile(scenes) as sf:
         key = f"{sf.fingerprint}-{cfg.label.evals}-{cfg.label.batch}-{cfg.label.space}"
         key += f"-{cfg.label.seed}-{cfg.label.optimizer}-{cfg.label.fit_cap}"
-        indices = sf.indices
+        key += f"-{family}-{max_scenes}"
+        indices = scenes_of_family(sf, family)[:max_scenes]
+    if not indices:
+        raise CfplanError(f"{scenes} holds no scenes of family '{family}'")
     if out.exists():
         meta = (yaml.safe_load(out.read_text()) or {}).get("meta", {})
         if meta.get("key") == key:
@@ -127,7 +145,7 @@ def tune_fixed(
         out,
         result.gains,
         note=f"best fixed gains: mean J {result.cost:.4f} over "
-        f"{len(indices)} scenes of {Path(scenes).name}",
+        f"{len(indices)} {family + ' ' if family else ''}scenes of {Path(scenes).name}",
         meta={"key": key},
     )
     cache.remove()

@@ -24,7 +24,7 @@ from cfplan.errors import CfplanError
 from cfplan.planner.gains import default_gains
 from cfplan.sim.check import arm_clearance_along, fine_checked, recheck_contact
 from cfplan.sim.rollout import path_cost, run_rollout
-from cfplan.sim.verify import verify_candidates
+from cfplan.sim.verify import PICKS, verify_candidates
 from cfplan.sim.world import SimWorld
 from cfplan.storage.atomic import atomic_write_text
 from cfplan.storage.gains import load_gains
@@ -42,6 +42,7 @@ METHOD_NAMES = (
     "bank+verify",
     "mean label",
     "best fixed",
+    "fixed per family",
     "oracle",
     "rrt",
 )
@@ -53,13 +54,20 @@ class MethodRun:
     ee: np.ndarray  # (T, 3) end-effector path
 
 
-def parse_methods(text: str | None, have_model: bool, have_fixed: bool, have_labels: bool):
+def parse_methods(
+    text: str | None,
+    have_model: bool,
+    have_fixed: bool,
+    have_labels: bool,
+    have_family_fixed: bool = False,
+):
     """The methods to run, from --methods (comma-separated METHOD_NAMES) or, when it is
     not given, every method whose input was given (plus default and rrt)."""
     if text is None:
         wanted = ["default"]
         wanted += ["learned", "mean label"] if have_model else []
         wanted += ["best fixed"] if have_fixed else []
+        wanted += ["fixed per family"] if have_family_fixed else []
         wanted += ["oracle"] if have_labels else []
         return [*wanted, "rrt"]
     wanted = [m.strip() for m in text.split(",") if m.strip()]
@@ -75,6 +83,7 @@ def parse_methods(text: str | None, have_model: bool, have_fixed: bool, have_lab
         "bank+verify": (have_model, "--model"),
         "mean label": (have_model, "--model"),
         "best fixed": (have_fixed, "--fixed"),
+        "fixed per family": (have_family_fixed, "--fixed-family"),
         "oracle": (have_labels, "--labels"),
     }
     for m in wanted:
@@ -92,6 +101,8 @@ def gain_sources(
     labels: Path | None,
     stack: contextlib.ExitStack,
     candidates: int = 8,
+    pick: str = "cheapest",
+    family_fixed: Path | None = None,
 ) -> dict[str, np.ndarray | GainSource]:
     """The gain methods among `names`: name -> a gain vector (36,) or a function of the scene.
     Files opened here are closed by `stack`."""
@@ -108,11 +119,14 @@ def gain_sources(
             sources[name] = _learned(predictor)
         elif name in ("learned+verify", "bank+verify"):
             propose = _proposals(predictor, candidates, with_prediction=name == "learned+verify")
-            sources[f"{name} (K={candidates})"] = _verified(propose, cfg)
+            label = f"K={candidates}" + (", first safe" if pick == "first" else "")
+            sources[f"{name} ({label})"] = _verified(propose, cfg, pick)
         elif name == "mean label":
             sources[name] = predictor.mean_label()
         elif name == "best fixed":
             sources[name] = load_gains(str(fixed), cfg.planner)
+        elif name == "fixed per family":
+            sources[name] = _per_family(family_fixed, scenes, cfg)
         elif name == "oracle":
             lf = stack.enter_context(LabelsFile(labels))
             with ScenesFile(scenes) as sf:
@@ -142,13 +156,35 @@ def _proposals(predictor, k: int, with_prediction: bool):
     return propose
 
 
-def _verified(propose, cfg: Config) -> GainSource:
+def _per_family(folder: Path, scenes: Path, cfg: Config) -> GainSource:
+    """Each scene's family's tuned vector, FOLDER/<family>.yaml (`cfplan tune-fixed
+    --family`); every family of the scenes must have one (checked before any rollout)."""
+    with ScenesFile(scenes) as sf:
+        families = sorted({sf.read(k).family for k in sf.indices})
+    gains = {}
+    for family in families:
+        path = Path(folder) / f"{family}.yaml"
+        if not path.exists():
+            raise CfplanError(
+                f"--fixed-family: {path} is missing (cfplan tune-fixed --family {family})"
+            )
+        gains[family] = load_gains(str(path), cfg.planner)
+
+    def read(rec: SceneRecord) -> np.ndarray:
+        return gains[rec.family]
+
+    return read
+
+
+def _verified(propose, cfg: Config, pick: str = "cheapest") -> GainSource:
     """The candidate a robot would run: each is planned and checked against the scene's
     perceived voxels only (sim.verify, as `plan --depth --candidates`); the true scene
     judges the chosen one afterwards like every other method."""
 
     def choose(rec: SceneRecord) -> np.ndarray:
-        best, tried = verify_candidates(propose(rec), rec.voxels, rec.start_q, rec.goal, cfg)
+        best, tried = verify_candidates(
+            propose(rec), rec.voxels, rec.start_q, rec.goal, cfg, pick=pick
+        )
         return tried[best].gains
 
     return choose
@@ -173,17 +209,27 @@ def run(
     command: str = "",
     progress: bool = False,
     candidates: int = 8,
+    pick: str = "cheapest",
+    family_fixed: Path | None = None,
 ) -> dict[str, dict[str, np.ndarray]]:
     """The evaluate command: resolve the methods, evaluate, write the report into `out`.
-    candidates: K of the verified methods."""
+    candidates, pick: K of the verified methods and which safe one they keep; family_fixed:
+    the folder of per-family tuned vectors."""
     scenes = Path(scenes)
     inputs = {"--scenes": scenes, "--model": model, "--fixed": fixed, "--labels": labels}
+    inputs["--fixed-family"] = family_fixed
     check_output(Path(out), FOLDER, inputs)
-    names = parse_methods(methods, model is not None, fixed is not None, labels is not None)
+    names = parse_methods(
+        methods, model is not None, fixed is not None, labels is not None, bool(family_fixed)
+    )
     with contextlib.ExitStack() as stack:
         if not 1 <= candidates <= 64:
             raise CfplanError(f"--candidates must be between 1 and 64, got {candidates}")
-        sources = gain_sources(names, cfg, scenes, model, fixed, labels, stack, candidates)
+        if pick not in PICKS:
+            raise CfplanError(f"--pick must be one of {', '.join(PICKS)}, got {pick!r}")
+        sources = gain_sources(
+            names, cfg, scenes, model, fixed, labels, stack, candidates, pick, family_fixed
+        )
         return evaluate(
             scenes,
             sources,

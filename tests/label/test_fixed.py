@@ -59,3 +59,39 @@ def test_a_cache_of_other_settings_is_ignored(tmp_path, smoke_scenes, monkeypatc
     np.savez(partial, key="other settings", gains=gains, cost=cost, ok=np.ones(len(gains), bool))
     again, _ = tune_fixed(smoke_scenes, out, CFG, progress=False)
     np.testing.assert_array_equal(again, reference)
+
+
+def test_tuning_one_family_uses_its_scenes_only(tmp_path):
+    from cfplan.errors import CfplanError
+    from cfplan.stages.gen_scenes import run as generate_scenes
+    from cfplan.storage.scenes import ScenesFile
+
+    scenes = tmp_path / "mixed.h5"
+    generate_scenes(load_config(SMOKE, ["scenes.family=mixed"]), 6, 4, scenes)
+    with ScenesFile(scenes) as sf:
+        families = [sf.read(k).family for k in sf.indices]
+    family = max(set(families), key=families.count)
+    used = []
+
+    class Counting(LocalPool):
+        def map(self, fn, scene_files, indices, *rest):
+            used.extend(indices)
+            return super().map(fn, scene_files, indices, *rest)
+
+    import cfplan.label.fixed as module
+
+    original = module.LocalPool
+    module.LocalPool = Counting
+    try:
+        tune_fixed(scenes, tmp_path / "f.yaml", CFG, progress=False, family=family)
+        tune_fixed(scenes, tmp_path / "one.yaml", CFG, progress=False, family=family, max_scenes=1)
+    finally:
+        module.LocalPool = original
+    mine = [k for k, f in enumerate(families) if f == family]
+    assert sorted(set(used)) == mine and mine[0] in used
+    assert "scenes of mixed.h5" in (tmp_path / "f.yaml").read_text()
+    with pytest.raises(CfplanError, match="no scenes of family"):
+        absent = next(
+            f for f in ("paper", "shelf", "cubby", "cage", "bin", "table") if f not in families
+        )
+        tune_fixed(scenes, tmp_path / "x.yaml", CFG, progress=False, family=absent)

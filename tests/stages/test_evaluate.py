@@ -136,3 +136,51 @@ def test_evaluate_writes_every_method_row(tmp_path, smoke_scenes):
     rows = read_results(verified / "results.h5")
     assert set(rows) == {"learned+verify (K=3)", "bank+verify (K=3)"}
     assert all(len(r["success"]) == 4 for r in rows.values())
+    # one vector per family (smoke scenes are all 'paper'), and the first safe candidate
+    per_family = tmp_path / "per_family"
+    per_family.mkdir()
+    tune = ["tune-fixed", "--scenes", str(smoke_scenes), "--evals", "2", "--batch", "2", *FAST]
+    proc = run_cli(
+        *tune, "--family", "paper", "--max-scenes", "2", "--out", str(per_family / "paper.yaml")
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "2 paper scenes" in (per_family / "paper.yaml").read_text()
+    first = tmp_path / "first"
+    proc = run_cli(
+        "evaluate",
+        "--scenes",
+        str(smoke_scenes),
+        "--model",
+        str(model),
+        "--methods",
+        "learned+verify,fixed per family",
+        "--candidates",
+        "3",
+        "--pick",
+        "first",
+        "--fixed-family",
+        str(per_family),
+        "--out",
+        str(first),
+        *FAST,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert set(read_results(first / "results.h5")) == {
+        "learned+verify (K=3, first safe)",
+        "fixed per family",
+    }
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    proc = run_cli(
+        "evaluate",
+        "--scenes",
+        str(smoke_scenes),
+        "--methods",
+        "fixed per family",
+        "--fixed-family",
+        str(empty),
+        "--out",
+        str(tmp_path / "none"),
+        *FAST,
+    )
+    assert proc.returncode == 2 and "paper.yaml is missing" in proc.stderr
