@@ -54,7 +54,8 @@ demo: setup
 	$(CF) train --scenes $(DEMO)/train.h5 --labels $(DEMO)/labels.h5 --out $(DEMO)/model.pt --epochs 30 --batch 4 --device cpu $(SMOKE)
 	$(CF) tune-fixed --scenes $(DEMO)/train.h5 --out $(DEMO)/fixed.yaml --evals 16 --batch 8 $(SMOKE)
 	$(CF) evaluate --scenes $(DEMO)/test.h5 --model $(DEMO)/model.pt --fixed $(DEMO)/fixed.yaml --labels $(DEMO)/test_labels.h5 --out $(DEMO)/report $(SMOKE)
-	$(CF) plan --depth $(EX)/depth_0.png --camera $(EX)/camera_0.yaml --model $(DEMO)/model.pt --candidates 8 --out $(DEMO)/plan_depth_0 \
+	# the shipped model (models/), as a user gets it: no --model, no --gains
+	$(CF) plan --depth $(EX)/depth_0.png --camera $(EX)/camera_0.yaml --candidates 8 --pick first --out $(DEMO)/plan_depth_0 \
 	  --goal $$($(PY) -c "import yaml; print(*yaml.safe_load(open('$(EX)/task_0.yaml'))['goal'])") \
 	  --start-q $$($(PY) -c "import yaml; print(*yaml.safe_load(open('$(EX)/task_0.yaml'))['start_q'])") \
 	  || [ $$? -eq 1 ]  # 1: planned, but unsafe or short of the goal (the line above says which)

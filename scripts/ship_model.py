@@ -28,13 +28,17 @@ SHIPPED = Path("models/cfplan_mixed.pt")
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--model", type=Path, required=True)
-    parser.add_argument("--eval", type=Path, required=True)
+    parser.add_argument("--eval", type=Path, default=None)
     parser.add_argument("--data", type=Path, default=Path("data/mixed"))
     parser.add_argument("--made-by", default="python scripts/compare_targets.py")
     args = parser.parse_args()
     state = read_checkpoint(args.model)
     cfg = stored_config(state["config"], args.model)
-    report = (args.eval / "report.md").read_text()
+    if args.eval is not None:
+        report = demoted((args.eval / "report.md").read_text()).strip()
+        tested = [f"From `{args.eval}/report.md`:", "", report]
+    else:
+        tested = ["Not evaluated on the test scenes yet."]
     with LabelsFile(args.data / "train_labels.h5") as lf:
         n_labels = len(lf.indices)
     SHIPPED.parent.mkdir(exist_ok=True)
@@ -53,8 +57,8 @@ def main() -> None:
         f"{len(state.get('val_rows', []))} held out for validation (successful labels only)",
         f"- target: `train.target: {cfg.train.target}`; best epoch {state['epoch'] + 1}",
         f"- code version {state['code_version']}",
-        f"- command: `{args.made_by}`, then `python scripts/ship_model.py --model {args.model} "
-        f"--eval {args.eval}`",
+        f"- command: `{args.made_by}`, then `python scripts/ship_model.py --model {args.model}"
+        + (f" --eval {args.eval}`" if args.eval else "`"),
         "",
         "## Validation (normalised log-gains)",
         "",
@@ -64,9 +68,7 @@ def main() -> None:
         "",
         "## Held-out test scenes (true geometry)",
         "",
-        f"From `{args.eval}/report.md`:",
-        "",
-        demoted(report).strip(),
+        *tested,
         "",
         "## Config",
         "",
