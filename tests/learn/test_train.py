@@ -202,7 +202,7 @@ def test_the_leader_target_weighs_each_agent_by_the_share_it_led(tiny, tmp_path)
     from cfplan.learn.dataset import training_indices
 
     scenes, labels = tiny
-    cfg = load_config(SMOKE, [*OVERFIT, "train.epochs=25"])
+    cfg = load_config(SMOKE, [*OVERFIT, "train.epochs=25", "train.target=argmin"])
     kept = training_indices(labels, successful_only=False)
     shares = leader_shares(scenes, labels, kept[:2], cfg)
     for s in shares.values():
