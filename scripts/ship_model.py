@@ -19,7 +19,6 @@ from cfplan.config import config_to_yaml
 from cfplan.learn.checkpoint import read_checkpoint
 from cfplan.learn.report import format_metrics
 from cfplan.storage.atomic import atomic_write, atomic_write_text
-from cfplan.storage.labels import LabelsFile
 from cfplan.storage.records import stored_config
 
 SHIPPED = Path("models/cfplan_mixed.pt")
@@ -39,8 +38,7 @@ def main() -> None:
         tested = [f"From `{args.eval}/report.md`:", "", report]
     else:
         tested = ["Not evaluated on the test scenes yet."]
-    with LabelsFile(args.data / "train_labels.h5") as lf:
-        n_labels = len(lf.indices)
+    used = [*state.get("train_rows", []), *state.get("val_rows", [])]
     SHIPPED.parent.mkdir(exist_ok=True)
     atomic_write(SHIPPED, lambda tmp: shutil.copyfile(args.model, tmp))
     lines = [
@@ -52,9 +50,11 @@ def main() -> None:
         "",
         "## How it was made",
         "",
-        f"- data: `{args.data}` (see its CARD.md): {n_labels} labelled mixed-family training "
-        f"scenes, {len(state.get('train_rows', []))} trained on and "
-        f"{len(state.get('val_rows', []))} held out for validation (successful labels only)",
+        f"- data: `{args.data}` (see its CARD.md), the labelled mixed-family training scenes "
+        f"up to index {max(used, default=-1)}: {len(used)} labels kept "
+        f"(`train.successful_only: {cfg.train.successful_only}`), "
+        f"{len(state.get('train_rows', []))} trained on and {len(state.get('val_rows', []))} "
+        "held out for validation",
         f"- target: `train.target: {cfg.train.target}`; best epoch {state['epoch'] + 1}",
         f"- code version {state['code_version']}",
         f"- command: `{args.made_by}`, then `python scripts/ship_model.py --model {args.model}"
