@@ -3,6 +3,7 @@ inference API used by evaluate and plan."""
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 
 import numpy as np
@@ -94,7 +95,7 @@ class GainPredictor:
         pts = np.asarray(points, np.float32).reshape(-1, np.shape(points)[-2], 3)
         tsk = np.asarray(task, np.float32).reshape(-1, 6)
         pts, tsk = centred(pts, tsk, self.centre)
-        with torch.no_grad():
+        with torch.no_grad(), one_thread():
             z = (
                 self.model(
                     torch.from_numpy(pts).to(self.device), torch.from_numpy(tsk).to(self.device)
@@ -104,6 +105,19 @@ class GainPredictor:
             )
         gains = self.normaliser.decode(z)
         return gains[0] if single else gains
+
+
+@contextlib.contextmanager
+def one_thread():
+    """Run torch on one intra-op thread, then restore the count: a plan-time forward pass
+    is small, and with a busy second core two threads made it 20x slower (438 ms against
+    21.5 ms, scripts/bench_plan.py beside a labelling worker)."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
 
 
 def centred(points: np.ndarray, task: np.ndarray, centre: np.ndarray):

@@ -274,13 +274,14 @@ class CriticPredictor:
 
     def scores(self, points: np.ndarray, task: np.ndarray, gains: np.ndarray) -> np.ndarray:
         """points (P, 3), task (6,), gains (N, 36) -> (N,) choice scores (higher: better)."""
+        from cfplan.learn.checkpoint import one_thread
         from cfplan.learn.train import centred
 
         pts, tsk = centred(
             np.asarray(points, np.float32)[None], np.asarray(task, np.float32)[None], self.centre
         )
         z = self.normaliser.encode(np.asarray(gains, float))[None]
-        with torch.no_grad():
+        with torch.no_grad(), one_thread():
             dev = self.device
             out = self.model(_tensor(pts, dev), _tensor(tsk, dev), _tensor(z, dev))
         return score(out[0]).cpu().numpy()
