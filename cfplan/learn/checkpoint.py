@@ -63,7 +63,7 @@ class GainPredictor:
 
     def __init__(self, state: dict, device: str = "cpu"):
         self.config: Config = stored_config(state["config"], "the checkpoint")
-        self.model = PointNet2Regressor(self.config.train.network)
+        self.model = self.network(self.config)
         self.model.load_state_dict(state["model"])
         self.model.to(device).eval()
         self.device = device
@@ -71,6 +71,11 @@ class GainPredictor:
         self.centre = np.asarray(self.config.train.centre, np.float32)
         # Representative training labels (learn.targets.gain_bank); none in older checkpoints.
         self.bank = np.asarray(state.get("bank", []), float).reshape(-1, 36)
+
+    @staticmethod
+    def network(cfg: Config) -> torch.nn.Module:
+        """The untrained network of this kind of checkpoint."""
+        return PointNet2Regressor(cfg.train.network)
 
     def __call__(self, points: np.ndarray, task: np.ndarray) -> np.ndarray:
         return self.predict(points, task)

@@ -18,6 +18,13 @@ from tqdm import tqdm
 
 from cfplan.config import Config, NetworkConfig
 from cfplan.errors import CfplanError
+from cfplan.learn.checkpoint import (
+    GainPredictor,
+    centred,
+    one_thread,
+    read_checkpoint,
+    save_checkpoint,
+)
 from cfplan.learn.dataset import augment, split
 from cfplan.learn.pointnet import PointNet2Regressor
 from cfplan.learn.targets import GainNormaliser, gain_bank
@@ -126,8 +133,7 @@ def train_critic(
 ):
     """Train the critic; writes the best checkpoint (model_type critic) with its pool of
     candidate gains. Deterministic in the config's seed; a rerun starts again."""
-    from cfplan.learn.checkpoint import save_checkpoint
-    from cfplan.learn.train import TrainReport, centred
+    from cfplan.learn.train import TrainReport  # train dispatches here: imported late
 
     tc = cfg.train
     data = load_evaluations(scenes, labels)
@@ -189,7 +195,7 @@ def train_critic(
         if stale >= tc.patience:
             break
     report.seconds_per_epoch = (time.perf_counter() - t0) / max(report.epochs_run, 1)
-    best = CriticPredictor(_read(out))
+    best = CriticPredictor(read_checkpoint(out))
     report.metrics = pick_metrics(best, val_set)
     save_checkpoint(
         out,
@@ -233,8 +239,6 @@ def pick_metrics(critic: CriticPredictor, data: Evaluations) -> dict:
 
 
 def _val_loss(model, data: Evaluations, normaliser, scale, centre, dev) -> float:
-    from cfplan.learn.train import centred
-
     model.eval()
     with torch.no_grad():
         pts, task = centred(data.points, data.task, centre)
@@ -248,35 +252,22 @@ def _tensor(a: np.ndarray, dev) -> torch.Tensor:
     return torch.from_numpy(np.asarray(a, np.float32)).to(dev)
 
 
-def _read(path: Path) -> dict:
-    from cfplan.learn.checkpoint import read_checkpoint
-
-    return read_checkpoint(path)
-
-
-class CriticPredictor:
+class CriticPredictor(GainPredictor):
     """A trained critic as a gains source: predict() is the best-scored vector of the pool,
-    candidates() the k best-scored, for plan --depth and evaluate alike."""
+    candidates() the k best-scored, for plan --depth and evaluate alike; the loading, the
+    bank and the mean label (the centre of the evaluations' log-gains) are GainPredictor's."""
 
     def __init__(self, state: dict, device: str = "cpu"):
-        from cfplan.storage.records import stored_config
-
-        self.config: Config = stored_config(state["config"], "the checkpoint")
-        self.model = CriticNet(self.config.train.network)
-        self.model.load_state_dict(state["model"])
-        self.model.to(device).eval()
-        self.device = device
-        self.normaliser = GainNormaliser.from_state(state["normaliser"])
+        super().__init__(state, device)
         self.scale = CostScale(*state["cost_scale"])
         self.pool = np.asarray(state["pool"], float).reshape(-1, N_GAINS)
-        self.bank = np.asarray(state.get("bank", []), float).reshape(-1, N_GAINS)
-        self.centre = np.asarray(self.config.train.centre, np.float32)
+
+    @staticmethod
+    def network(cfg: Config) -> nn.Module:
+        return CriticNet(cfg.train.network)
 
     def scores(self, points: np.ndarray, task: np.ndarray, gains: np.ndarray) -> np.ndarray:
         """points (P, 3), task (6,), gains (N, 36) -> (N,) choice scores (higher: better)."""
-        from cfplan.learn.checkpoint import one_thread
-        from cfplan.learn.train import centred
-
         pts, tsk = centred(
             np.asarray(points, np.float32)[None], np.asarray(task, np.float32)[None], self.centre
         )
@@ -296,10 +287,3 @@ class CriticPredictor:
         if np.ndim(points) == 3:
             return np.stack([self.predict(p, t) for p, t in zip(points, task, strict=True)])
         return self.candidates(points, task, 1)[0]
-
-    def __call__(self, points: np.ndarray, task: np.ndarray) -> np.ndarray:
-        return self.predict(points, task)
-
-    def mean_label(self) -> np.ndarray:
-        """The geometric mean of the training evaluations' gains (the normaliser's centre)."""
-        return self.normaliser.decode(np.zeros((1, N_GAINS)))[0]
