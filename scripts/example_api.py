@@ -21,7 +21,7 @@ EXAMPLES = Path(__file__).resolve().parent.parent / "data" / "examples"
 
 def main() -> None:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--model", default=None, help="checkpoint (default: the default gains)")
+    parser.add_argument("--model", default=None, help="checkpoint (default: the shipped model)")
     args = parser.parse_args()
     camera = cfplan.read_camera(EXAMPLES / "camera_0.yaml")
     depth = cfplan.read_depth(EXAMPLES / "depth_0.png", camera)
