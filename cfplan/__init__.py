@@ -33,7 +33,7 @@ _EXPORTS = {
     "load_gains": "cfplan.storage.gains",
     "ScenesFile": "cfplan.storage.scenes",
     "LabelsFile": "cfplan.storage.labels",
-    "load_model": "cfplan.learn.checkpoint",
+    "load_model": "cfplan.learn.predictor",
     "DepthPlanner": "cfplan.stages.plan_depth",
     "DepthPlan": "cfplan.stages.plan_depth",
     "plan_from_depth": "cfplan.stages.plan_depth",

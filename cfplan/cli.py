@@ -134,6 +134,19 @@ def train(
         )
 
 
+@app.command("export-model")
+def export_model(
+    model: Annotated[Path, typer.Option("--model", help="Trained checkpoint (cfplan train).")],
+    out: Annotated[Path, typer.Option("--out", help="Portable model to write (.npz).")],
+) -> None:
+    """Export a checkpoint to a portable model: plan --depth and DepthPlanner load it
+    without torch, and it predicts the same gains (checked before it is written)."""
+    from cfplan.stages import export_model as stage
+
+    gap = stage.run(model, out)
+    typer.echo(f"wrote {out} (largest log-gain difference to {model}: {gap:.1e})")
+
+
 @app.command("tune-fixed")
 def tune_fixed_cmd(
     scenes: Annotated[Path, typer.Option("--scenes", help="Training scenes.")],

@@ -5,7 +5,8 @@ whole process, with and without the picture.
     python scripts/bench_plan.py [--model model.pt|shipped] [--repeats 5] [--candidates K]
         [--pick cheapest|first]
 
-Without --model: the config's default gains; `--model shipped`: models/cfplan_mixed.pt.
+Without --model: the config's default gains; `--model shipped`: models/cfplan_mixed.npz
+(the portable export: no torch).
 """
 
 from __future__ import annotations
@@ -43,7 +44,7 @@ def main() -> None:
     task = yaml.safe_load((EXAMPLES / "task_0.yaml").read_text())
     goal, q0 = np.array(task["goal"]), np.array(task["start_q"])
     if args.model:
-        from cfplan.learn.checkpoint import load_model
+        from cfplan.learn.predictor import load_model
 
         gains_fn = load_model(args.model)
     else:

@@ -1,6 +1,7 @@
 """Ship a trained checkpoint as the model `plan --depth` and `DepthPlanner` use by default:
-copy it to models/cfplan_mixed.pt and write models/CARD.md (data, config, code version,
-validation metrics, test figures and the commands that made them).
+copy it to models/cfplan_mixed.pt, export it to models/cfplan_mixed.npz (the portable model
+that plans without torch: `cfplan export-model`) and write models/CARD.md (data, config,
+code version, validation metrics, test figures and the commands that made them).
 
     python scripts/ship_model.py --model runs/targets/robust.pt --eval runs/targets/eval
         [--data data/mixed] [--made-by "python scripts/compare_targets.py"]
@@ -19,9 +20,11 @@ from cfplan.config import config_to_yaml
 from cfplan.learn.checkpoint import read_checkpoint
 from cfplan.learn.report import format_metrics
 from cfplan.storage.atomic import atomic_write, atomic_write_text
+from cfplan.stages.export_model import run as export_model
 from cfplan.storage.records import stored_config
 
 SHIPPED = Path("models/cfplan_mixed.pt")
+PORTABLE = SHIPPED.with_suffix(".npz")  # stages.plan_depth.SHIPPED_MODEL
 
 
 def main() -> None:
@@ -41,12 +44,16 @@ def main() -> None:
     used = [*state.get("train_rows", []), *state.get("val_rows", [])]
     SHIPPED.parent.mkdir(exist_ok=True)
     atomic_write(SHIPPED, lambda tmp: shutil.copyfile(args.model, tmp))
+    gap = export_model(SHIPPED, PORTABLE)
     lines = [
         "# The shipped gain predictor",
         "",
-        f"`{SHIPPED}` is what `cfplan plan --depth` and `cfplan.DepthPlanner.load()` plan with "
-        "when given neither `--model` nor `--gains` (`--gains default` plans with the "
-        "config's default gains instead).",
+        f"`{PORTABLE}` is what `cfplan plan --depth` and `cfplan.DepthPlanner.load()` plan "
+        "with when given neither `--model` nor `--gains` (`--gains default` plans with the "
+        f"config's default gains instead). It is the portable export of `{SHIPPED}`, the "
+        "torch checkpoint that training wrote and evaluate measured (`cfplan export-model "
+        f"--model {SHIPPED} --out {PORTABLE}`: numpy and numba, no torch; the largest "
+        f"difference of their log-gains on the export's check clouds is {gap:.1e}).",
         "",
         "## How it was made",
         "",
@@ -78,7 +85,7 @@ def main() -> None:
         "",
     ]
     atomic_write_text(SHIPPED.parent / "CARD.md", "\n".join(lines))
-    print(f"wrote {SHIPPED} and {SHIPPED.parent / 'CARD.md'}")
+    print(f"wrote {SHIPPED}, {PORTABLE} and {SHIPPED.parent / 'CARD.md'}")
 
 
 def demoted(markdown: str) -> str:

@@ -4,6 +4,7 @@ inference API used by evaluate and plan."""
 from __future__ import annotations
 
 import contextlib
+import json
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +13,7 @@ import torch
 from cfplan.config import Config, config_to_yaml
 from cfplan.errors import StoreError
 from cfplan.learn.pointnet import PointNet2Regressor
+from cfplan.learn.predictor import Predictor
 from cfplan.learn.targets import GainNormaliser
 from cfplan.storage.atomic import atomic_write
 from cfplan.storage.records import code_version, stored_config
@@ -58,58 +60,29 @@ def read_checkpoint(path: str | Path) -> dict:
     return state
 
 
-class GainPredictor:
-    """A trained network with its normalisation: real gains from points and a task."""
+class GainPredictor(Predictor):
+    """A trained torch network with its normalisation: real gains from points and a task."""
 
     def __init__(self, state: dict, device: str = "cpu"):
-        self.config: Config = stored_config(state["config"], "the checkpoint")
+        config = stored_config(state["config"], "the checkpoint")
+        normaliser = GainNormaliser.from_state(state["normaliser"])
+        super().__init__(config, normaliser, state.get("bank", []))
         self.model = self.network(self.config)
         self.model.load_state_dict(state["model"])
         self.model.to(device).eval()
         self.device = device
-        self.normaliser = GainNormaliser.from_state(state["normaliser"])
-        self.centre = np.asarray(self.config.train.centre, np.float32)
-        # Representative training labels (learn.targets.gain_bank); none in older checkpoints.
-        self.bank = np.asarray(state.get("bank", []), float).reshape(-1, 36)
+        self.state = state
 
     @staticmethod
     def network(cfg: Config) -> torch.nn.Module:
         """The untrained network of this kind of checkpoint."""
         return PointNet2Regressor(cfg.train.network)
 
-    def __call__(self, points: np.ndarray, task: np.ndarray) -> np.ndarray:
-        return self.predict(points, task)
-
-    def candidates(self, points: np.ndarray, task: np.ndarray, k: int) -> list[np.ndarray]:
-        """Up to k gain vectors (36,) to verify: the prediction, then the bank's most
-        typical labels, then the mean label if the bank runs short."""
-        out = [self.predict(points, task), *self.bank[: max(k - 1, 0)]]
-        if len(out) < k:
-            out.append(self.mean_label())
-        return out[:k]
-
-    def mean_label(self) -> np.ndarray:
-        """The mean training label (36,): the centre of the normalised (log) space, i.e. the
-        geometric mean of the labels."""
-        return self.normaliser.decode(np.zeros((1, len(self.normaliser.mean))))[0]
-
-    def predict(self, points: np.ndarray, task: np.ndarray) -> np.ndarray:
-        """points (P, 3) or (B, P, 3) base frame; task (6,) or (B, 6) = start, goal
-        -> gains (36,) or (B, 36)."""
-        single = np.ndim(points) == 2
-        pts = np.asarray(points, np.float32).reshape(-1, np.shape(points)[-2], 3)
-        tsk = np.asarray(task, np.float32).reshape(-1, 6)
-        pts, tsk = centred(pts, tsk, self.centre)
+    def outputs(self, points: np.ndarray, task: np.ndarray) -> np.ndarray:
         with torch.no_grad(), one_thread():
-            z = (
-                self.model(
-                    torch.from_numpy(pts).to(self.device), torch.from_numpy(tsk).to(self.device)
-                )
-                .cpu()
-                .numpy()
-            )
-        gains = self.normaliser.decode(z)
-        return gains[0] if single else gains
+            dev = self.device
+            z = self.model(torch.from_numpy(points).to(dev), torch.from_numpy(task).to(dev))
+        return z.cpu().numpy()
 
 
 @contextlib.contextmanager
@@ -125,15 +98,67 @@ def one_thread():
         torch.set_num_threads(before)
 
 
-def centred(points: np.ndarray, task: np.ndarray, centre: np.ndarray):
-    """Points (B, P, 3) and task (B, 6) relative to the workspace centre."""
-    return points - centre, task - np.tile(centre, 2)
+def export_portable(predictor: GainPredictor, path: str | Path, source: str = "") -> None:
+    """Write the predictor as a portable model (learn.portable: numpy, no torch), atomically:
+    each Conv/Linear layer with the batch norm after it folded in, the normaliser, the bank
+    (and a critic's pool), the config. source: where the weights came from, for the record."""
+    from cfplan.learn.portable import PORTABLE_KIND, PORTABLE_SCHEMA
+
+    net = getattr(predictor.model, "net", predictor.model)  # the critic wraps the regressor
+    arrays: dict[str, np.ndarray] = {}
+    for block in ("sa1", "sa2", "sa3"):
+        for branch, layers in enumerate(getattr(net, block).mlps):
+            _fold(arrays, f"{block}.{branch}", layers)
+    _fold(arrays, "head", net.head)
+    arrays["normaliser.mean"] = predictor.normaliser.mean
+    arrays["normaliser.std"] = predictor.normaliser.std
+    arrays["bank"] = predictor.bank
+    if hasattr(predictor, "pool"):
+        arrays["pool"] = predictor.pool
+    meta = {
+        "kind": PORTABLE_KIND,
+        "schema_version": PORTABLE_SCHEMA,
+        "code_version": code_version(),
+        "trained_by": predictor.state.get("code_version"),
+        "model_type": predictor.state.get("model_type", "regressor"),
+        "source": source,
+        "config": config_to_yaml(predictor.config),
+    }
+    arrays["meta"] = np.array(json.dumps(meta))
+
+    def write(tmp: Path) -> None:
+        with open(tmp, "wb") as f:  # a file object: savez would append .npz to a name
+            np.savez(f, **arrays)
+
+    atomic_write(Path(path), write)
 
 
-def load_model(path: str | Path, device: str = "cpu"):
-    """The checkpoint's gains source: a GainPredictor (regression targets) or a
-    learn.critic.CriticPredictor (the critic target); both predict, propose candidates and
-    know their mean label."""
+def _fold(arrays: dict[str, np.ndarray], prefix: str, layers: torch.nn.Sequential) -> None:
+    """Store each Conv2d (1x1) or Linear of layers as W (C_in, C_out), b (C_out,), with the
+    eval-mode BatchNorm that follows it folded in; ReLU and Dropout carry no weights."""
+    count = 0
+    modules = list(layers)
+    for i, module in enumerate(modules):
+        if not isinstance(module, torch.nn.Conv2d | torch.nn.Linear):
+            continue
+        w = module.weight.detach().double().reshape(module.weight.shape[0], -1)
+        b = module.bias.detach().double()
+        after = modules[i + 1] if i + 1 < len(modules) else None
+        if isinstance(after, torch.nn.BatchNorm1d | torch.nn.BatchNorm2d):
+            scale = after.weight.detach().double() / torch.sqrt(
+                after.running_var.double() + after.eps
+            )
+            w = w * scale[:, None]
+            b = (b - after.running_mean.double()) * scale + after.bias.detach().double()
+        arrays[f"{prefix}.{count}.W"] = w.T.contiguous().float().numpy()
+        arrays[f"{prefix}.{count}.b"] = b.float().numpy()
+        count += 1
+
+
+def load_checkpoint(path: str | Path, device: str = "cpu") -> GainPredictor:
+    """The torch checkpoint's gains source: a GainPredictor (regression targets) or a
+    learn.critic.CriticPredictor (the critic target); learn.predictor.load_model reads
+    portable exports too."""
     state = read_checkpoint(path)
     if state.get("model_type") == "critic":
         from cfplan.learn.critic import CriticPredictor

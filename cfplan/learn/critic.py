@@ -18,15 +18,10 @@ from tqdm import tqdm
 
 from cfplan.config import Config, NetworkConfig
 from cfplan.errors import CfplanError
-from cfplan.learn.checkpoint import (
-    GainPredictor,
-    centred,
-    one_thread,
-    read_checkpoint,
-    save_checkpoint,
-)
+from cfplan.learn.checkpoint import GainPredictor, one_thread, read_checkpoint, save_checkpoint
 from cfplan.learn.dataset import augment, split
 from cfplan.learn.pointnet import PointNet2Regressor
+from cfplan.learn.predictor import CriticChoice, centred
 from cfplan.learn.targets import GainNormaliser, gain_bank
 from cfplan.planner.gains import N_GAINS, default_gains
 from cfplan.storage.labels import LabelsFile
@@ -34,7 +29,6 @@ from cfplan.storage.scenes import ScenesFile
 
 CRITIC = "critic"  # the checkpoint's model_type
 EVALS_PER_STEP = 16  # evaluations of each scene in one training batch
-COST_WEIGHT = 0.1  # score = P(success) - COST_WEIGHT * standardised log J
 MAX_POOL = 512  # gain vectors scored at plan time
 
 
@@ -113,11 +107,6 @@ class CostScale:
 
     def encode(self, cost: np.ndarray) -> np.ndarray:
         return (np.log(np.maximum(cost, 1e-6)) - self.mean) / self.std
-
-
-def score(out: torch.Tensor) -> torch.Tensor:
-    """(..., 2) critic outputs -> (...,) the choice score: success first, then cost."""
-    return torch.sigmoid(out[..., 0]) - COST_WEIGHT * out[..., 1]
 
 
 def critic_loss(out, success, cost_z) -> torch.Tensor:
@@ -252,10 +241,10 @@ def _tensor(a: np.ndarray, dev) -> torch.Tensor:
     return torch.from_numpy(np.asarray(a, np.float32)).to(dev)
 
 
-class CriticPredictor(GainPredictor):
-    """A trained critic as a gains source: predict() is the best-scored vector of the pool,
-    candidates() the k best-scored, for plan --depth and evaluate alike; the loading, the
-    bank and the mean label (the centre of the evaluations' log-gains) are GainPredictor's."""
+class CriticPredictor(CriticChoice, GainPredictor):
+    """A trained critic as a gains source (the choice is learn.predictor.CriticChoice's; the
+    loading, the bank and the mean label, the centre of the evaluations' log-gains, are
+    GainPredictor's)."""
 
     def __init__(self, state: dict, device: str = "cpu"):
         super().__init__(state, device)
@@ -266,24 +255,8 @@ class CriticPredictor(GainPredictor):
     def network(cfg: Config) -> nn.Module:
         return CriticNet(cfg.train.network)
 
-    def scores(self, points: np.ndarray, task: np.ndarray, gains: np.ndarray) -> np.ndarray:
-        """points (P, 3), task (6,), gains (N, 36) -> (N,) choice scores (higher: better)."""
-        pts, tsk = centred(
-            np.asarray(points, np.float32)[None], np.asarray(task, np.float32)[None], self.centre
-        )
-        z = self.normaliser.encode(np.asarray(gains, float))[None]
+    def critic_outputs(self, points: np.ndarray, task: np.ndarray, z: np.ndarray) -> np.ndarray:
         with torch.no_grad(), one_thread():
             dev = self.device
-            out = self.model(_tensor(pts, dev), _tensor(tsk, dev), _tensor(z, dev))
-        return score(out[0]).cpu().numpy()
-
-    def candidates(self, points: np.ndarray, task: np.ndarray, k: int) -> list[np.ndarray]:
-        """The k best-scored vectors of the pool, best first."""
-        order = np.argsort(-self.scores(points, task, self.pool), kind="stable")
-        return [self.pool[i].copy() for i in order[:k]]
-
-    def predict(self, points: np.ndarray, task: np.ndarray) -> np.ndarray:
-        """points (P, 3) or (B, P, 3), task (6,) or (B, 6) -> gains (36,) or (B, 36)."""
-        if np.ndim(points) == 3:
-            return np.stack([self.predict(p, t) for p, t in zip(points, task, strict=True)])
-        return self.candidates(points, task, 1)[0]
+            out = self.model(_tensor(points, dev), _tensor(task, dev), _tensor(z, dev))
+        return out[0].cpu().numpy()

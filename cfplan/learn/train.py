@@ -16,9 +16,10 @@ from tqdm import tqdm
 
 from cfplan.config import Config, replace_section
 from cfplan.errors import CfplanError
-from cfplan.learn.checkpoint import centred, read_checkpoint, save_checkpoint
+from cfplan.learn.checkpoint import read_checkpoint, save_checkpoint
 from cfplan.learn.dataset import GainDataset, augment, load_dataset, split
 from cfplan.learn.pointnet import PointNet2Regressor
+from cfplan.learn.predictor import centred
 from cfplan.learn.targets import GainNormaliser, gain_bank
 from cfplan.planner import gains as G  # noqa: N812
 from cfplan.planner.gains import default_gains

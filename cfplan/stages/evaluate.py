@@ -109,7 +109,7 @@ def gain_sources(
     sources: dict[str, np.ndarray | GainSource] = {}
     predictor = None
     if {"learned", "mean label", "learned+verify", "bank+verify"} & set(names):
-        from cfplan.learn.checkpoint import load_model
+        from cfplan.learn.predictor import load_model
 
         predictor = load_model(model)
     for name in names:

@@ -30,7 +30,7 @@ IN_FRONT_OF_ROBOT = 0.03  # m: measured this much nearer than the arm, a pixel i
 GainsFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 # The model trained on the committed mixed-family dataset (models/CARD.md): what plan
 # --depth and DepthPlanner use when given neither a model nor gains.
-SHIPPED_MODEL = Path(__file__).resolve().parents[2] / "models" / "cfplan_mixed.pt"
+SHIPPED_MODEL = Path(__file__).resolve().parents[2] / "models" / "cfplan_mixed.npz"
 
 
 def robot_mask(
@@ -284,7 +284,7 @@ def _gains_source(model: Path | None, gains: str | None, cfg: Config) -> GainsFn
     if model is not None:
         if gains != "default":
             raise CfplanError("give either --model or --gains, not both")
-        from cfplan.learn.checkpoint import load_model
+        from cfplan.learn.predictor import load_model
 
         return load_model(model)  # callable, and proposes candidates
     if gains.endswith((".h5", ".hdf5")):

@@ -15,13 +15,14 @@ from cfplan.errors import CfplanError
 FOLDER = "folder"
 GAINS_YAML = "cfplan.gains"
 MODEL = "cfplan.model"
+PORTABLE_MODEL = "cfplan.model.portable"
 PNG = "a PNG picture"
 
 
 def file_kind(path: Path) -> str:
     """What an existing path holds: 'folder', a cfplan HDF5 kind ('cfplan.scenes', ...),
-    'cfplan.model' (a torch checkpoint), 'cfplan.gains' (a gains YAML), or a description of
-    anything else."""
+    'cfplan.model' (a torch checkpoint), 'cfplan.model.portable' (its export),
+    'cfplan.gains' (a gains YAML), or a description of anything else."""
     if path.is_dir():
         return FOLDER
     with open(path, "rb") as f:
@@ -40,8 +41,11 @@ def file_kind(path: Path) -> str:
         return "an unreadable file"
     if zipfile.is_zipfile(path):
         with zipfile.ZipFile(path) as z:
-            if any(name.endswith("data.pkl") for name in z.namelist()):
+            names = z.namelist()
+            if any(name.endswith("data.pkl") for name in names):
                 return MODEL
+            if "meta.npy" in names:  # learn.portable's export
+                return PORTABLE_MODEL
         return "a zip file"
     try:
         data = yaml.safe_load(path.read_text())

@@ -5,8 +5,8 @@ import pytest
 import torch
 
 from cfplan.config import load_config
-from cfplan.learn.checkpoint import load_model
-from cfplan.learn.critic import CriticNet, critic_loss, load_evaluations, score
+from cfplan.learn.critic import CriticNet, critic_loss, load_evaluations
+from cfplan.learn.predictor import choice_score, load_model
 from cfplan.learn.train import train_model
 from cfplan.planner.gains import default_gains
 from tests.conftest import SMOKE
@@ -51,7 +51,8 @@ def test_the_net_learns_which_gains_succeed_for_which_task():
         out = net(pts, task, gains)
     accuracy = ((out[..., 0] > 0) == (ok > 0.5)).float().mean().item()
     assert accuracy > 0.85, accuracy
-    best = score(out).argmax(dim=1)  # the chosen gains succeed far more often than chance
+    # the chosen gains succeed far more often than chance
+    best = torch.from_numpy(choice_score(out.numpy()).argmax(axis=1))
     chance = ok.mean().item()
     assert ok[torch.arange(64), best].mean().item() > max(0.8, chance + 0.2)
 
