@@ -1,4 +1,4 @@
-"""Primitives, rigid transforms and point-to-primitive distances (numpy only).
+"""Primitives, rigid transforms and point-to-primitive distances (numpy; numba for spheres).
 
 Conventions: metres, robot base frame, z up; quaternions are (x, y, z, w) as in PyBullet.
 A primitive's `size` is (hx, hy, hz) half extents for a box, (r, 0, 0) for a sphere and
@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 BOX, SPHERE, CYLINDER = 0, 1, 2
@@ -111,7 +112,12 @@ def signed_distance(points: np.ndarray, prims: Primitives) -> np.ndarray:
     if len(prims) == 0:
         return out
     R = quat_to_matrix(prims.quaternion)  # (P, 3, 3)
-    local = np.einsum("pji,npj->npi", R, points[:, None, :] - prims.position[None])
+    local = points[:, None, :] - prims.position[None]
+    # Only turned primitives need the rotation: for the rest R is exactly the identity and
+    # the product would give the same numbers (voxel spheres: 2,000 of them at plan time).
+    turned = np.any(R != np.eye(3), axis=(1, 2))
+    if np.any(turned):
+        local[:, turned] = np.einsum("pji,npj->npi", R[turned], local[:, turned])
     for kind, fn in ((BOX, _sd_box), (SPHERE, _sd_sphere), (CYLINDER, _sd_cylinder)):
         sel = prims.kind == kind
         if np.any(sel):
@@ -123,7 +129,26 @@ def clearance(points: np.ndarray, prims: Primitives) -> np.ndarray:
     """Distance (N,) from each point to the nearest primitive surface (< 0 when inside one)."""
     if len(prims) == 0:
         return np.full(np.atleast_2d(points).shape[0], np.inf)
+    if np.all(prims.kind == SPHERE) and not np.any(quat_to_matrix(prims.quaternion) != np.eye(3)):
+        # Voxel spheres (plan --depth): no (N, P, 3) arrays, the same numbers.
+        points = np.ascontiguousarray(np.atleast_2d(points), float)
+        return _sphere_clearance(points, np.ascontiguousarray(prims.position), prims.size[:, 0])
     return signed_distance(points, prims).min(axis=1)
+
+
+@numba.njit(cache=True)
+def _sphere_clearance(points: np.ndarray, centres: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    """min over spheres of |point - centre| - radius, (N,), summed in signed_distance's order."""
+    out = np.empty(points.shape[0])
+    for n in range(points.shape[0]):
+        best = np.inf
+        for s in range(centres.shape[0]):
+            dx = points[n, 0] - centres[s, 0]
+            dy = points[n, 1] - centres[s, 1]
+            dz = points[n, 2] - centres[s, 2]
+            best = min(best, np.sqrt(dx * dx + dy * dy + dz * dz) - radii[s])
+        out[n] = best
+    return out
 
 
 def _sd_sphere(p: np.ndarray, size: np.ndarray) -> np.ndarray:

@@ -1,9 +1,11 @@
 import numpy as np
+import pytest
 
 from cfplan.core.geometry import (
     BOX,
     CYLINDER,
     SPHERE,
+    Primitives,
     clearance,
     look_at,
     make_primitive,
@@ -51,3 +53,27 @@ def test_look_at_points_optical_axis_at_target():
     ahead = transform_points(T, np.array([[0, 0, np.sqrt(5)]]))[0]
     np.testing.assert_allclose(ahead, [0, 0, 0], atol=1e-12)
     assert T[2, 1] < 0  # image y (down) points downwards in the world
+
+
+def test_clearance_to_voxel_spheres_is_bit_identical_to_the_general_formula():
+    """Unturned spheres take a compiled path (plan --depth's 2,000 voxels); turned boxes
+    skip no rotation. Both must give signed_distance's numbers exactly."""
+    rng = np.random.default_rng(5)
+    n = 1500
+    size = np.zeros((n, 3))
+    size[:, 0] = rng.uniform(0.005, 0.05, n)
+    voxels = Primitives(
+        np.full(n, SPHERE), rng.uniform(-1, 1, (n, 3)), np.tile([0, 0, 0, 1.0], (n, 1)), size
+    )
+    points = rng.uniform(-1, 1, (300, 3))
+    np.testing.assert_array_equal(
+        clearance(points, voxels), signed_distance(points, voxels).min(axis=1)
+    )
+    turned = Primitives(
+        np.array([BOX, BOX]),
+        np.zeros((2, 3)),
+        np.array([[0, 0, 0, 1.0], [0, 0, np.sin(0.4), np.cos(0.4)]]),
+        np.full((2, 3), 0.1),
+    )
+    d = signed_distance(np.array([[0.12, 0.0, 0.0]]), turned)[0]
+    assert d[0] == pytest.approx(0.02) and d[1] < 0  # the turned box's corner covers it
