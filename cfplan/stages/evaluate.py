@@ -3,12 +3,16 @@ OMPL's RRT-Connect on held-out scenes.
 
 Every method's joint path is re-checked for contact at <= 1 cm of end-effector travel per
 check with the same PyBullet checker, so a planner that steps over an obstacle between two
-samples is caught. The report (results.h5, report.md, plots) is built whole under temporary
-names and replaces an earlier report only once it is complete."""
+samples is caught. A method may refuse (an unsolved RRT-Connect; a verified method none of
+whose candidates is safe against the perceived voxels): the robot then stays at the start,
+a failure without contact (`plan --depth` exits 1 there: the path is not to be run). The report
+(results.h5, report.md, plots) is built whole under temporary names and replaces an earlier
+report only once it is complete."""
 
 from __future__ import annotations
 
 import contextlib
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -103,10 +107,11 @@ def gain_sources(
     candidates: int = 8,
     pick: str = "cheapest",
     family_fixed: Path | None = None,
-) -> dict[str, np.ndarray | GainSource]:
-    """The gain methods among `names`: name -> a gain vector (36,) or a function of the scene.
+) -> dict[str, np.ndarray | GainSource | Verified]:
+    """The gain methods among `names`: name -> a gain vector (36,), a function of the scene
+    or a Verified choice.
     Files opened here are closed by `stack`."""
-    sources: dict[str, np.ndarray | GainSource] = {}
+    sources: dict[str, np.ndarray | GainSource | Verified] = {}
     predictor = None
     if {"learned", "mean label", "learned+verify", "bank+verify"} & set(names):
         from cfplan.learn.predictor import load_model
@@ -120,7 +125,7 @@ def gain_sources(
         elif name in ("learned+verify", "bank+verify"):
             propose = _proposals(predictor, candidates, with_prediction=name == "learned+verify")
             label = f"K={candidates}" + (", first safe" if pick == "first" else "")
-            sources[f"{name} ({label})"] = _verified(propose, cfg, pick)
+            sources[f"{name} ({label})"] = Verified(propose, cfg, pick)
         elif name == "mean label":
             sources[name] = predictor.mean_label()
         elif name == "best fixed":
@@ -176,18 +181,22 @@ def _per_family(folder: Path, scenes: Path, cfg: Config) -> GainSource:
     return read
 
 
-def _verified(propose, cfg: Config, pick: str = "cheapest") -> GainSource:
+class Verified:
     """The candidate a robot would run: each is planned and checked against the scene's
     perceived voxels only (sim.verify, as `plan --depth --candidates`); the true scene
-    judges the chosen one afterwards like every other method."""
+    judges the chosen one afterwards like every other method. None where no candidate is
+    safe: the method refuses."""
 
-    def choose(rec: SceneRecord) -> np.ndarray:
+    def __init__(self, propose, cfg: Config, pick: str = "cheapest"):
+        self.propose, self.cfg, self.pick = propose, cfg, pick
+
+    def __call__(self, rec: SceneRecord) -> tuple[np.ndarray | None, float]:
+        t0 = time.perf_counter()
         best, tried = verify_candidates(
-            propose(rec), rec.voxels, rec.start_q, rec.goal, cfg, pick=pick
+            self.propose(rec), rec.voxels, rec.start_q, rec.goal, self.cfg, pick=self.pick
         )
-        return tried[best].gains
-
-    return choose
+        seconds = time.perf_counter() - t0
+        return (tried[best].gains if tried[best].safe_success else None), seconds
 
 
 def _learned(predictor) -> GainSource:
@@ -245,6 +254,7 @@ def _metrics(ee, clear, arm, goal, contact, cfg: Config, wall: float, solved: bo
     cost = path_cost(ee, clear, goal, contact, cfg)
     values = (
         cost.success and solved,
+        not solved,
         cost.contact,
         cost.goal_distance,
         cost.path_length,
@@ -257,11 +267,25 @@ def _metrics(ee, clear, arm, goal, contact, cfg: Config, wall: float, solved: bo
     return dict(zip(METRICS, (float(v) for v in values), strict=True))
 
 
-def run_gains(world: SimWorld, rec: SceneRecord, gains: np.ndarray, cfg: Config) -> MethodRun:
+def run_gains(
+    world: SimWorld, rec: SceneRecord, gains: np.ndarray, cfg: Config, wall: float | None = None
+) -> MethodRun:
+    """The rollout of gains on the true scene; wall: the method's time if not the rollout's
+    (a verified method's: every candidate planned and checked)."""
     r = run_rollout(world, rec.primitives, rec.voxels, rec.start_q, rec.goal, gains, cfg)
     r = fine_checked(world, r, rec.goal, cfg)
     arm = arm_clearance_along(world, r.q)
-    return MethodRun(_metrics(r.ee, r.clearance, arm, rec.goal, r.contact, cfg, r.wall_time), r.ee)
+    seconds = r.wall_time if wall is None else wall
+    return MethodRun(_metrics(r.ee, r.clearance, arm, rec.goal, r.contact, cfg, seconds), r.ee)
+
+
+def refused(world: SimWorld, rec: SceneRecord, cfg: Config, wall: float) -> MethodRun:
+    """No path handed on: the robot stays at the start (a failure, with no contact)."""
+    q = np.asarray(rec.start_q, float)[None]
+    contact, _, ee = recheck_contact(world, q)
+    arm = arm_clearance_along(world, q)
+    clear = clearance(ee, rec.primitives)
+    return MethodRun(_metrics(ee, clear, arm, rec.goal, contact, cfg, wall, solved=False), ee)
 
 
 def run_rrt(world: SimWorld, rec: SceneRecord, cfg: Config, time_limit: float) -> MethodRun:
@@ -276,7 +300,7 @@ def run_rrt(world: SimWorld, rec: SceneRecord, cfg: Config, time_limit: float) -
 
 def evaluate(
     scenes: str | Path,
-    gain_methods: dict[str, np.ndarray | GainSource],
+    gain_methods: dict[str, np.ndarray | GainSource | Verified],
     cfg: Config,
     out: str | Path,
     rrt_time_limit: float | None = 2.0,
@@ -301,6 +325,14 @@ def evaluate(
                 world.set_obstacles(rec.primitives)
                 runs = {}
                 for name, spec in gain_methods.items():
+                    if isinstance(spec, Verified):
+                        gains, seconds = spec(rec)
+                        runs[name] = (
+                            refused(world, rec, cfg, seconds)
+                            if gains is None
+                            else run_gains(world, rec, gains, cfg, seconds)
+                        )
+                        continue
                     gains = spec(rec) if callable(spec) else spec
                     runs[name] = run_gains(world, rec, np.asarray(gains, float), cfg)
                 if rrt_time_limit is not None:
@@ -361,9 +393,12 @@ def report_markdown(
         f"{n_scenes} held-out scenes ({kinds}).{made}",
         "",
         "Success: no contact (re-checked every <= 1 cm of end-effector travel) and final "
-        "distance <= 0.03 m. Medians over scenes unless marked. Clearance: end effector "
-        "to the true primitives; arm clearance: every link mesh to them (PyBullet), the "
-        "smallest along each path.",
+        "distance <= 0.03 m. Refused: the method handed on no path (RRT-Connect unsolved; "
+        "a verified method with no candidate safe against the perceived voxels), so the "
+        "robot stays at the start: a failure without contact. Medians over scenes unless "
+        "marked. Clearance: end effector to the true primitives; arm clearance: every link "
+        "mesh to them (PyBullet), the smallest along each path. Wall time of a verified "
+        "method: every candidate it planned and checked.",
         "",
     ]
     groups = family_groups(family)
@@ -413,16 +448,18 @@ def _success_matrix(arrays: dict, groups: dict[str, np.ndarray]) -> str:
 
 def _method_table(arrays: dict, mask: np.ndarray) -> str:
     lines = [
-        "| method | success | contact | final dist [m] | path length [m] | min clearance [m] "
+        "| method | success | refused | contact | final dist [m] | path length [m] "
+        "| min clearance [m] "
         "| arm clearance p50 [m] | arm clearance min [m] | smoothness | J "
         "| wall time p50 [s] | wall time p90 [s] |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for name, full in arrays.items():
         a = {k: v[mask] for k, v in full.items()}
         med = {k: float(np.median(v)) for k, v in a.items()}
         lines.append(
-            f"| {name} | {a['success'].mean():.0%} | {a['contact'].mean():.0%} "
+            f"| {name} | {a['success'].mean():.0%} | {a['refused'].mean():.0%} "
+            f"| {a['contact'].mean():.0%} "
             f"| {med['final_distance']:.3f} | {med['path_length']:.3f} "
             f"| {med['min_clearance']:.3f} | {med['arm_clearance']:.3f} "
             f"| {a['arm_clearance'].min():.3f} | {med['smoothness']:.2e} "

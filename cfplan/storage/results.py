@@ -9,9 +9,10 @@ import numpy as np
 
 from cfplan.storage.records import RecordReader, RecordWriter
 
-RESULTS_KIND, RESULTS_SCHEMA = "cfplan.results", 3  # 3: each scene's family
+RESULTS_KIND, RESULTS_SCHEMA = "cfplan.results", 4  # 3: each scene's family; 4: refused
 METRICS = (
     "success",
+    "refused",  # 1: the method handed the robot no path (it stays at the start)
     "contact",
     "final_distance",
     "path_length",

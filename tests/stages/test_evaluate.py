@@ -1,15 +1,40 @@
 """evaluate and tune-fixed on smoke scenes, through the CLI, with every method a real row."""
 
+import numpy as np
 import pytest
 
+from cfplan.planner.gains import default_gains, group_slice
+from cfplan.stages.evaluate import Verified, evaluate
 from cfplan.storage.results import read_results
 from tests.conftest import SMOKE, run_cli
-
-pytestmark = pytest.mark.slow  # subprocesses, HEBO or Dask: make test-all
 
 FAST = ["--config", str(SMOKE), "--set", "label.optimizer=random"]
 
 
+def test_a_verified_method_without_a_safe_candidate_refuses(tmp_path, smoke_scenes, smoke_cfg):
+    """Gains without a pull to the goal are never safe (they never reach it): the method
+    hands no path on, the robot stays, and that is a failure without contact; a safe
+    candidate behind it is taken instead."""
+    good = default_gains(smoke_cfg.planner)
+    still = good.copy()
+    still[group_slice("k_p")] = 0.0  # no pull towards the goal
+    methods = {
+        "default": good,
+        "never safe": Verified(lambda rec: [still], smoke_cfg, "first"),
+        "safe second": Verified(lambda rec: [still, good], smoke_cfg, "first"),
+    }
+    arrays = evaluate(smoke_scenes, methods, smoke_cfg, tmp_path / "out", rrt_time_limit=None)
+    never, second, default = arrays["never safe"], arrays["safe second"], arrays["default"]
+    assert np.all(never["refused"] == 1) and not never["success"].any()
+    assert not never["contact"].any() and np.all(never["path_length"] == 0)
+    assert np.all(never["wall_time"] > 0)  # the candidates were planned and checked
+    safe = default["success"] == 1
+    assert safe.any() and np.all(second["refused"][safe] == 0)
+    np.testing.assert_array_equal(second["success"][safe], default["success"][safe])
+    assert "| refused |" in (tmp_path / "out" / "report.md").read_text()
+
+
+@pytest.mark.slow  # subprocesses, HEBO or Dask: make test-all
 def test_evaluate_writes_every_method_row(tmp_path, smoke_scenes):
     labels, model, fixed = tmp_path / "l.h5", tmp_path / "m.pt", tmp_path / "fixed.yaml"
     steps = [
