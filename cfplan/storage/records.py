@@ -106,7 +106,10 @@ class RecordWriter:
         self._check_folder()
         if self.path.exists():  # read-only: a finished file is never opened for writing
             with _open(self.path, "r") as existing:
-                _check_kind(existing, self.path, kind, schema)
+                # A whole file of an older schema is what regenerating replaces; a newer
+                # one (a newer cfplan's) is left alone.
+                older_ok = not resumable and _schema(existing) < schema
+                _check_kind(existing, self.path, kind, _schema(existing) if older_ok else schema)
                 if resumable:
                     _check_header(existing.attrs, header, self.path)
                     self._finished = set(committed_indices(existing))
@@ -360,13 +363,17 @@ def _check_kind(f: h5py.File, path: Path, kind: str, schema: int) -> None:
     if found != kind:
         what = f"a '{found}' file" if found else "not a cfplan file"
         raise StoreError(f"{path} is {what}, expected a '{kind}' file")
-    version = int(f.attrs.get("schema_version", -1))
+    version = _schema(f)
     if version != schema:
         newer = "newer" if version > schema else "older"
         raise StoreError(
             f"{path} has {kind} schema version {version} ({newer}); this cfplan reads version "
             f"{schema}: regenerate the file with this version"
         )
+
+
+def _schema(f: h5py.File) -> int:
+    return int(f.attrs.get("schema_version", -1))
 
 
 def _same(a: Any, b: Any) -> bool:

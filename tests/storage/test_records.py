@@ -39,6 +39,22 @@ def test_newer_schema_and_other_kind_are_refused(tmp_path):
         RecordReader(path, "cfplan.other", SCHEMA + 1)
 
 
+def test_a_whole_file_of_an_older_schema_is_regenerated_a_newer_one_kept(tmp_path):
+    path = tmp_path / "r.h5"
+    with RecordWriter(path, KIND, SCHEMA - 1, {}, resumable=False) as w:
+        w.write(0, {"x": np.zeros(1)}, {})
+    with RecordWriter(path, KIND, SCHEMA, {}, resumable=False) as w:  # regenerating it
+        w.write(0, {"x": np.ones(1)}, {})
+    with RecordReader(path, KIND, SCHEMA) as r:
+        assert r.group(0)["x"][0] == 1.0
+    with pytest.raises(StoreError, match="newer"):
+        RecordWriter(path, KIND, SCHEMA - 1, {}, resumable=False)
+    with pytest.raises(StoreError, match="older"):  # resumable files are never replaced
+        RecordWriter(path, KIND, SCHEMA + 1, {"a": 1})
+    with RecordReader(path, KIND, SCHEMA) as r:
+        assert r.group(0)["x"][0] == 1.0
+
+
 def test_foreign_files_are_refused(tmp_path):
     plain = tmp_path / "plain.h5"
     with h5py.File(plain, "w") as f:
