@@ -222,10 +222,15 @@ def cases(f: Path) -> list[tuple[list[str], str]]:
         ([*train[:-4], "--epochs", "0", "--out", p("n.pt"), *FAST], "train.epochs"),
         ([*train, "--out", p("n.pt"), *FAST, "--device", "tpu"], "--device"),
         ([*label, "--out", p("n.h5"), "--evals", "4", "--batch", "8"], "at least batch"),
+        (["export-model", "--model", p(M), "--out", p(M)], "also the --model input"),
+        (["export-model", "--model", p(G), "--out", p("n.npz")], "not a readable cfplan"),
+        (["export-model", "--model", p("none.pt"), "--out", p("n.npz")], "not found"),
+        (["export-model", "--model", p(M), "--out", p(S)], "'cfplan.scenes' file"),
+        (["export-model", "--model", p(M), "--out", p("no/n.npz")], "does not exist"),
     ]  # fmt: skip
 
 
-N_CASES = 67  # the length of cases(): one test each
+N_CASES = 72  # the length of cases(): one test each
 
 
 def test_every_case_has_its_test(files):
