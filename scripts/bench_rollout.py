@@ -1,10 +1,15 @@
 """Wall time of full PMAF rollouts on generated scenes (one core), and whether gains matter.
 
     python scripts/bench_rollout.py [--n 20] [--seed 7] [--out DIR] [--profile]
+    python scripts/bench_rollout.py --replay data/mixed [--n 4] [--every 2]
 
 Prints a percentile table of rollout wall time and control steps per second for the
 default gains, then J and success over the same scenes for the default gains and three
 other gain vectors. With --out, writes each default-gain rollout's summary.json there.
+With --replay DATA: rolls out again the labelling search (every --every-th evaluation of
+the first --n labelled training scenes of DATA, config scenes.family=mixed) and tells how
+those rollouts end (goal reached, contact, stalled, time limit): their count, simulated
+time and share of the wall time, i.e. where labelling spends its rollout time.
 """
 
 from __future__ import annotations
@@ -59,7 +64,11 @@ def main() -> None:
     parser.add_argument("--config", default=None)
     parser.add_argument("--out", type=Path, default=None)
     parser.add_argument("--profile", action="store_true")
+    parser.add_argument("--replay", type=Path, default=None)
+    parser.add_argument("--every", type=int, default=2)
     args = parser.parse_args()
+    if args.replay is not None:
+        return replay(args.replay, min(args.n, 1000), args.every)
     cfg = load_config(args.config)
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "scenes.h5"
@@ -116,6 +125,47 @@ def main() -> None:
         buf = io.StringIO()
         pstats.Stats(profiler, stream=buf).sort_stats("tottime").print_stats(12)
         print(buf.getvalue())
+
+
+def replay(data: Path, n: int, every: int) -> None:
+    from cfplan.storage.labels import LabelsFile
+
+    cfg = load_config(None, ["scenes.family=mixed"])
+    ends: dict[str, list[tuple[float, float]]] = {}
+    with (
+        ScenesFile(data / "train_scenes.h5") as sf,
+        LabelsFile(data / "train_labels.h5") as lf,
+        SimWorld() as world,
+    ):
+        for k in lf.indices[:n]:
+            rec, lab = sf.read(k), lf.read(k)
+            world.set_obstacles(rec.primitives)
+            for gains in lab.history_gains[::every]:
+                r = run_rollout(
+                    world, rec.primitives, rec.voxels, rec.start_q, rec.goal, gains, cfg
+                )
+                end = (
+                    "goal reached"
+                    if r.reached
+                    else "contact"
+                    if r.contact
+                    else "stalled"
+                    if r.stalled
+                    else "time limit"
+                )
+                ends.setdefault(end, []).append((r.wall_time, float(r.t[-1])))
+    total = sum(w for rows in ends.values() for w, _ in rows)
+    count = sum(len(rows) for rows in ends.values())
+    print(f"labelling rollouts replayed: {count} ({n} scenes of {data}, every {every}th)")
+    print(
+        f"{'end':<14} {'rollouts':>9} {'sim t p50 [s]':>14} {'wall p50 [s]':>13} {'wall share':>11}"
+    )
+    for end, rows in sorted(ends.items()):
+        walls, sims = np.array(rows).T
+        print(
+            f"{end:<14} {len(rows):>9} {np.median(sims):>14.2f} {np.median(walls):>13.3f} "
+            f"{walls.sum() / total:>11.0%}"
+        )
 
 
 if __name__ == "__main__":

@@ -19,8 +19,8 @@ from pathlib import Path
 from cfplan.config import config_to_yaml
 from cfplan.learn.checkpoint import read_checkpoint
 from cfplan.learn.report import format_metrics
-from cfplan.storage.atomic import atomic_write, atomic_write_text
 from cfplan.stages.export_model import run as export_model
+from cfplan.storage.atomic import atomic_write, atomic_write_text
 from cfplan.storage.records import stored_config
 
 SHIPPED = Path("models/cfplan_mixed.pt")
