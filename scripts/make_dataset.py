@@ -58,7 +58,8 @@ def main() -> None:
             generate_scenes(cfg, n, SEEDS[split], scenes)
             label_scenes(scenes, labels, cfg, workers=args.workers)
             write_card(args.out, cfg, overrides, args)
-            print(f"{split}: {n}/{total} scenes labelled ({time.perf_counter() - t0:.0f} s)")
+            done = labelled_count(labels)  # a scenes file grown further earlier counts too
+            print(f"{split}: {done}/{total} scenes labelled ({time.perf_counter() - t0:.0f} s)")
             if n == total:
                 break
 
