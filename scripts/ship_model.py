@@ -63,6 +63,7 @@ def main() -> None:
         f"{len(state.get('train_rows', []))} trained on and {len(state.get('val_rows', []))} "
         "held out for validation",
         f"- target: `train.target: {cfg.train.target}`; best epoch {state['epoch'] + 1}",
+        f"- bank (the candidates after the prediction): {bank_kind(state)}",
         f"- code version {state['code_version']}",
         f"- command: `{args.made_by}`, then `python scripts/ship_model.py --model {args.model}"
         + (f" --eval {args.eval}`" if args.eval else "`"),
@@ -86,6 +87,11 @@ def main() -> None:
     ]
     atomic_write_text(SHIPPED.parent / "CARD.md", "\n".join(lines))
     print(f"wrote {SHIPPED}, {PORTABLE} and {SHIPPED.parent / 'CARD.md'}")
+
+
+def bank_kind(state: dict) -> str:
+    bank = state.get("bank", [])
+    return state.get("bank_kind", f"{len(bank)} typical training labels (learn.targets.gain_bank)")
 
 
 def demoted(markdown: str) -> str:
