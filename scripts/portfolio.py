@@ -58,7 +58,13 @@ def main() -> None:
         scenes = [sf.read(k) for k in indices]
         labels = [lf.read(k) for k in indices]
     default = default_gains(cfg.planner)
-    t0 = time.perf_counter()
+    failing = [lab for lab in labels if not lab.default_success]
+    print(
+        f"labelling evaluations that succeeded: {share(labels):.0%} over the "
+        f"{len(labels)} scenes, {share(failing):.0%} over the {len(failing)} where the default "
+        "gains failed"
+    )
+    start = t0 = time.perf_counter()
     screen = [plan(default, rec, cfg) for rec in scenes]
     hard = [i for i, (ok, _) in enumerate(screen) if not ok]
     print(
@@ -74,6 +80,13 @@ def main() -> None:
     print(f"pool {len(pool)}; hard scenes rescued by the first K: " + ", ".join(rescued))
     print(f"any pool vector safe on {safe.any(axis=0).mean():.0%} of the hard scenes")
     write_model(args.model, args.out / "model.pt", pool[order], indices, len(hard))
+    print(f"({time.perf_counter() - start:.0f} s in all)")
+
+
+def share(labels: list) -> float:
+    """The share of the labelling search's evaluations that succeeded, over these labels."""
+    runs = [np.asarray(lab.history_success, bool) for lab in labels]
+    return float(np.concatenate(runs).mean()) if runs else 0.0
 
 
 def plan(gains: np.ndarray, rec, cfg) -> tuple[bool, float]:
