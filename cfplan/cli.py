@@ -267,21 +267,21 @@ def plan(
         bool, typer.Option("--picture/--no-picture", help="Write trajectory.png (--depth).")
     ] = True,
     candidates: Annotated[
-        int,
+        int | None,
         typer.Option(
             "--candidates",
             help="--depth with a model: plan with up to K gain vectors (the prediction, "
-            "then the model's bank of training labels) and check each.",
+            "then the model's bank) and check each [default: 8 with a model, 1 with --gains].",
         ),
-    ] = 1,
+    ] = None,
     pick: Annotated[
-        str,
+        str | None,
         typer.Option(
             "--pick",
-            help="With --candidates: 'cheapest' safe plan of all K, or the 'first' safe one "
-            "in the model's order (stops there).",
+            help="With --candidates: the 'first' safe one in the model's order (stops there), "
+            "or the 'cheapest' safe plan of all K [default: first].",
         ),
-    ] = "cheapest",
+    ] = None,
     config: ConfigOpt = None,
     set_: SetOpt = None,
 ) -> None:
@@ -289,7 +289,7 @@ def plan(
     cfg = _config(config, set_)
     if (scenes is None) == (depth is None):
         raise CfplanError("give either --scenes FILE or --depth IMAGE (with --camera and --goal)")
-    if depth is None and (candidates != 1 or pick != "cheapest"):
+    if depth is None and (candidates is not None or pick is not None):
         raise CfplanError("--candidates and --pick apply to --depth")
     if depth is not None:
         from cfplan.stages import plan_depth as stage
@@ -297,7 +297,18 @@ def plan(
         if camera is None or goal is None:
             raise CfplanError("--depth needs --camera FILE and --goal X Y Z")
         p = stage.run(
-            depth, camera, goal, start_q, cfg, out, model, gains, seed, picture, candidates, pick
+            depth,
+            camera,
+            goal,
+            start_q,
+            cfg,
+            out,
+            model,
+            gains,
+            seed,
+            picture,
+            candidates,
+            pick or "first",
         )
         t = p.timings
         png = ", trajectory.png" if picture else ""

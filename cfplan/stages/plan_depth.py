@@ -26,6 +26,11 @@ from cfplan.storage.run_outputs import prepare_out, provenance, write_run
 
 ROBOT_MASK_MARGIN = 4  # pixels added round the rendered robot silhouette
 MAX_CANDIDATES = 64  # gain vectors verified per plan; each costs a rollout
+# K when a model plans and none is given: tried in the model's order until one is safe
+# (pick "first"), so a plan costs one rollout while the first is safe. On the 200 test
+# scenes the shipped model's 8 (its prediction, then its portfolio bank) succeed on 87 %
+# against 80 % for its prediction alone (README, Studies).
+DEFAULT_CANDIDATES = 8
 IN_FRONT_OF_ROBOT = 0.03  # m: measured this much nearer than the arm, a pixel is no arm
 GainsFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 # The model trained on the committed mixed-family dataset (models/CARD.md): what plan
@@ -161,14 +166,15 @@ def plan_from_depth(
     gains_fn: GainsFn,
     cfg: Config,
     seed: int = 0,
-    candidates: int = 1,
-    pick: str = "cheapest",
+    candidates: int | None = None,
+    pick: str = "first",
 ) -> DepthPlan:
     """Plan from one depth image (H, W) metres. gains_fn(points (2500, 3), task (6,)) ->
     gains (36,); with candidates K > 1 and a source that proposes several
     (`candidates_of`), up to K gain vectors are planned and checked, and the chosen one
     (pick: the cheapest safe success, or the first safe one in the model's order; see
-    sim.verify) is returned, else the cheapest plan. No simulator: the arm is the numba
+    sim.verify) is returned, else the cheapest plan. candidates None: DEFAULT_CANDIDATES
+    for a model, 1 for fixed gains. No simulator: the arm is the numba
     model (robot.arm.KinematicArm), the voxels the only geometry. Writes nothing."""
     goal = finite_vector(goal, 3, "--goal")
     start_q = joint_configuration(start_q, Q_LOWER, Q_UPPER)
@@ -191,7 +197,8 @@ def plan_from_depth(
     grid = VoxelGrid.build(seen.voxels)
     check_start(start_q, grid)
     t0 = time.perf_counter()
-    options = candidates_of(gains_fn, seen.points, np.concatenate([start_ee, goal]), candidates)
+    k = resolve_candidates(candidates, gains_fn)
+    options = candidates_of(gains_fn, seen.points, np.concatenate([start_ee, goal]), k)
     timings["gains_s"] = time.perf_counter() - t0
     best, tried = verify_candidates(options, seen.voxels, start_q, goal, cfg, seed, grid, pick)
     timings["planning_s"] = sum(v.rollout.wall_time for v in tried)
@@ -210,6 +217,14 @@ def plan_from_depth(
         cfg.cost.success_distance,
         table if len(options) > 1 else (),
     )
+
+
+def resolve_candidates(candidates: int | None, gains_fn) -> int:
+    """The K to plan with: as given, else DEFAULT_CANDIDATES for a source that proposes
+    candidates (a model) and 1 for fixed gains."""
+    if candidates is not None:
+        return candidates
+    return DEFAULT_CANDIDATES if hasattr(gains_fn, "candidates") else 1
 
 
 def candidates_of(gains_fn, points: np.ndarray, task: np.ndarray, k: int) -> list[np.ndarray]:
@@ -231,18 +246,18 @@ def run(
     gains: str | None = None,
     seed: int = 0,
     picture: bool = True,
-    candidates: int = 1,
-    pick: str = "cheapest",
+    candidates: int | None = None,
+    pick: str = "first",
 ) -> DepthPlan:
     """The `plan --depth` command: read and check the inputs, plan, write trajectory.csv,
     summary.json and (with picture) trajectory.png into the folder `out`. Without model
     and gains, the shipped model plans (SHIPPED_MODEL)."""
     goal = finite_vector(goal, 3, "--goal")
-    if not 1 <= candidates <= MAX_CANDIDATES:
+    if candidates is not None and not 1 <= candidates <= MAX_CANDIDATES:
         raise CfplanError(f"--candidates must be between 1 and {MAX_CANDIDATES}, got {candidates}")
     if pick not in PICKS:
         raise CfplanError(f"--pick must be one of {', '.join(PICKS)}, got {pick!r}")
-    if candidates > 1 and model is None and gains is not None:
+    if candidates is not None and candidates > 1 and model is None and gains is not None:
         raise CfplanError("--candidates needs a model (fixed gains propose one vector)")
     q0 = cfg.robot.home_q if start_q is None else start_q
     q0 = joint_configuration(q0, Q_LOWER, Q_UPPER)
@@ -340,12 +355,13 @@ class DepthPlanner:
         goal,
         start_q=None,
         seed: int = 0,
-        candidates: int = 1,
-        pick: str = "cheapest",
+        candidates: int | None = None,
+        pick: str = "first",
     ) -> DepthPlan:
         """Plan to goal (3,) from start_q (7,; robot.home_q if None) in the scene the depth
         image (H, W) metres shows; with a model and candidates K > 1, up to K verified gain
-        vectors and the one `pick` chooses ("cheapest" safe, or "first" safe)."""
+        vectors and the one `pick` chooses ("cheapest" safe, or "first" safe); candidates
+        None: DEFAULT_CANDIDATES with a model, 1 with fixed gains."""
         q0 = self.cfg.robot.home_q if start_q is None else start_q
         return plan_from_depth(
             depth, camera, goal, q0, self.gains_fn, self.cfg, seed, candidates, pick
