@@ -107,9 +107,8 @@ def mlp(x: np.ndarray, layers: list[tuple[np.ndarray, np.ndarray]], last_relu: b
 
 @numba.njit(cache=True, fastmath=True)
 def dense(x: np.ndarray, w: np.ndarray, b: np.ndarray, relu: bool) -> np.ndarray:
-    """x (M, C_in) @ w (C_in, C_out) + b, ReLU'd if relu, float32 on one thread: as fast
-    as single-threaded BLAS here, and numpy's threaded BLAS ran 2-8x slower beside a busy
-    core (scripts/bench_plan.py)."""
+    """x (M, C_in) @ w (C_in, C_out) + b, ReLU'd if relu, float32 on one thread: numpy's
+    matmul would use BLAS threads, which a busy second core slows down (as torch's did)."""
     rows, c_in = x.shape
     c_out = w.shape[1]
     out = np.empty((rows, c_out), np.float32)
