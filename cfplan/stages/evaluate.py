@@ -281,21 +281,22 @@ def run_gains(
 
 def refused(world: SimWorld, rec: SceneRecord, cfg: Config, wall: float) -> MethodRun:
     """No path handed on: the robot stays at the start (a failure, with no contact)."""
-    q = np.asarray(rec.start_q, float)[None]
-    contact, _, ee = recheck_contact(world, q)
-    arm = arm_clearance_along(world, q)
-    clear = clearance(ee, rec.primitives)
-    return MethodRun(_metrics(ee, clear, arm, rec.goal, contact, cfg, wall, solved=False), ee)
+    return run_joint_path(world, rec, np.asarray(rec.start_q, float)[None], cfg, wall, False)
 
 
 def run_rrt(world: SimWorld, rec: SceneRecord, cfg: Config, time_limit: float) -> MethodRun:
     res = plan_rrt_connect(world, rec.start_q, rec.goal_q, time_limit=time_limit)
-    contact, _, ee = recheck_contact(world, res.q)
-    arm = arm_clearance_along(world, res.q)
+    return run_joint_path(world, rec, res.q, cfg, res.wall_time, res.solved)
+
+
+def run_joint_path(
+    world: SimWorld, rec: SceneRecord, q: np.ndarray, cfg: Config, wall: float, solved: bool
+) -> MethodRun:
+    """A joint path (T, 7) judged on the true scene: densely re-checked for contact."""
+    contact, _, ee = recheck_contact(world, q)
+    arm = arm_clearance_along(world, q)
     clear = clearance(ee, rec.primitives)
-    return MethodRun(
-        _metrics(ee, clear, arm, rec.goal, contact, cfg, res.wall_time, res.solved), ee
-    )
+    return MethodRun(_metrics(ee, clear, arm, rec.goal, contact, cfg, wall, solved), ee)
 
 
 def evaluate(
