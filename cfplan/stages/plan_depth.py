@@ -273,11 +273,11 @@ def run(
     summary["gains_source"] = str(model) if model is not None else (gains or "default")
     r = plan.rollout
     write_run(out, r.t, r.q, r.ee, summary)
-    if picture:  # matplotlib is imported only here: it costs a third of a second
-        from cfplan.viz.plots import plot_trajectory
+    if picture:
+        from cfplan.viz.raster import write_trajectory_picture
 
         title = f"from depth: {plan.verdict()}"
-        plot_trajectory(out / "trajectory.png", r, plan.voxels, goal, title)
+        write_trajectory_picture(out / "trajectory.png", r, plan.voxels, goal, title)
     return plan
 
 

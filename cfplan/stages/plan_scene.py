@@ -16,7 +16,7 @@ from cfplan.storage.gains import load_gains
 from cfplan.storage.guard import FOLDER, check_output
 from cfplan.storage.run_outputs import prepare_out, provenance, write_run
 from cfplan.storage.scenes import ScenesFile
-from cfplan.viz.plots import plot_trajectory
+from cfplan.viz.raster import write_trajectory_picture
 
 
 def run(
@@ -54,7 +54,7 @@ def run(
     summary["arm_clearance_min"] = arm  # every link mesh to the true primitives (PyBullet)
     write_run(out, result.t, result.q, result.ee, summary)
     verdict = "success" if result.cost.success else "failure"
-    plot_trajectory(
+    write_trajectory_picture(
         out / "trajectory.png", result, rec.voxels, rec.goal, f"scene {index}: {verdict}"
     )
     return result

@@ -66,43 +66,6 @@ def _set_equal(ax, pts: np.ndarray) -> None:
     ax.set_zlim(max(centre[2] - half, -0.1), centre[2] + half)
 
 
-def plot_trajectory(out, rollout, voxels: np.ndarray, goal: np.ndarray, title: str) -> None:
-    """3D end-effector path with voxels, start and goal; clearance over time beside it."""
-    fig = plt.figure(figsize=(13, 5.5))
-    ax = fig.add_subplot(1, 2, 1, projection="3d")
-    ee = rollout.ee
-    if len(voxels):
-        # Voxels near the path matter; colour them by their distance to it.
-        dist = np.min(np.linalg.norm(voxels[:, None, :3] - ee[None, ::5], axis=2), axis=1)
-        near = dist < 0.3
-        sc = ax.scatter(*voxels[near, :3].T, c=dist[near], cmap="autumn", s=10, alpha=0.7)
-        fig.colorbar(sc, ax=ax, fraction=0.03, pad=0.1, label="voxel distance to path [m]")
-    ax.plot(ee[:, 0], ee[:, 1], ee[:, 2], c="tab:blue", lw=2, label="end effector")
-    ax.plot(*rollout.agent.T, c="tab:orange", lw=1, ls="--", label="planner reference")
-    ax.scatter(*ee[0], c="tab:green", s=80, label="start")
-    ax.scatter(*goal, c="tab:red", s=120, marker="*", label="goal")
-    _set_equal(ax, np.vstack([ee, goal[None]]))
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_zlabel("z [m]")
-    ax.legend(loc="upper left", fontsize=8)
-    ax.set_title(title)
-    ax = fig.add_subplot(1, 2, 2)
-    ax.plot(rollout.t, rollout.clearance, c="tab:blue", label="end effector to obstacles")
-    ax.axhline(0.0, c="k", lw=0.8)
-    ax.set_xlabel("t [s] (simulated)")
-    ax.set_ylabel("clearance [m]")
-    dist = np.linalg.norm(ee - goal, axis=1)
-    ax2 = ax.twinx()
-    ax2.plot(rollout.t, dist, c="tab:red", alpha=0.6, label="distance to goal")
-    ax2.set_ylabel("distance to goal [m]", color="tab:red")
-    ax.legend(loc="upper right", fontsize=8)
-    ax.set_title(f"J = {rollout.cost.J:.3f}, contact = {rollout.contact}")
-    fig.tight_layout()
-    _save(fig, out, 90)
-    plt.close(fig)
-
-
 def plot_evaluation(out, arrays: dict, family: np.ndarray, examples: list) -> None:
     """success.png (success and contact rate per method), cost.png (J distributions), both
     over all scenes and per family, and examples.png (end-effector paths of every method on
