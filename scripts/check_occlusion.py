@@ -1,0 +1,119 @@
+"""Which whole-arm check keeps verified plans off geometry the camera never saw? Plans each
+test scene's candidates (a model's, K of them, in its order) against the perceived voxels,
+as `plan --depth` does, and judges every plan under several checks: the voxels themselves,
+the voxels plus assumed-occupied space behind each seen voxel (perception.fill_behind, at
+several depths), and the voxels of sparsely seen cells. For each check it reports what
+"first safe candidate" would hand the robot: how many scenes get a plan, how many of those
+reach the goal on the true scene without contact, and the contacts.
+
+The planner sees the plain voxels in every case (a check changes what is accepted, not
+what is planned), so each candidate is planned once and the true scene judges its path
+by PyBullet's dense contact re-check.
+
+    python scripts/check_occlusion.py [--data data/mixed] [--model shipped] [--k 8]
+        [--depths 0.04,0.08,0.12] [--scenes N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from cfplan.config import load_config
+from cfplan.core.perception import cell_centroids, depth_to_points, fill_behind
+from cfplan.learn.predictor import load_model
+from cfplan.robot.distance import VoxelGrid, check_path
+from cfplan.sim.check import recheck_contact
+from cfplan.sim.verify import verify_candidates
+from cfplan.sim.world import SimWorld
+from cfplan.stages.plan_depth import SHIPPED_MODEL, robot_mask
+from cfplan.storage.camera import CameraFile
+from cfplan.storage.scenes import ScenesFile
+
+
+def check_grids(rec, cfg, depths: list[float]) -> dict[str, VoxelGrid]:
+    """name -> the obstacle spheres a candidate's path is checked against."""
+    pc = cfg.perception
+    r = pc.voxel_radius
+    grids = {"voxels": VoxelGrid.build(rec.voxels)}
+    camera = rec.base_T_camera[:3, 3]
+    for d in depths:
+        centres = fill_behind(rec.voxels[:, :3], camera, replace(pc, occlusion_depth=d))
+        grids[f"behind {d:.2f} m"] = VoxelGrid.build(
+            np.hstack([centres, np.full((len(centres), 1), r)])
+        )
+    height, width = rec.depth.shape
+    cam = CameraFile(width, height, rec.intrinsics, 0.001, rec.base_T_camera)
+    keep = ~robot_mask(cam, rec.start_q, rec.depth)
+    cloud = depth_to_points(rec.depth, rec.intrinsics, rec.base_T_camera, pc, keep)
+    sparse = cell_centroids(cloud, pc.workspace.lo, pc.workspace.hi, pc.voxel_pitch, 1)
+    spheres = np.vstack([rec.voxels, np.hstack([sparse, np.full((len(sparse), 1), r)])])
+    grids["sparse cells too"] = VoxelGrid.build(spheres)
+    return grids
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--data", type=Path, default=Path("data/mixed"))
+    parser.add_argument("--model", default="shipped")
+    parser.add_argument("--k", type=int, default=8)
+    parser.add_argument("--depths", default="0.04,0.08,0.12")
+    parser.add_argument("--scenes", type=int, default=0, help="first N test scenes (0: all)")
+    args = parser.parse_args()
+    cfg = load_config(None, ["scenes.family=mixed"])
+    model = load_model(SHIPPED_MODEL if args.model == "shipped" else args.model)
+    depths = [float(d) for d in args.depths.split(",") if d]
+    t0 = time.perf_counter()
+    tally: dict[str, np.ndarray] = {}  # name -> (planned, true success, contact, refused at start)
+    with ScenesFile(args.data / "test_scenes.h5") as sf, SimWorld() as world:
+        indices = list(sf.indices)[: args.scenes or None]
+        for k in indices:
+            rec = sf.read(k)
+            grids = check_grids(rec, cfg, depths)
+            task = np.concatenate([rec.start_ee, rec.goal])
+            options = model.candidates(rec.points, task, args.k)
+            world.set_obstacles(rec.primitives)
+            judged: dict[int, tuple[bool, bool]] = {}  # candidate -> (true success, contact)
+            planned: dict = {}  # candidate -> its plan against the voxels (sim.verify)
+            for name, grid in grids.items():
+                row = tally.setdefault(name, np.zeros(4, int))
+                if check_path(rec.start_q[None], grid).contact:
+                    row[3] += 1
+                    continue
+                for i, gains in enumerate(options):
+                    if i not in planned:
+                        planned[i] = verify_candidates(
+                            [gains], rec.voxels, rec.start_q, rec.goal, cfg
+                        )[1][0]
+                    v = planned[i]
+                    if not v.safe_success or check_path(v.rollout.q, grid).contact:
+                        continue
+                    if i not in judged:
+                        contact, _, dense_ee = recheck_contact(world, v.rollout.q)
+                        reached = (
+                            np.linalg.norm(dense_ee[-1] - rec.goal) <= cfg.cost.success_distance
+                        )
+                        judged[i] = (reached and not contact, contact)
+                    row[0] += 1
+                    row[1] += judged[i][0]
+                    row[2] += judged[i][1]
+                    break
+    n = len(indices)
+    print(
+        f"{n} test scenes, {args.k} candidates of {args.model}, first safe "
+        f"({time.perf_counter() - t0:.0f} s)"
+    )
+    print(
+        f"{'check':>18} {'plan handed':>12} {'true success':>13} {'contacts':>9} "
+        f"{'start refused':>14}"
+    )
+    for name, (planned, ok, contact, start) in tally.items():
+        print(f"{name:>18} {planned:>12} {ok / n:>13.1%} {contact:>9} {start:>14}")
+
+
+if __name__ == "__main__":
+    main()
