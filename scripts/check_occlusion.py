@@ -35,6 +35,14 @@ from cfplan.storage.camera import CameraFile
 from cfplan.storage.scenes import ScenesFile
 
 
+def seen_cloud(rec, cfg) -> np.ndarray:
+    """The depth image as base-frame points (N, 3), the robot masked as in plan --depth."""
+    height, width = rec.depth.shape
+    cam = CameraFile(width, height, rec.intrinsics, 0.001, rec.base_T_camera)
+    keep = ~robot_mask(cam, rec.start_q, rec.depth)
+    return depth_to_points(rec.depth, rec.intrinsics, rec.base_T_camera, cfg.perception, keep)
+
+
 def check_grids(rec, cfg, depths: list[float]) -> dict[str, VoxelGrid]:
     """name -> the obstacle spheres a candidate's path is checked against."""
     pc = cfg.perception
@@ -46,14 +54,28 @@ def check_grids(rec, cfg, depths: list[float]) -> dict[str, VoxelGrid]:
         grids[f"behind {d:.2f} m"] = VoxelGrid.build(
             np.hstack([centres, np.full((len(centres), 1), r)])
         )
-    height, width = rec.depth.shape
-    cam = CameraFile(width, height, rec.intrinsics, 0.001, rec.base_T_camera)
-    keep = ~robot_mask(cam, rec.start_q, rec.depth)
-    cloud = depth_to_points(rec.depth, rec.intrinsics, rec.base_T_camera, pc, keep)
+    cloud = seen_cloud(rec, cfg)
     sparse = cell_centroids(cloud, pc.workspace.lo, pc.workspace.hi, pc.voxel_pitch, 1)
     spheres = np.vstack([rec.voxels, np.hstack([sparse, np.full((len(sparse), 1), r)])])
     grids["sparse cells too"] = VoxelGrid.build(spheres)
     return grids
+
+
+def first_contact(world: SimWorld, q_path: np.ndarray, cloud: np.ndarray) -> str:
+    """Where a path (T, 7) first touches the true scene: the link, and how far the contact
+    point lies from the nearest point of the camera's cloud (N, 3): far means unseen."""
+    _, dense_q, _ = recheck_contact(world, q_path)
+    obstacles = set(world.obstacles)
+    for q in dense_q:
+        world.set_q(q)
+        world.client.performCollisionDetection()
+        for pt in world.client.getContactPoints(bodyA=world.robot):
+            if pt[2] in obstacles and pt[8] <= 0.0:
+                gap = np.linalg.norm(cloud - np.asarray(pt[6]), axis=1).min()
+                return (
+                    f"link {pt[3]}, contact point {gap * 100:.1f} cm from the nearest cloud point"
+                )
+    return "no contact found"
 
 
 def main() -> None:
@@ -68,6 +90,7 @@ def main() -> None:
     model = load_model(SHIPPED_MODEL if args.model == "shipped" else args.model)
     depths = [float(d) for d in args.depths.split(",") if d]
     t0 = time.perf_counter()
+    contacts: list[str] = []
     tally: dict[str, np.ndarray] = {}  # name -> (planned, true success, contact, refused at start)
     with ScenesFile(args.data / "test_scenes.h5") as sf, SimWorld() as world:
         indices = list(sf.indices)[: args.scenes or None]
@@ -101,6 +124,9 @@ def main() -> None:
                     row[0] += 1
                     row[1] += judged[i][0]
                     row[2] += judged[i][1]
+                    if judged[i][1] and name == "voxels":
+                        where = first_contact(world, v.rollout.q, seen_cloud(rec, cfg))
+                        contacts.append(f"scene {k}, candidate {i}: {where}")
                     break
     n = len(indices)
     print(
@@ -113,6 +139,9 @@ def main() -> None:
     )
     for name, (planned, ok, contact, start) in tally.items():
         print(f"{name:>18} {planned:>12} {ok / n:>13.1%} {contact:>9} {start:>14}")
+    print("contacts of plans the voxel check called safe:")
+    for line in contacts:
+        print("  " + line)
 
 
 if __name__ == "__main__":
