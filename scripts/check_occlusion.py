@@ -2,7 +2,9 @@
 test scene's candidates (a model's, K of them, in its order) against the perceived voxels,
 as `plan --depth` does, and judges every plan under several checks: the voxels themselves,
 the voxels plus assumed-occupied space behind each seen voxel (perception.fill_behind, at
-several depths), and the voxels of sparsely seen cells. For each check it reports what
+several depths), the voxels of sparsely seen cells, and the cloud itself (its 1 cm cell
+centroids, each a sphere of a margin's radius: a thin skin where the voxels are 3 cm
+spheres). For each check it reports what
 "first safe candidate" would hand the robot: how many scenes get a plan, how many of those
 reach the goal on the true scene without contact, and the contacts.
 
@@ -11,7 +13,7 @@ what is planned), so each candidate is planned once and the true scene judges it
 by PyBullet's dense contact re-check.
 
     python scripts/check_occlusion.py [--data data/mixed] [--model shipped] [--k 8]
-        [--depths 0.04,0.08,0.12] [--scenes N]
+        [--depths 0.04,0.08,0.12] [--margins 0,0.005,0.01] [--voxel-radius R] [--scenes N]
 """
 
 from __future__ import annotations
@@ -23,9 +25,10 @@ from pathlib import Path
 
 import numpy as np
 
-from cfplan.config import load_config
+from cfplan.config import load_config, replace_section
 from cfplan.core.perception import cell_centroids, depth_to_points, fill_behind
 from cfplan.learn.predictor import load_model
+from cfplan.planner.gains import default_gains
 from cfplan.robot.distance import VoxelGrid, check_path
 from cfplan.sim.check import recheck_contact
 from cfplan.sim.verify import verify_candidates
@@ -43,7 +46,10 @@ def seen_cloud(rec, cfg) -> np.ndarray:
     return depth_to_points(rec.depth, rec.intrinsics, rec.base_T_camera, cfg.perception, keep)
 
 
-def check_grids(rec, cfg, depths: list[float]) -> dict[str, VoxelGrid]:
+CLOUD_PITCH = 0.01  # m: the cloud's cell centroids a "cloud" check uses
+
+
+def check_grids(rec, cfg, depths: list[float], margins: list[float]) -> dict[str, VoxelGrid]:
     """name -> the obstacle spheres a candidate's path is checked against."""
     pc = cfg.perception
     r = pc.voxel_radius
@@ -58,6 +64,10 @@ def check_grids(rec, cfg, depths: list[float]) -> dict[str, VoxelGrid]:
     sparse = cell_centroids(cloud, pc.workspace.lo, pc.workspace.hi, pc.voxel_pitch, 1)
     spheres = np.vstack([rec.voxels, np.hstack([sparse, np.full((len(sparse), 1), r)])])
     grids["sparse cells too"] = VoxelGrid.build(spheres)
+    fine = cell_centroids(cloud, pc.workspace.lo, pc.workspace.hi, CLOUD_PITCH, 1)
+    for m in margins:
+        points = np.hstack([fine, np.full((len(fine), 1), m)])
+        grids[f"cloud + {m * 1000:.0f} mm"] = VoxelGrid.build(points, cell_size=0.05)
     return grids
 
 
@@ -81,14 +91,25 @@ def first_contact(world: SimWorld, q_path: np.ndarray, cloud: np.ndarray) -> str
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--data", type=Path, default=Path("data/mixed"))
-    parser.add_argument("--model", default="shipped")
+    parser.add_argument("--model", default="shipped", help="shipped, default (gains) or a file")
     parser.add_argument("--k", type=int, default=8)
     parser.add_argument("--depths", default="0.04,0.08,0.12")
+    parser.add_argument("--margins", default="0,0.005,0.01", help="of the cloud checks")
+    parser.add_argument(
+        "--voxel-radius", type=float, default=None, help="plan and check with voxels this big"
+    )
     parser.add_argument("--scenes", type=int, default=0, help="first N test scenes (0: all)")
     args = parser.parse_args()
     cfg = load_config(None, ["scenes.family=mixed"])
-    model = load_model(SHIPPED_MODEL if args.model == "shipped" else args.model)
+    if args.voxel_radius is not None:
+        cfg = replace_section(cfg, "perception", voxel_radius=args.voxel_radius)
+    if args.model == "default":  # the config's default gains alone
+        fixed = default_gains(cfg.planner)
+        model = None
+    else:
+        model = load_model(SHIPPED_MODEL if args.model == "shipped" else args.model)
     depths = [float(d) for d in args.depths.split(",") if d]
+    margins = [float(m) for m in args.margins.split(",") if m]
     t0 = time.perf_counter()
     contacts: list[str] = []
     tally: dict[str, np.ndarray] = {}  # name -> (planned, true success, contact, refused at start)
@@ -96,9 +117,11 @@ def main() -> None:
         indices = list(sf.indices)[: args.scenes or None]
         for k in indices:
             rec = sf.read(k)
-            grids = check_grids(rec, cfg, depths)
+            if args.voxel_radius is not None:
+                rec.voxels[:, 3] = args.voxel_radius
+            grids = check_grids(rec, cfg, depths, margins)
             task = np.concatenate([rec.start_ee, rec.goal])
-            options = model.candidates(rec.points, task, args.k)
+            options = [fixed] if model is None else model.candidates(rec.points, task, args.k)
             world.set_obstacles(rec.primitives)
             judged: dict[int, tuple[bool, bool]] = {}  # candidate -> (true success, contact)
             planned: dict = {}  # candidate -> its plan against the voxels (sim.verify)
@@ -113,14 +136,12 @@ def main() -> None:
                             [gains], rec.voxels, rec.start_q, rec.goal, cfg
                         )[1][0]
                     v = planned[i]
-                    if not v.safe_success or check_path(v.rollout.q, grid).contact:
+                    reached = v.rollout.cost.goal_distance <= cfg.cost.success_distance
+                    if not reached or v.rollout.contact or check_path(v.rollout.q, grid).contact:
                         continue
                     if i not in judged:
                         contact, _, dense_ee = recheck_contact(world, v.rollout.q)
-                        reached = (
-                            np.linalg.norm(dense_ee[-1] - rec.goal) <= cfg.cost.success_distance
-                        )
-                        judged[i] = (reached and not contact, contact)
+                        judged[i] = (not contact, contact)
                     row[0] += 1
                     row[1] += judged[i][0]
                     row[2] += judged[i][1]
