@@ -370,7 +370,10 @@ class PerceptionConfig:
     downsample_pitch: float = 0.03  # m; sets the FPS input size (~3.7k points, 12 ms)
     n_points: int = 2500
     voxel_pitch: float = 0.04
-    voxel_radius: float = 0.03
+    # 2 cm: with the shipped model's 8 candidates 94.0 % of the mixed test scenes end safe on
+    # the true scene against 88.5 % with 3 cm spheres (scripts/check_occlusion.py): 3 cm
+    # spheres swell a surface by 3 cm and shut the arm out of cubbies and shelves.
+    voxel_radius: float = 0.02
     min_points_per_voxel: int = 3
     occlusion_depth: float = 0.0  # m of assumed-occupied space behind each seen voxel
 
@@ -524,6 +527,21 @@ class CostConfig:
 
 
 @dataclass(frozen=True)
+class VerifyConfig:
+    """How `plan --depth` and evaluate's verified methods try their candidates (sim.verify)."""
+
+    # A candidate with another behind it gives way (the next is tried) once its end effector
+    # has come no nearer the goal by rollout.stall_progress for this many simulated seconds;
+    # the last candidate runs to the time limit. 0: every candidate runs to the limit.
+    give_way_time: float = 3.0
+
+    def problems(self) -> Problems:
+        out: Problems = []
+        _non_negative(self, out, "give_way_time")
+        return out
+
+
+@dataclass(frozen=True)
 class LabelConfig:
     """HEBO labelling of the 36 gains per scene (bounds: README "Labelling")."""
 
@@ -636,6 +654,7 @@ class Config:
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     rollout: RolloutConfig = field(default_factory=RolloutConfig)
     cost: CostConfig = field(default_factory=CostConfig)
+    verify: VerifyConfig = field(default_factory=VerifyConfig)
     label: LabelConfig = field(default_factory=LabelConfig)
     train: TrainConfig = field(default_factory=TrainConfig)
 

@@ -31,6 +31,10 @@ from cfplan.storage.records import code_version, partial_path
 from cfplan.storage.scenes import ScenesFile
 
 SEEDS = {"train": 1000, "test": 2000}
+# The dataset's own settings: data/mixed was generated and labelled with 3 cm voxel spheres
+# (the default before plan-time perception went to 2 cm), so its scenes and labels resume
+# unchanged; evaluate plans its test scenes with the config's radius.
+DATASET_SETTINGS = ("scenes.family=mixed", "perception.voxel_radius=0.03")
 
 
 def main() -> None:
@@ -42,7 +46,7 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--set", action="append", default=[], help="config override")
     args = parser.parse_args()
-    overrides = ["scenes.family=mixed", *args.set]
+    overrides = [*DATASET_SETTINGS, *args.set]
     cfg = load_config(None, overrides)
     args.out.mkdir(parents=True, exist_ok=True)
     # Test scenes first, in small steps too: a held-out set is needed before anything else.
@@ -111,7 +115,8 @@ def write_card(out: Path, cfg, overrides: list[str], args) -> None:
         f" (code version {code_version()}).",
         "",
         "Scenes are regenerated, not stored: `cfplan gen-scenes --family mixed --seed 1000 "
-        f"--n N --out {out}/train_scenes.h5` and `--seed 2000` for the test scenes (the labels "
+        f"--n N --out {out}/train_scenes.h5 --set perception.voxel_radius=0.03` and `--seed "
+        "2000` for the test scenes (the labels "
         "files refuse scenes with another config or seed). Config overrides: "
         f"`{' '.join(overrides)}`; the full config is stored in every labels file.",
         "",

@@ -217,6 +217,8 @@ def cases(f: Path) -> list[tuple[list[str], str]]:
         ([*label, "--out", p("n.h5"), "--workers", "0"], "--workers"),
         ([*label, "--out", p("n.h5"), "--backend", "dask", "--scheduler", "notaurl"], "tcp://"),
         (["label", "--scenes", p("empty.h5"), "--out", p("n.h5"), *FAST], "holds no scenes"),
+        ([*label, "--out", p("n.h5"), "--set", "perception.voxel_radius=0.05"], "of radius"),
+        ([*tune, "--out", p("t.yaml"), "--set", "perception.voxel_radius=0.05"], "of radius"),
         ([*plan, "--out", out_dir(f), "--set", f"planner.heuristics={magic}"], "'magic'"),
         ([*plan, "--out", out_dir(f), "--set", f"planner.heuristics={six}"], "7 heuristics"),
         ([*train[:-4], "--epochs", "0", "--out", p("n.pt"), *FAST], "train.epochs"),
@@ -230,7 +232,7 @@ def cases(f: Path) -> list[tuple[list[str], str]]:
     ]  # fmt: skip
 
 
-N_CASES = 72  # the length of cases(): one test each
+N_CASES = 74  # the length of cases(): one test each
 
 
 def test_every_case_has_its_test(files):

@@ -98,6 +98,7 @@ def tune_fixed(
     Returns (gains, reused)."""
     out = Path(out)
     with ScenesFile(scenes) as sf:
+        sf.require_voxel_radius(cfg, "tuned gains")
         key = f"{sf.fingerprint}-{cfg.label.evals}-{cfg.label.batch}-{cfg.label.space}"
         key += f"-{cfg.label.seed}-{cfg.label.optimizer}-{cfg.label.fit_cap}"
         key += f"-{family}-{max_scenes}"

@@ -72,6 +72,7 @@ def label_scenes(
         indices = sf.indices
         if not indices:
             raise CfplanError(f"{scenes} holds no scenes to label")
+        sf.require_voxel_radius(cfg, "labels")
         header = {
             "label_config": sections_yaml(cfg, LABEL_SECTIONS),
             "scenes_fingerprint": sf.fingerprint,

@@ -6,7 +6,7 @@ sees the true scene."""
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -55,15 +55,23 @@ def verify_candidates(
     pick "cheapest": all are tried, the cheapest safe success is chosen (else the cheapest
     plan, safe ones and then lower J first). pick "first": they are tried in the order
     given and the first safe success is chosen at once (the latency of one plan when the
-    first proposal is safe; the same fallback when none is)."""
+    first proposal is safe; the same fallback when none is).
+
+    A candidate with another behind it gives way to it once it stalls (verify.
+    give_way_time): a rollout only ends earlier, so a candidate that succeeds plans the
+    same path either way, and the time of a stuck one goes to the next."""
     if pick not in PICKS:
         raise ValueError(f"pick must be one of {', '.join(PICKS)}, got {pick!r}")
     arm = KinematicArm()
     grid = grid if grid is not None else VoxelGrid.build(voxels)
     obstacles = spheres_as_primitives(voxels)
     results = []
-    for gains in options:
-        r = run_rollout(arm, obstacles, voxels, start_q, goal, gains, cfg, seed)
+    impatient = giving_way(cfg)
+    for i, gains in enumerate(options):
+        last = i == len(options) - 1
+        r = run_rollout(
+            arm, obstacles, voxels, start_q, goal, gains, cfg if last else impatient, seed
+        )
         t0 = time.perf_counter()
         check = check_path(r.q, grid)
         seconds = time.perf_counter() - t0
@@ -74,6 +82,16 @@ def verify_candidates(
             break
     order = sorted(range(len(results)), key=lambda i: (not results[i].safe_success, _j(results[i])))
     return order[0], results
+
+
+def giving_way(cfg: Config) -> Config:
+    """cfg with the rollout ending at a stall of verify.give_way_time, or of its own
+    rollout.stall_time where that is shorter (0: unchanged)."""
+    patience, own = cfg.verify.give_way_time, cfg.rollout.stall_time
+    if patience <= 0:
+        return cfg
+    stall = patience if own <= 0 else min(own, patience)
+    return replace(cfg, rollout=replace(cfg.rollout, stall_time=stall))
 
 
 def _j(v: Verified) -> float:

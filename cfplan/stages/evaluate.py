@@ -320,9 +320,10 @@ def evaluate(
         out = prepare_out(out)
         header = {"config": config_to_yaml(cfg), "scenes_file": str(scenes)}
         with SimWorld() as world, ResultsWriter(out / "results.h5", names, header) as writer:
-            _warm_up(world, sf.read(sf.indices[0]), cfg)
+            radius = cfg.perception.voxel_radius  # as plan --depth would perceive the scene
+            _warm_up(world, sf.read(sf.indices[0]).with_voxel_radius(radius), cfg)
             for k in tqdm(sf.indices, desc="evaluating", unit="scene", disable=not progress):
-                rec = sf.read(k)
+                rec = sf.read(k).with_voxel_radius(radius)
                 world.set_obstacles(rec.primitives)
                 runs = {}
                 for name, spec in gain_methods.items():

@@ -205,7 +205,12 @@ def plan_from_depth(
     timings["check_s"] = sum(v.check_seconds for v in tried)
     chosen = tried[best]
     table = tuple(
-        {"J": v.rollout.cost.J, "safe_success": v.safe_success, "arm_contact": v.check.contact}
+        {
+            "J": v.rollout.cost.J,
+            "safe_success": v.safe_success,
+            "arm_contact": v.check.contact,
+            "gave_way": v.rollout.stalled,  # stalled with another candidate behind it
+        }
         for v in tried
     )
     return DepthPlan(

@@ -33,7 +33,7 @@ def run(
     trajectory.png (and trajectory.gif) into the folder `out`."""
     check_output(Path(out), FOLDER, {"--scenes": Path(scenes)})
     with ScenesFile(scenes) as f:
-        rec = f.read(index)
+        rec = f.read(index).with_voxel_radius(cfg.perception.voxel_radius)
         cc = f.config.camera
         fingerprint = f.fingerprint
     gains = load_gains(gains, cfg.planner, index, fingerprint)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import hashlib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -13,7 +13,7 @@ from cfplan.config import Config
 from cfplan.core.geometry import Primitives, clearance
 from cfplan.core.perception import Perception
 from cfplan.core.scenes import Scene, straight_line_blocked
-from cfplan.errors import StoreError
+from cfplan.errors import CfplanError, StoreError
 from cfplan.storage.records import SCENES_KIND, SCENES_SCHEMA, RecordReader, stored_config
 
 
@@ -39,6 +39,13 @@ class SceneRecord:
     goal_clearance: float = float("inf")  # m, goal to the nearest primitive surface
     straight_blocked: bool = False  # the straight end-effector segment hits a primitive
     attempts: int = 1  # candidates drawn for this scene (attempts - 1 were rejected)
+
+    def with_voxel_radius(self, radius: float) -> SceneRecord:
+        """The scene as perception with voxel spheres of `radius` (m) sees it: the same
+        centres (a cell's centroid does not depend on the radius)."""
+        voxels = np.array(self.voxels, float, copy=True)
+        voxels[:, 3] = radius
+        return replace(self, voxels=voxels)
 
 
 def scene_record(
@@ -106,6 +113,18 @@ class ScenesFile:
     @property
     def indices(self) -> list[int]:
         return self.reader.indices
+
+    def require_voxel_radius(self, cfg: Config, what: str) -> None:
+        """CfplanError unless cfg's perception.voxel_radius is the one these scenes were
+        perceived with: `what` (labels, a tuned vector) is searched on the voxels as
+        generated, and must say so in its config."""
+        stored, asked = self.config.perception.voxel_radius, cfg.perception.voxel_radius
+        if stored != asked:
+            raise CfplanError(
+                f"{self.path} holds voxels of radius {stored} m, the config asks {asked} m: "
+                f"{what} are searched on the voxels as generated; give --set "
+                f"perception.voxel_radius={stored}"
+            )
 
     @property
     def fingerprint(self) -> str:

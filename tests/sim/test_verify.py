@@ -1,8 +1,9 @@
 """Verified candidates: the cheapest safe plan wins, whatever the order of the candidates."""
 
 import numpy as np
+import pytest
 
-from cfplan.config import load_config
+from cfplan.config import load_config, replace_section
 from cfplan.planner.gains import default_gains
 from cfplan.sim.verify import verify_candidates
 
@@ -51,8 +52,6 @@ def test_pick_first_stops_at_the_first_safe_success_in_the_given_order():
 
 
 def test_an_unknown_pick_is_refused():
-    import pytest
-
     with pytest.raises(ValueError, match="pick"):
         verify_candidates(
             [default_gains(CFG.planner)],
@@ -62,3 +61,30 @@ def test_an_unknown_pick_is_refused():
             CFG,
             pick="best",
         )
+
+
+def test_a_stalled_candidate_gives_way_and_the_last_runs_to_the_limit():
+    """A goal beyond reach stalls every plan: each candidate but the last ends after
+    verify.give_way_time without progress; the last runs to the time limit (it has no one
+    to give way to). With give_way_time 0 all run to the limit."""
+    goal = np.array([1.3, 0.0, 0.5])
+    g = default_gains(CFG.planner)
+    cfg = replace_section(CFG, "rollout", time_limit=8.0)
+    _, tried = verify_candidates([g, g.copy(), g.copy()], np.zeros((0, 4)), START, goal, cfg)
+    ends = [v.rollout.t[-1] for v in tried]
+    assert [v.rollout.stalled for v in tried] == [True, True, False]
+    assert max(ends[:2]) < 8.0 - 1.0 and ends[2] == pytest.approx(8.0)
+    patient = replace_section(cfg, "verify", give_way_time=0.0)
+    _, tried = verify_candidates([g, g.copy()], np.zeros((0, 4)), START, goal, patient)
+    assert [v.rollout.t[-1] for v in tried] == pytest.approx([8.0, 8.0])
+
+
+def test_giving_way_leaves_a_successful_plan_unchanged():
+    voxels = np.array([[0.2, 0.45, 0.9, 0.03], [0.25, 0.45, 0.9, 0.03]])
+    goal = np.array([0.45, 0.25, 0.4])
+    good = default_gains(CFG.planner)
+    patient = replace_section(CFG, "verify", give_way_time=0.0)
+    _, quick = verify_candidates([good, good.copy()], voxels, START, goal, CFG)
+    _, slow = verify_candidates([good, good.copy()], voxels, START, goal, patient)
+    assert quick[0].safe_success
+    np.testing.assert_array_equal(quick[0].rollout.q, slow[0].rollout.q)

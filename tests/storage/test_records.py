@@ -182,3 +182,20 @@ def test_a_finished_file_is_extended_by_a_whole_new_file_never_in_place(tmp_path
     with RecordReader(path, KIND, SCHEMA) as r:
         assert r.indices == [0, 1, 2, 3]
         assert [r.group(k)["x"][0] for k in r.indices] == [0.0, 1.0, 2.0, 3.0]
+
+
+def test_a_scene_seen_with_another_voxel_radius_keeps_its_centres(tmp_path):
+    from pathlib import Path
+
+    from cfplan.config import load_config
+    from cfplan.stages.gen_scenes import run as generate_scenes
+    from cfplan.storage.scenes import ScenesFile
+
+    cfg = load_config(Path(__file__).resolve().parents[2] / "configs" / "smoke.yaml")
+    generate_scenes(cfg, 1, 0, tmp_path / "s.h5")
+    with ScenesFile(tmp_path / "s.h5") as sf:
+        rec = sf.read(0)
+    small = rec.with_voxel_radius(0.01)
+    np.testing.assert_array_equal(small.voxels[:, :3], rec.voxels[:, :3])
+    assert np.all(small.voxels[:, 3] == 0.01)
+    assert np.all(rec.voxels[:, 3] == cfg.perception.voxel_radius)  # the record is untouched
