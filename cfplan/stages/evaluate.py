@@ -27,7 +27,7 @@ from cfplan.core.stats import paired_bootstrap
 from cfplan.errors import CfplanError
 from cfplan.planner.gains import default_gains
 from cfplan.sim.check import arm_clearance_along, fine_checked, recheck_contact
-from cfplan.sim.rollout import path_cost, run_rollout
+from cfplan.sim.rollout import Rollout, path_cost, run_rollout
 from cfplan.sim.verify import PICKS, verify_candidates
 from cfplan.sim.world import SimWorld
 from cfplan.storage.atomic import atomic_write_text
@@ -182,21 +182,21 @@ def _per_family(folder: Path, scenes: Path, cfg: Config) -> GainSource:
 
 
 class Verified:
-    """The candidate a robot would run: each is planned and checked against the scene's
-    perceived voxels only (sim.verify, as `plan --depth --candidates`); the true scene
-    judges the chosen one afterwards like every other method. None where no candidate is
-    safe: the method refuses."""
+    """The plan a robot would run: each candidate is planned and checked against the
+    scene's perceived voxels only (sim.verify, as `plan --depth --candidates`); the true
+    scene judges the chosen plan's joint path afterwards (run_planned). None where no
+    candidate is safe: the method refuses."""
 
     def __init__(self, propose, cfg: Config, pick: str = "cheapest"):
         self.propose, self.cfg, self.pick = propose, cfg, pick
 
-    def __call__(self, rec: SceneRecord) -> tuple[np.ndarray | None, float]:
+    def __call__(self, rec: SceneRecord) -> tuple[Rollout | None, float]:
         t0 = time.perf_counter()
         best, tried = verify_candidates(
             self.propose(rec), rec.voxels, rec.start_q, rec.goal, self.cfg, pick=self.pick
         )
         seconds = time.perf_counter() - t0
-        return (tried[best].gains if tried[best].safe_success else None), seconds
+        return (tried[best].rollout if tried[best].safe_success else None), seconds
 
 
 def _learned(predictor) -> GainSource:
@@ -267,16 +267,25 @@ def _metrics(ee, clear, arm, goal, contact, cfg: Config, wall: float, solved: bo
     return dict(zip(METRICS, (float(v) for v in values), strict=True))
 
 
-def run_gains(
-    world: SimWorld, rec: SceneRecord, gains: np.ndarray, cfg: Config, wall: float | None = None
-) -> MethodRun:
-    """The rollout of gains on the true scene; wall: the method's time if not the rollout's
-    (a verified method's: every candidate planned and checked)."""
+def run_gains(world: SimWorld, rec: SceneRecord, gains: np.ndarray, cfg: Config) -> MethodRun:
+    """The rollout of gains on the true scene (the planner on the robot, stopped by a
+    contact), densely re-checked."""
     r = run_rollout(world, rec.primitives, rec.voxels, rec.start_q, rec.goal, gains, cfg)
     r = fine_checked(world, r, rec.goal, cfg)
     arm = arm_clearance_along(world, r.q)
-    seconds = r.wall_time if wall is None else wall
-    return MethodRun(_metrics(r.ee, r.clearance, arm, rec.goal, r.contact, cfg, seconds), r.ee)
+    return MethodRun(_metrics(r.ee, r.clearance, arm, rec.goal, r.contact, cfg, r.wall_time), r.ee)
+
+
+def run_planned(
+    world: SimWorld, rec: SceneRecord, r: Rollout, cfg: Config, wall: float
+) -> MethodRun:
+    """A plan made against the perceived voxels (a verified method's), judged as a robot
+    would run what `plan --depth` hands it: its own joint path, re-checked densely on the
+    true scene (not a new rollout there, which could part from the verified path)."""
+    contact, _, _ = recheck_contact(world, r.q)
+    arm = arm_clearance_along(world, r.q)
+    clear = clearance(r.ee, rec.primitives)
+    return MethodRun(_metrics(r.ee, clear, arm, rec.goal, contact, cfg, wall), r.ee)
 
 
 def refused(world: SimWorld, rec: SceneRecord, cfg: Config, wall: float) -> MethodRun:
@@ -328,11 +337,11 @@ def evaluate(
                 runs = {}
                 for name, spec in gain_methods.items():
                     if isinstance(spec, Verified):
-                        gains, seconds = spec(rec)
+                        planned, seconds = spec(rec)
                         runs[name] = (
                             refused(world, rec, cfg, seconds)
-                            if gains is None
-                            else run_gains(world, rec, gains, cfg, seconds)
+                            if planned is None
+                            else run_planned(world, rec, planned, cfg, seconds)
                         )
                         continue
                     gains = spec(rec) if callable(spec) else spec

@@ -4,8 +4,10 @@ import numpy as np
 import pytest
 
 from cfplan.planner.gains import default_gains, group_slice
+from cfplan.sim.verify import verify_candidates
 from cfplan.stages.evaluate import Verified, evaluate
 from cfplan.storage.results import read_results
+from cfplan.storage.scenes import ScenesFile
 from tests.conftest import SMOKE, run_cli
 
 FAST = ["--config", str(SMOKE), "--set", "label.optimizer=random"]
@@ -32,6 +34,25 @@ def test_a_verified_method_without_a_safe_candidate_refuses(tmp_path, smoke_scen
     assert safe.any() and np.all(second["refused"][safe] == 0)
     np.testing.assert_array_equal(second["success"][safe], default["success"][safe])
     assert "| refused |" in (tmp_path / "out" / "report.md").read_text()
+
+
+def test_a_verified_method_is_judged_on_the_path_it_verified(tmp_path, smoke_scenes, smoke_cfg):
+    """What plan --depth hands a robot is the verified joint path: evaluate judges that
+    path on the true scene, not a new rollout there."""
+    good = default_gains(smoke_cfg.planner)
+    methods = {"verified": Verified(lambda rec: [good], smoke_cfg, "first")}
+    arrays = evaluate(smoke_scenes, methods, smoke_cfg, tmp_path / "out", rrt_time_limit=None)
+    judged = 0
+    with ScenesFile(smoke_scenes) as sf:
+        for i, k in enumerate(sf.indices):
+            rec = sf.read(k).with_voxel_radius(smoke_cfg.perception.voxel_radius)
+            _, tried = verify_candidates([good], rec.voxels, rec.start_q, rec.goal, smoke_cfg)
+            if tried[0].safe_success:
+                cost = tried[0].rollout.cost
+                assert arrays["verified"]["path_length"][i] == cost.path_length
+                assert arrays["verified"]["final_distance"][i] == cost.goal_distance
+                judged += 1
+    assert judged >= 1
 
 
 @pytest.mark.slow  # subprocesses, HEBO or Dask: make test-all
