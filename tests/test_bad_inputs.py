@@ -193,7 +193,9 @@ def cases(f: Path) -> list[tuple[list[str], str]]:
         ([*depth_task(f, goal=["nan", "0", "0.5"]), "--out", out_dir(f)], "finite"),
         ([*depth_task(f, goal=[5, 0, 0.5]), "--out", out_dir(f)], "outside the perceived"),
         (
-            [*depth_task(f, start=[0, 1.2, 0, -1.0, 0, 2.0, 0.785]), "--out", out_dir(f)],
+            # 3 cm voxel spheres: at 2 cm this pose clears the table by 3 mm
+            [*depth_task(f, start=[0, 1.2, 0, -1.0, 0, 2.0, 0.785]), "--out", out_dir(f),
+             "--set", "perception.voxel_radius=0.03"],
             "in collision",
         ),
         ([*depth_task(f), "--out", out_dir(f), "--model", p(M), "--gains", p(G)], "not both"),
