@@ -193,7 +193,9 @@ def cases(f: Path) -> list[tuple[list[str], str]]:
         ([*depth_task(f, goal=["nan", "0", "0.5"]), "--out", out_dir(f)], "finite"),
         ([*depth_task(f, goal=[5, 0, 0.5]), "--out", out_dir(f)], "outside the perceived"),
         (
-            [*depth_task(f, start=[0, 1.2, 0, -1.0, 0, 2.0, 0.785]), "--out", out_dir(f)],
+            # 3 cm voxel spheres: at 2 cm this pose clears the table by 3 mm
+            [*depth_task(f, start=[0, 1.2, 0, -1.0, 0, 2.0, 0.785]), "--out", out_dir(f),
+             "--set", "perception.voxel_radius=0.03"],
             "in collision",
         ),
         ([*depth_task(f), "--out", out_dir(f), "--model", p(M), "--gains", p(G)], "not both"),
@@ -217,6 +219,8 @@ def cases(f: Path) -> list[tuple[list[str], str]]:
         ([*label, "--out", p("n.h5"), "--workers", "0"], "--workers"),
         ([*label, "--out", p("n.h5"), "--backend", "dask", "--scheduler", "notaurl"], "tcp://"),
         (["label", "--scenes", p("empty.h5"), "--out", p("n.h5"), *FAST], "holds no scenes"),
+        ([*label, "--out", p("n.h5"), "--set", "perception.voxel_radius=0.05"], "of radius"),
+        ([*tune, "--out", p("t.yaml"), "--set", "perception.voxel_radius=0.05"], "of radius"),
         ([*plan, "--out", out_dir(f), "--set", f"planner.heuristics={magic}"], "'magic'"),
         ([*plan, "--out", out_dir(f), "--set", f"planner.heuristics={six}"], "7 heuristics"),
         ([*train[:-4], "--epochs", "0", "--out", p("n.pt"), *FAST], "train.epochs"),
@@ -230,7 +234,7 @@ def cases(f: Path) -> list[tuple[list[str], str]]:
     ]  # fmt: skip
 
 
-N_CASES = 72  # the length of cases(): one test each
+N_CASES = 74  # the length of cases(): one test each
 
 
 def test_every_case_has_its_test(files):
