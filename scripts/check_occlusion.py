@@ -96,7 +96,7 @@ def main() -> None:
     parser.add_argument("--depths", default="0.04,0.08,0.12")
     parser.add_argument("--margins", default="0,0.005,0.01", help="of the cloud checks")
     parser.add_argument(
-        "--voxel-radius", type=float, default=None, help="plan and check with voxels this big"
+        "--voxel-radius", type=float, default=None, help="voxel spheres (default: the config's)"
     )
     parser.add_argument("--scenes", type=int, default=0, help="first N test scenes (0: all)")
     args = parser.parse_args()
@@ -116,9 +116,7 @@ def main() -> None:
     with ScenesFile(args.data / "test_scenes.h5") as sf, SimWorld() as world:
         indices = list(sf.indices)[: args.scenes or None]
         for k in indices:
-            rec = sf.read(k)
-            if args.voxel_radius is not None:
-                rec.voxels[:, 3] = args.voxel_radius
+            rec = sf.read(k).with_voxel_radius(cfg.perception.voxel_radius)
             grids = check_grids(rec, cfg, depths, margins)
             task = np.concatenate([rec.start_ee, rec.goal])
             options = [fixed] if model is None else model.candidates(rec.points, task, args.k)

@@ -10,7 +10,8 @@ safe, rescue the training scenes where the default gains are not safe.
 2. The pool: the default gains, the model's mean label, then the best labels of the
    training scenes whose label succeeded where the default gains failed (specialists).
    Each is planned on every hard scene the same way: a (pool x hard scenes) matrix of safe
-   successes and J, kept in OUT/matrix.npz after every vector (a rerun resumes).
+   successes and J, kept in OUT/matrix_rXXmm.npz (per voxel radius) after every vector (a
+   rerun resumes).
 3. learn.portfolio.greedy_portfolio orders --size vectors (the default first, then the one
    that rescues the most hard scenes not yet rescued); OUT/model.pt is --model with that
    portfolio as its bank, so `evaluate --methods learned+verify,bank+verify --pick first`
@@ -55,7 +56,8 @@ def main() -> None:
     ):
         lf.check_scenes(sf.fingerprint, args.data / "train_scenes.h5")
         indices = lf.indices[: args.scenes]
-        scenes = [sf.read(k) for k in indices]
+        radius = cfg.perception.voxel_radius  # as plan --depth perceives
+        scenes = [sf.read(k).with_voxel_radius(radius) for k in indices]
         labels = [lf.read(k) for k in indices]
     default = default_gains(cfg.planner)
     failing = [lab for lab in labels if not lab.default_success]
@@ -73,7 +75,8 @@ def main() -> None:
     )
     specialists = [lab.gains for lab in labels if lab.success and not lab.default_success]
     pool = np.array([default, load_model(args.model).mean_label(), *specialists])[: args.pool]
-    safe, cost = cross_matrix(pool, [scenes[i] for i in hard], cfg, args.out / "matrix.npz")
+    matrix = args.out / f"matrix_r{radius * 1000:.0f}mm.npz"  # one per voxel radius
+    safe, cost = cross_matrix(pool, [scenes[i] for i in hard], cfg, matrix)
     order = greedy_portfolio(safe, cost, args.size)
     curve = coverage_curve(safe, order)
     rescued = [f"K={k + 1}: {c:.0%}" for k, c in enumerate(curve)]
