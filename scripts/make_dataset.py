@@ -51,6 +51,8 @@ def main() -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     # Test scenes first, in small steps too: a held-out set is needed before anything else.
     for split, total in (("test", args.test), ("train", args.train)):
+        if total <= 0:  # e.g. --train 0: the test split alone
+            continue
         scenes = args.out / f"{split}_scenes.h5"
         labels = args.out / f"{split}_labels.h5"
         # A step's scenes must cover what is already labelled (a new machine starts from
