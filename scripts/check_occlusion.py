@@ -88,6 +88,34 @@ def first_contact(world: SimWorld, q_path: np.ndarray, cloud: np.ndarray) -> str
     return "no contact found"
 
 
+def depth_behind_seen(q_path: np.ndarray, rec, stride: int = 5) -> float:
+    """The deepest (m) any arm sphere's front goes behind the surface the camera saw in its
+    pixel, along every stride-th waypoint of the path (T, 7); 0 if never. Spheres out of
+    the image, over pixels without a return or over the robot's own (masked as plan
+    --depth does) are not counted."""
+    from cfplan.robot import kinematics as kin
+
+    height, width = rec.depth.shape
+    cam = CameraFile(width, height, rec.intrinsics, 0.001, rec.base_T_camera)
+    depth = np.where(robot_mask(cam, rec.start_q, rec.depth), 0.0, rec.depth)
+    K, T = rec.intrinsics, np.linalg.inv(rec.base_T_camera)
+    deepest = 0.0
+    for q in q_path[::stride]:
+        spheres = kin.arm_spheres(q)
+        p = spheres[:, :3] @ T[:3, :3].T + T[:3, 3]
+        front = p[:, 2] - spheres[:, 3]
+        ok = p[:, 2] > 1e-3
+        u = np.round(K[0, 0] * p[ok, 0] / p[ok, 2] + K[0, 2]).astype(int)
+        v = np.round(K[1, 1] * p[ok, 1] / p[ok, 2] + K[1, 2]).astype(int)
+        inside = (u >= 0) & (u < width) & (v >= 0) & (v < height)
+        seen = depth[v[inside], u[inside]]
+        behind = front[ok][inside] - seen
+        behind = behind[(seen > 0) & np.isfinite(seen)]
+        if len(behind):
+            deepest = max(deepest, float(behind.max()))
+    return deepest
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--data", type=Path, default=Path("data/mixed"))
@@ -112,6 +140,7 @@ def main() -> None:
     margins = [float(m) for m in args.margins.split(",") if m]
     t0 = time.perf_counter()
     contacts: list[str] = []
+    hidden: dict[bool, list[float]] = {False: [], True: []}  # contact -> depth behind seen
     tally: dict[str, np.ndarray] = {}  # name -> (planned, true success, contact, refused at start)
     with ScenesFile(args.data / "test_scenes.h5") as sf, SimWorld() as world:
         indices = list(sf.indices)[: args.scenes or None]
@@ -143,6 +172,8 @@ def main() -> None:
                     row[0] += 1
                     row[1] += judged[i][0]
                     row[2] += judged[i][1]
+                    if name == "voxels":
+                        hidden[judged[i][1]].append(depth_behind_seen(v.rollout.q, rec))
                     if judged[i][1] and name == "voxels":
                         where = first_contact(world, v.rollout.q, seen_cloud(rec, cfg))
                         contacts.append(f"scene {k}, candidate {i}: {where}")
@@ -161,6 +192,14 @@ def main() -> None:
     print("contacts of plans the voxel check called safe:")
     for line in contacts:
         print("  " + line)
+    print("how far the arm goes behind what the camera saw (voxel-safe plans; cm):")
+    for touched, name in ((False, "no contact"), (True, "contact")):
+        d = np.array(hidden[touched]) * 100
+        if len(d):
+            p50, p90 = np.percentile(d, [50, 90])
+            print(
+                f"  {name:>10}: {len(d)} plans, median {p50:.1f}, p90 {p90:.1f}, max {d.max():.1f}"
+            )
 
 
 if __name__ == "__main__":
