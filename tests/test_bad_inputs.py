@@ -205,6 +205,7 @@ def cases(f: Path) -> list[tuple[list[str], str]]:
             "needs a model",
         ),
         ([*depth_task(f), "--out", out_dir(f), "--pick", "best"], "--pick must be one of"),
+        ([*depth_task(f), "--out", out_dir(f), "--set", "verify.give_way_time=-1"], "give_way"),
         ([*depth_task(f), "--out", out_dir(f), "--model", p(M), "--candidates", "0"], "between 1"),
         ([*depth_task(f), "--out", p(CAM)], "also the --camera input"),
         ([*depth_task(f), "--out", p("depth_0.png")], "also the --depth input"),
@@ -234,7 +235,7 @@ def cases(f: Path) -> list[tuple[list[str], str]]:
     ]  # fmt: skip
 
 
-N_CASES = 74  # the length of cases(): one test each
+N_CASES = 75  # the length of cases(): one test each
 
 
 def test_every_case_has_its_test(files):
