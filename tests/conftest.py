@@ -29,6 +29,13 @@ def smoke_scenes(tmp_path_factory, smoke_cfg) -> Path:
     return path
 
 
+def run_python(code: str) -> None:
+    """Run `code` in a fresh interpreter from the repository root; it must exit 0 (what a
+    fresh process imports is what such tests check)."""
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr
+
+
 def run_cli(*args: str) -> subprocess.CompletedProcess:
     """Run the real console entry point in a subprocess."""
     return subprocess.run(

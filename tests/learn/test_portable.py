@@ -1,8 +1,5 @@
 """The portable export: it predicts what the torch checkpoint predicts, without torch."""
 
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 import torch
@@ -23,7 +20,7 @@ from cfplan.learn.predictor import load_model
 from cfplan.learn.targets import GainNormaliser
 from cfplan.planner.gains import default_gains
 from cfplan.storage.guard import PORTABLE_MODEL, file_kind
-from tests.conftest import ROOT, run_cli
+from tests.conftest import run_cli, run_python
 
 SMALL = ["train.network.sa1_points=64", "train.network.sa2_points=16"]
 
@@ -163,5 +160,4 @@ def test_planning_with_the_shipped_model_imports_no_torch():
         "assert g.shape == (36,) and np.all(np.isfinite(g))\n"
         "assert 'torch' not in sys.modules, 'torch was imported'\n"
     )
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
-    assert proc.returncode == 0, proc.stderr
+    run_python(code)

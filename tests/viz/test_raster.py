@@ -3,8 +3,6 @@ matplotlib."""
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +11,7 @@ from PIL import Image
 from cfplan.config import load_config
 from cfplan.sim.rollout import Rollout, path_cost
 from cfplan.viz.raster import SIZE, autumn, nice_ticks, trajectory_picture, write_trajectory_picture
+from tests.conftest import run_python
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -76,8 +75,7 @@ def test_written_atomically_without_matplotlib(tmp_path):
         "    load_config(), out, gains='default')\n"
         "assert 'matplotlib' not in sys.modules, 'matplotlib was imported'\n"
     )
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
-    assert proc.returncode == 0, proc.stderr
+    run_python(code)
     files = sorted(p.name for p in (tmp_path / "run").iterdir())
     assert "trajectory.png" in files and not [f for f in files if "tmp" in f], files
     with Image.open(tmp_path / "run" / "trajectory.png") as im:
