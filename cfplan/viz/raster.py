@@ -133,7 +133,7 @@ def draw_path_view(draw, box: tuple[int, int, int, int], rollout, voxels, goal, 
 
     _draw_box(draw, corners, px, centre, half, fonts["small"])
     if len(voxels):
-        _draw_voxels(draw, np.asarray(voxels, float)[:, :3], ee, px)
+        _draw_voxels(draw, np.asarray(voxels, float)[:, :3], ee, px, box)
     _polyline(draw, px(ee), BLUE, 3)
     _polyline(draw, px(rollout.agent), ORANGE, 1, dashed=True)
     _dot(draw, px(ee[0])[0], 7, GREEN)
@@ -176,14 +176,18 @@ def _outer_edge(axis: int, centre, half, px) -> tuple[np.ndarray, np.ndarray]:
     return best[1], best[2]
 
 
-def _draw_voxels(draw, centres: np.ndarray, ee: np.ndarray, px) -> None:
-    """The voxels within NEAR_PATH of the path, far ones first, red (near) to yellow."""
+def _draw_voxels(draw, centres: np.ndarray, ee: np.ndarray, px, box) -> None:
+    """The voxels within NEAR_PATH of the path, far ones first, red (near) to yellow; those
+    that fall outside the panel's box are left out (they would cover the legend)."""
     dist = np.min(np.linalg.norm(centres[:, None] - ee[None, ::5], axis=2), axis=1)
     near = dist < NEAR_PATH
     centres, dist = centres[near], dist[near]
     order = np.argsort(centres @ toward_viewer())
     colours = autumn(dist / NEAR_PATH)
+    left, top, right, bottom = box
     for (u, v), c in zip(px(centres[order]), colours[order], strict=True):
+        if not (left <= u <= right and top <= v <= bottom):
+            continue
         draw.ellipse([u - 3, v - 3, u + 3, v + 3], fill=tuple(int(x) for x in c))
 
 
