@@ -283,9 +283,7 @@ def run_planned(
     would run what `plan --depth` hands it: its own joint path, re-checked densely on the
     true scene (not a new rollout there, which could part from the verified path)."""
     contact, _, _ = recheck_contact(world, r.q)
-    arm = arm_clearance_along(world, r.q)
-    clear = clearance(r.ee, rec.primitives)
-    return MethodRun(_metrics(r.ee, clear, arm, rec.goal, contact, cfg, wall), r.ee)
+    return _judged(world, rec, r.q, r.ee, contact, cfg, wall, True)
 
 
 def refused(world: SimWorld, rec: SceneRecord, cfg: Config, wall: float) -> MethodRun:
@@ -303,6 +301,11 @@ def run_joint_path(
 ) -> MethodRun:
     """A joint path (T, 7) judged on the true scene: densely re-checked for contact."""
     contact, _, ee = recheck_contact(world, q)
+    return _judged(world, rec, q, ee, contact, cfg, wall, solved)
+
+
+def _judged(world, rec, q, ee, contact: bool, cfg: Config, wall: float, solved: bool):
+    """The metrics of a joint path q (T, 7) with its end-effector path ee (N, 3)."""
     arm = arm_clearance_along(world, q)
     clear = clearance(ee, rec.primitives)
     return MethodRun(_metrics(ee, clear, arm, rec.goal, contact, cfg, wall, solved), ee)
