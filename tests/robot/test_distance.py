@@ -24,6 +24,42 @@ def test_grid_clearance_equals_brute_force():
         assert abs(got - exact) < 1e-12
 
 
+def brute_force_normals(arm, voxels, horizon, tau):
+    """Per arm sphere: min(horizon, clearance) and the exp(-(d - d_min) / tau)-weighted mean
+    direction from the voxels within horizon (kin.surface_normals' definition)."""
+    gap = arm[:, None, :3] - voxels[None, :, :3]
+    dc = np.linalg.norm(gap, axis=2)
+    d = dc - arm[:, None, 3] - voxels[None, :, 3]
+    clear = np.minimum(d.min(axis=1), horizon)
+    near = d < horizon
+    w = np.where(near, np.exp(-(d - clear[:, None]) / tau) / dc, 0.0)
+    m = (w[:, :, None] * gap).sum(axis=1)
+    norm = np.linalg.norm(m, axis=1, keepdims=True)
+    return clear, np.divide(m, norm, out=np.zeros_like(m), where=norm > 0)
+
+
+def test_culled_clearances_and_normals_equal_brute_force_at_short_range():
+    """At the dampers' short horizon the grid lookup must find every voxel within it,
+    voxels straddling it included, and weigh the normals as the definition says."""
+    rng = np.random.default_rng(3)
+    horizon = 0.08
+    for q in Q + rng.uniform(-0.4, 0.4, (10, 7)):
+        arm = kin.arm_spheres(q)
+        # voxels around the arm, many of them within a few mm of some sphere's horizon
+        base = arm[rng.integers(len(arm), size=1200)]
+        direction = rng.normal(size=(1200, 3))
+        direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+        reach = base[:, 3] + 0.02 + horizon + rng.uniform(-0.01, 0.005, 1200)
+        voxels = np.column_stack([base[:, :3] + direction * reach[:, None], np.full(1200, 0.02)])
+        grid = VoxelGrid.build(voxels).args()
+        want_clear, want_normals = brute_force_normals(arm, voxels, horizon, 0.01)
+        got = kin.sphere_clearances(arm, grid, horizon)
+        assert np.abs(got - want_clear).max() < 1e-12
+        got_clear, got_normals = kin.surface_normals(arm, grid, horizon, 0.01)
+        assert np.abs(got_clear - want_clear).max() < 1e-12
+        assert np.abs(got_normals - want_normals).max() < 1e-9
+
+
 def test_a_voxel_between_two_waypoints_is_caught():
     """Both ends of a wide joint step are clear; the sweep between them is not."""
     a, b = Q.copy(), Q.copy()
