@@ -59,10 +59,32 @@ def build_obstacles(spheres: np.ndarray, agent_radius: float, cell_size: float) 
     spheres = np.asarray(spheres, float).reshape(-1, 4)
     centres = np.ascontiguousarray(spheres[:, :3])
     radii = np.ascontiguousarray(spheres[:, 3])
-    labels = cluster_labels(centres, radii, 2.0 * agent_radius)
-    topology = np.hstack([neighbour_vectors(centres, labels), cluster_centroids(centres, labels)])
+    topology = sphere_topology(centres, radii, agent_radius)
     start, order, lo, dims = grid_of(centres, cell_size)
     return ObstacleSet(centres, radii, topology, start, order, lo, dims, float(cell_size))
+
+
+# The topology of the last few sphere sets: every rollout of a labelling search and every
+# verified candidate plans on the same voxels, and clustering them is most of a planner's
+# set-up (about 10 ms for 2,000 voxels, against a few for the rest).
+_TOPOLOGY_CACHE: dict[bytes, np.ndarray] = {}
+_TOPOLOGY_CACHE_SIZE = 4
+
+
+def sphere_topology(centres: np.ndarray, radii: np.ndarray, agent_radius: float) -> np.ndarray:
+    """(N, 6): per sphere, the vector to the nearest sphere of another cluster and its own
+    cluster's centroid (ObstacleSet.topology), clusters with gaps below one agent diameter.
+    A fresh copy each call (remembered for the last few sets of centres, radii, radius)."""
+    key = centres.tobytes() + radii.tobytes() + np.float64(agent_radius).tobytes()
+    if key not in _TOPOLOGY_CACHE:
+        labels = cluster_labels(centres, radii, 2.0 * agent_radius)
+        topology = np.hstack(
+            [neighbour_vectors(centres, labels), cluster_centroids(centres, labels)]
+        )
+        if len(_TOPOLOGY_CACHE) >= _TOPOLOGY_CACHE_SIZE:
+            del _TOPOLOGY_CACHE[next(iter(_TOPOLOGY_CACHE))]  # the oldest
+        _TOPOLOGY_CACHE[key] = topology
+    return _TOPOLOGY_CACHE[key].copy()
 
 
 def grid_of(centres: np.ndarray, cell_size: float):
