@@ -46,7 +46,7 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--set", action="append", default=[], help="config override")
     args = parser.parse_args()
-    overrides = [*DATASET_SETTINGS, *args.set]
+    overrides = merged_overrides(DATASET_SETTINGS, args.set)
     cfg = load_config(None, overrides)
     args.out.mkdir(parents=True, exist_ok=True)
     # Test scenes first, in small steps too: a held-out set is needed before anything else.
@@ -68,6 +68,12 @@ def main() -> None:
             print(f"{split}: {done}/{total} scenes labelled ({time.perf_counter() - t0:.0f} s)")
             if n == total:
                 break
+
+
+def merged_overrides(pinned: tuple[str, ...], given: list[str]) -> list[str]:
+    """The dataset's pinned settings, less those the command line sets again, then those."""
+    keys = {item.split("=", 1)[0] for item in given}
+    return [item for item in pinned if item.split("=", 1)[0] not in keys] + list(given)
 
 
 def labelled_count(labels: Path) -> int:
@@ -117,8 +123,8 @@ def write_card(out: Path, cfg, overrides: list[str], args) -> None:
         f" (code version {code_version()}).",
         "",
         "Scenes are regenerated, not stored: `cfplan gen-scenes --family mixed --seed 1000 "
-        f"--n N --out {out}/train_scenes.h5 --set perception.voxel_radius=0.03` and `--seed "
-        "2000` for the test scenes (the labels "
+        f"--n N --out {out}/train_scenes.h5 --set perception.voxel_radius="
+        f"{cfg.perception.voxel_radius:g}` and `--seed 2000` for the test scenes (the labels "
         "files refuse scenes with another config or seed). Config overrides: "
         f"`{' '.join(overrides)}`; the full config is stored in every labels file.",
         "",
