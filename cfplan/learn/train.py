@@ -77,7 +77,24 @@ def train_model(
     data = load_dataset(scenes, labels, tc.successful_only, tc.target, tc.robust_k, shares)
     if len(data) < 2:
         raise CfplanError(f"need at least 2 labelled scenes to train, found {len(data)}")
-    rank, world = _distributed_setup(dev)
+    owns_group = _join_process_group(dev)
+    try:
+        report = _fit(data, Path(out), cfg, dev, progress)
+        if owns_group:  # no rank returns before rank 0 has written the checkpoint
+            torch.distributed.barrier()
+        return report
+    finally:
+        # Leaving the group before exit: a gloo rank that exits inside it can abort in
+        # interpreter shutdown (SIGABRT), failing a run whose work is done.
+        if owns_group:
+            torch.distributed.destroy_process_group()
+
+
+def _fit(
+    data: GainDataset, out: Path, cfg: Config, dev: torch.device, progress: bool
+) -> TrainReport:
+    tc = cfg.train
+    rank, world = _rank_and_world()
     train_rows, val_rows = split(len(data), tc.val_fraction, tc.seed)
     train_set, val_set = data.subset(train_rows), data.subset(val_rows)
     normaliser = GainNormaliser.fit(train_set.gains)
@@ -192,14 +209,19 @@ def _check_same_settings(path: Path, cfg: Config) -> None:
             )
 
 
-def _distributed_setup(dev: torch.device) -> tuple[int, int]:
-    """(rank, world size); under torchrun, joins the process group (DDP)."""
-    world = int(os.environ.get("WORLD_SIZE", "1"))
-    if world <= 1:
-        return 0, 1
+def _join_process_group(dev: torch.device) -> bool:
+    """Under torchrun (WORLD_SIZE > 1), joins the process group (DDP); True when this call
+    created it, and so must destroy it."""
+    if int(os.environ.get("WORLD_SIZE", "1")) <= 1 or torch.distributed.is_initialized():
+        return False
+    torch.distributed.init_process_group("nccl" if dev.type == "cuda" else "gloo")
+    return True
+
+
+def _rank_and_world() -> tuple[int, int]:
     if not torch.distributed.is_initialized():
-        torch.distributed.init_process_group("nccl" if dev.type == "cuda" else "gloo")
-    return torch.distributed.get_rank(), world
+        return 0, 1
+    return torch.distributed.get_rank(), torch.distributed.get_world_size()
 
 
 def _train_epoch(net, opt, data: GainDataset, targets, centre, tc, epoch, rank, world, dev):
