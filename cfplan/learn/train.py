@@ -77,6 +77,7 @@ def train_model(
     data = load_dataset(scenes, labels, tc.successful_only, tc.target, tc.robust_k, shares)
     if len(data) < 2:
         raise CfplanError(f"need at least 2 labelled scenes to train, found {len(data)}")
+    dev = rank_device(dev, os.environ)
     owns_group = _join_process_group(dev)
     try:
         report = _fit(data, Path(out), cfg, dev, progress)
@@ -121,7 +122,8 @@ def _fit(
         )
     net = model
     if world > 1:
-        net = nn.parallel.DistributedDataParallel(model)
+        ids = [dev.index] if dev.type == "cuda" else None
+        net = nn.parallel.DistributedDataParallel(model, device_ids=ids)
     centre = np.asarray(tc.centre, np.float32)
     targets = normaliser.encode(train_set.gains).astype(np.float32)
     val_targets = normaliser.encode(val_set.gains).astype(np.float32)
@@ -207,6 +209,21 @@ def _check_same_settings(path: Path, cfg: Config) -> None:
                 f"{path} was trained with other '{section}' settings; rerun with the settings "
                 "it was made with to resume, or choose another --out"
             )
+
+
+def rank_device(dev: torch.device, env) -> torch.device:
+    """The device of this process: under torchrun with CUDA, GPU LOCAL_RANK of the node (NCCL
+    refuses two ranks on one GPU, and every rank would otherwise take GPU 0)."""
+    if dev.type != "cuda" or int(env.get("WORLD_SIZE", "1")) <= 1:
+        return dev
+    local = int(env.get("LOCAL_RANK", "0"))
+    if local >= torch.cuda.device_count():
+        raise CfplanError(
+            f"torchrun started rank {local} on a node with {torch.cuda.device_count()} GPU(s); "
+            "give --nproc_per_node at most the number of GPUs, or --device cpu"
+        )
+    torch.cuda.set_device(local)
+    return torch.device("cuda", local)
 
 
 def _join_process_group(dev: torch.device) -> bool:

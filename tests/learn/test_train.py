@@ -155,6 +155,18 @@ def test_torchrun_ddp_on_cpu(tiny, tmp_path):
     assert load_model(out).predict(np.zeros((2500, 3)), np.zeros(6)).shape == (36,)
 
 
+def test_each_torchrun_rank_gets_its_own_gpu_and_cpu_ranks_stay_on_cpu():
+    from cfplan.learn.train import rank_device
+
+    cpu = torch.device("cpu")
+    assert rank_device(cpu, {"WORLD_SIZE": "2", "LOCAL_RANK": "1"}) == cpu
+    alone = torch.device("cuda")
+    assert rank_device(alone, {}) == alone  # one process: the device as asked
+    if torch.cuda.device_count() < 4:  # rank 3 has no GPU of its own
+        with pytest.raises(CfplanError, match="--nproc_per_node at most the number of GPUs"):
+            rank_device(alone, {"WORLD_SIZE": "4", "LOCAL_RANK": "3"})
+
+
 @pytest.mark.skipif(torch.cuda.is_available(), reason="asks for CUDA where there is none")
 def test_asking_for_cuda_without_it_is_a_user_error(tiny, tmp_path):
     scenes, labels = tiny
