@@ -534,6 +534,11 @@ class VerifyConfig:
     # has come no nearer the goal by rollout.stall_progress for this many simulated seconds;
     # the last candidate runs to the time limit. 0: every candidate runs to the limit.
     give_way_time: float = 3.0
+    # The final whole-arm check of a path (and of the start) asks the fine sphere model
+    # (4 x the spheres, tighter round the hand) wherever the planner's coarse one touches a
+    # voxel: both cover the link meshes, so a body clear under either is clear.
+    # false: the coarse model alone.
+    fine_arm_check: bool = True
 
     def problems(self) -> Problems:
         out: Problems = []

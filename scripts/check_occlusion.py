@@ -49,25 +49,28 @@ def seen_cloud(rec, cfg) -> np.ndarray:
 CLOUD_PITCH = 0.01  # m: the cloud's cell centroids a "cloud" check uses
 
 
-def check_grids(rec, cfg, depths: list[float], margins: list[float]) -> dict[str, VoxelGrid]:
-    """name -> the obstacle spheres a candidate's path is checked against."""
+def check_grids(rec, cfg, depths: list[float], margins: list[float]) -> dict:
+    """name -> (the obstacle spheres a candidate's path is checked against, whether the
+    check consults the arm's fine sphere model where the coarse one touches)."""
     pc = cfg.perception
     r = pc.voxel_radius
-    grids = {"voxels": VoxelGrid.build(rec.voxels)}
+    voxels = VoxelGrid.build(rec.voxels)
+    grids = {"voxels, coarse arm": (voxels, False), "voxels": (voxels, True)}
     camera = rec.base_T_camera[:3, 3]
     for d in depths:
         centres = fill_behind(rec.voxels[:, :3], camera, replace(pc, occlusion_depth=d))
-        grids[f"behind {d:.2f} m"] = VoxelGrid.build(
-            np.hstack([centres, np.full((len(centres), 1), r)])
+        grids[f"behind {d:.2f} m"] = (
+            VoxelGrid.build(np.hstack([centres, np.full((len(centres), 1), r)])),
+            True,
         )
     cloud = seen_cloud(rec, cfg)
     sparse = cell_centroids(cloud, pc.workspace.lo, pc.workspace.hi, pc.voxel_pitch, 1)
     spheres = np.vstack([rec.voxels, np.hstack([sparse, np.full((len(sparse), 1), r)])])
-    grids["sparse cells too"] = VoxelGrid.build(spheres)
+    grids["sparse cells too"] = (VoxelGrid.build(spheres), True)
     fine = cell_centroids(cloud, pc.workspace.lo, pc.workspace.hi, CLOUD_PITCH, 1)
     for m in margins:
         points = np.hstack([fine, np.full((len(fine), 1), m)])
-        grids[f"cloud + {m * 1000:.0f} mm"] = VoxelGrid.build(points, cell_size=0.05)
+        grids[f"cloud + {m * 1000:.0f} mm"] = (VoxelGrid.build(points, cell_size=0.05), True)
     return grids
 
 
@@ -152,9 +155,9 @@ def main() -> None:
             world.set_obstacles(rec.primitives)
             judged: dict[int, tuple[bool, bool]] = {}  # candidate -> (true success, contact)
             planned: dict = {}  # candidate -> its plan against the voxels (sim.verify)
-            for name, grid in grids.items():
+            for name, (grid, fine) in grids.items():
                 row = tally.setdefault(name, np.zeros(4, int))
-                if check_path(rec.start_q[None], grid).contact:
+                if check_path(rec.start_q[None], grid, fine=fine).contact:
                     row[3] += 1
                     continue
                 for i, gains in enumerate(options):
@@ -164,7 +167,8 @@ def main() -> None:
                         )[1][0]
                     v = planned[i]
                     reached = v.rollout.cost.goal_distance <= cfg.cost.success_distance
-                    if not reached or v.rollout.contact or check_path(v.rollout.q, grid).contact:
+                    unsafe = v.rollout.contact or check_path(v.rollout.q, grid, fine=fine).contact
+                    if not reached or unsafe:
                         continue
                     if i not in judged:
                         contact, _, dense_ee = recheck_contact(world, v.rollout.q)

@@ -55,10 +55,10 @@ class VoxelGrid:
 def joint_reach() -> np.ndarray:
     """(7,) an upper bound on how far any arm sphere's centre lies from joint j's axis, at any
     configuration (triangle inequality over the link offsets beyond joint j): a joint step
-    dq_j moves no sphere more than reach_j * |dq_j|."""
+    dq_j moves no sphere (of either model) more than reach_j * |dq_j|."""
     offsets = [np.linalg.norm(kin.JOINT_ORIGINS[i, :3, 3]) for i in range(7)]
     offsets.append(np.linalg.norm(kin.LINK7_TO_HAND[:3, 3]))
-    local = np.linalg.norm(kin.SPHERE_LOCAL, axis=1).max()
+    local = max(np.linalg.norm(m[1], axis=1).max() for m in (kin.COARSE_MODEL, kin.FINE_MODEL))
     return np.array([sum(offsets[j + 1 :]) + local for j in range(7)])
 
 
@@ -76,25 +76,29 @@ class PathCheck:
     first_contact_body: str  # e.g. 'panda_link4'; '' without contact
 
 
-def check_path(q_path: np.ndarray, grid: VoxelGrid, step: float = CHECK_STEP) -> PathCheck:
+def check_path(
+    q_path: np.ndarray, grid: VoxelGrid, step: float = CHECK_STEP, fine: bool = True
+) -> PathCheck:
     """Check every waypoint of q_path (T, 7) and between them, densely enough that no arm
-    sphere moves more than `step` between two checks."""
+    sphere moves more than `step` between two checks. A body touches only if both sphere
+    models call it touching (fine=False: the planner's coarse model alone); both cover the
+    link meshes, so either one's clear is the mesh's clear."""
     from cfplan.robot.sphere_table import BODIES
 
     q_path = np.ascontiguousarray(np.asarray(q_path, float).reshape(-1, 7))
-    clear, seg, sphere, frac = path_check(
+    clear, seg, body, frac = path_check(
         q_path,
         grid.args(),
         step,
         JOINT_REACH,
         kin.JOINT_ORIGINS,
         kin.LINK7_TO_HAND,
-        kin.SPHERE_BODY,
-        kin.SPHERE_LOCAL,
-        kin.SPHERE_RADIUS,
+        kin.COARSE_MODEL,
+        kin.FINE_MODEL if fine else kin.NO_MODEL,
     )
-    body = BODIES[kin.SPHERE_BODY[sphere]] if seg >= 0 else ""
-    return PathCheck(float(clear), seg >= 0, int(seg), float(frac), body)
+    return PathCheck(
+        float(clear), seg >= 0, int(seg), float(frac), BODIES[body] if seg >= 0 else ""
+    )
 
 
 def arm_clearance(q: np.ndarray, grid: VoxelGrid, horizon: float = FAR) -> float:

@@ -21,6 +21,7 @@ import numpy as np
 from cfplan.planner.obstacles import cells_within
 from cfplan.robot.panda import origin_transform
 from cfplan.robot.sphere_table import SPHERES
+from cfplan.robot.sphere_table_fine import SPHERES as FINE_SPHERES
 
 N_BODIES = 9
 HAND = 8
@@ -52,6 +53,15 @@ SPHERE_BODY = np.ascontiguousarray(SPHERES[:, 0].astype(np.int64))
 SPHERE_LOCAL = np.ascontiguousarray(SPHERES[:, 1:4])
 SPHERE_RADIUS = np.ascontiguousarray(SPHERES[:, 4])
 N_SPHERES = len(SPHERES)
+# The planner's model (every kernel above the final check), and the final check's second
+# opinion: 4 x the spheres, which stand off the hand by less (scripts/fit_spheres.py --fine).
+COARSE_MODEL = (SPHERE_BODY, SPHERE_LOCAL, SPHERE_RADIUS)
+FINE_MODEL = (
+    np.ascontiguousarray(FINE_SPHERES[:, 0].astype(np.int64)),
+    np.ascontiguousarray(FINE_SPHERES[:, 1:4]),
+    np.ascontiguousarray(FINE_SPHERES[:, 4]),
+)
+NO_MODEL = (np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros(0))
 
 
 @numba.njit(cache=True)
@@ -152,13 +162,19 @@ def sphere_clearances(arm, grid, horizon):
 
 
 @numba.njit(cache=True)
-def path_check(q_path, grid, step, joint_reach, joint_origins, link7_to_hand, body, local, radius):
+def path_check(q_path, grid, step, joint_reach, joint_origins, link7_to_hand, model, fine):
     """Dense check of a joint path (T, 7): each segment is cut so that no sphere moves more
-    than `step` (bound: sum_j |dq_j| * reach_j). Returns the minimum clearance, the index of
-    the first waypoint segment with contact (-1: none), the arm sphere in first contact and
-    the fraction along that segment."""
+    than `step` (bound: sum_j |dq_j| * reach_j). model and fine are sphere models (body
+    (S,), local (S, 3), radius (S,)); fine may be empty. Both cover every link mesh, so a
+    body clear under either is clear: where a body of `model` touches, its `fine` spheres
+    are consulted and the body's clearance is the larger of the two. Returns the minimum
+    clearance, the index of the first waypoint segment with contact (-1: none), the body in
+    first contact and the fraction along that segment."""
+    body, local, radius = model
+    fine_body, fine_local, fine_radius = fine
     min_clear = np.inf
-    first_seg, first_sphere, first_frac = -1, -1, 0.0
+    first_seg, first_body, first_frac = -1, -1, 0.0
+    per_body = np.empty(N_BODIES)
     n = q_path.shape[0]
     for k in range(max(n - 1, 1)):
         a = q_path[k]
@@ -172,16 +188,31 @@ def path_check(q_path, grid, step, joint_reach, joint_origins, link7_to_hand, bo
             f = i / pieces
             q = a + f * (b - a)
             F = body_frames(q, joint_origins, link7_to_hand)
-            arm = spheres_in_world(F, body, local, radius)
-            clear = sphere_clearances(arm, grid, FAR)
+            clear = sphere_clearances(spheres_in_world(F, body, local, radius), grid, FAR)
+            per_body[:] = np.inf
             for s in range(clear.shape[0]):
-                if clear[s] < min_clear:
-                    min_clear = clear[s]
-                if clear[s] <= 0.0 and first_seg < 0:
-                    first_seg, first_sphere, first_frac = k, s, f
+                per_body[body[s]] = min(per_body[body[s]], clear[s])
+            for bb in range(N_BODIES):
+                if per_body[bb] <= 0.0 and fine_body.shape[0] > 0:
+                    per_body[bb] = max(per_body[bb], _body_clearance(F, bb, fine, grid))
+                if per_body[bb] < min_clear:
+                    min_clear = per_body[bb]
+                if per_body[bb] <= 0.0 and first_seg < 0:
+                    first_seg, first_body, first_frac = k, bb, f
             if n == 1:
                 break
-    return min_clear, first_seg, first_sphere, first_frac
+    return min_clear, first_seg, first_body, first_frac
+
+
+@numba.njit(cache=True)
+def _body_clearance(F, which, model, grid):
+    """The clearance of body `which` under the sphere model (body, local, radius)."""
+    body, local, radius = model
+    rows = np.flatnonzero(body == which)
+    if rows.shape[0] == 0:
+        return -np.inf
+    arm = spheres_in_world(F, body[rows], local[rows], radius[rows])
+    return sphere_clearances(arm, grid, FAR).min()
 
 
 def frames(q: np.ndarray) -> np.ndarray:

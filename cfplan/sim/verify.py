@@ -73,7 +73,7 @@ def verify_candidates(
             arm, obstacles, voxels, start_q, goal, gains, cfg if last else impatient, seed
         )
         t0 = time.perf_counter()
-        check = check_path(r.q, grid)
+        check = check_path(r.q, grid, fine=cfg.verify.fine_arm_check)
         seconds = time.perf_counter() - t0
         reached = r.cost.goal_distance <= cfg.cost.success_distance
         safe = reached and not (check.contact or r.contact)

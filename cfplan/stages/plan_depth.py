@@ -71,9 +71,10 @@ def check_goal(goal: np.ndarray, voxels: np.ndarray, ws: BoxRegion) -> None:
             raise CfplanError(f"goal {goal.tolist()} lies inside an obstacle voxel")
 
 
-def check_start(start_q: np.ndarray, grid: VoxelGrid) -> None:
-    """CfplanError if the arm's sphere model at start_q overlaps the perceived voxels."""
-    start = check_path(start_q[None], grid)
+def check_start(start_q: np.ndarray, grid: VoxelGrid, fine: bool = True) -> None:
+    """CfplanError if the arm's sphere model at start_q overlaps the perceived voxels (the
+    final check's test: fine, as verify.fine_arm_check)."""
+    start = check_path(start_q[None], grid, fine=fine)
     if start.contact:
         depth_cm = -start.clearance_min * 100
         raise CfplanError(
@@ -137,7 +138,9 @@ class DepthPlan:
                 "arm_clearance_note": (
                     "sphere model of every link, hand and finger against the perceived voxel "
                     f"spheres, checked densely (<= {CHECK_STEP * 100:.0f} cm of sphere motion "
-                    f"between checks); clearances beyond {FAR} m are reported as {FAR}"
+                    "between checks); where a link's coarse spheres touch, its fine ones "
+                    "decide (verify.fine_arm_check); clearances beyond "
+                    f"{FAR} m are reported as {FAR}"
                 ),
                 "first_contact_time_s": self.first_contact_time(),
                 "first_contact_link": self.check.first_contact_body or None,
@@ -195,7 +198,7 @@ def plan_from_depth(
     # The voxels are the only geometry known here: the planner and the controller see
     # them, and the arm's sphere model is checked against them.
     grid = VoxelGrid.build(seen.voxels)
-    check_start(start_q, grid)
+    check_start(start_q, grid, cfg.verify.fine_arm_check)
     t0 = time.perf_counter()
     k = resolve_candidates(candidates, gains_fn)
     options = candidates_of(gains_fn, seen.points, np.concatenate([start_ee, goal]), k)

@@ -75,14 +75,76 @@ def test_a_voxel_between_two_waypoints_is_caught():
     assert result.first_contact_body.startswith("panda_")
 
 
+def model_spheres(q, model):
+    return kin.spheres_in_world(kin.frames(q), *model)
+
+
 def test_no_sphere_moves_more_than_the_step_between_checks():
     rng = np.random.default_rng(1)
     for _ in range(50):
         q = Q + rng.uniform(-1, 1, 7)
         dq = rng.uniform(-0.05, 0.05, 7)
-        moved = np.linalg.norm(kin.arm_spheres(q + dq)[:, :3] - kin.arm_spheres(q)[:, :3], axis=1)
-        assert moved.max() <= np.abs(dq) @ JOINT_REACH + 1e-12
+        for model in (kin.COARSE_MODEL, kin.FINE_MODEL):
+            before, after = model_spheres(q, model), model_spheres(q + dq, model)
+            moved = np.linalg.norm(after[:, :3] - before[:, :3], axis=1)
+            assert moved.max() <= np.abs(dq) @ JOINT_REACH + 1e-12
     assert CHECK_STEP == 0.01
+
+
+def per_body_clearance(q, voxels, model):
+    arm = model_spheres(q, model)
+    d = np.linalg.norm(arm[:, None, :3] - voxels[None, :, :3], axis=2)
+    clear = np.minimum((d - arm[:, None, 3] - voxels[None, :, 3]).min(axis=1), kin.FAR)
+    return np.array([clear[model[0] == b].min() for b in range(kin.N_BODIES)])
+
+
+def test_a_body_touches_only_where_both_sphere_models_touch():
+    """The check's clearance is, per body, the coarse model's, or the larger of the two
+    models' where the coarse one touches; the minimum over bodies."""
+    rng = np.random.default_rng(5)
+    checked_fine = 0
+    for q in Q + rng.uniform(-0.5, 0.5, (30, 7)):
+        arm = kin.arm_spheres(q)
+        near = arm[rng.integers(len(arm), size=40)]
+        offset = rng.normal(size=(40, 3)) * near[:, 3:4]
+        voxels = np.column_stack([near[:, :3] + offset, np.full(40, 0.005)])
+        coarse = per_body_clearance(q, voxels, kin.COARSE_MODEL)
+        fine = per_body_clearance(q, voxels, kin.FINE_MODEL)
+        want = np.where(coarse <= 0, np.maximum(coarse, fine), coarse).min()
+        got = check_path(q[None], VoxelGrid.build(voxels))
+        assert abs(got.clearance_min - want) < 1e-12
+        assert got.contact == (want <= 0)
+        assert check_path(q[None], VoxelGrid.build(voxels), fine=False).clearance_min == (
+            coarse.min()
+        )
+        checked_fine += int(np.any((coarse <= 0) & (fine > 0)))
+    assert checked_fine > 0  # some body was cleared by its fine spheres
+
+
+def test_a_point_on_the_hand_mesh_touches_and_one_the_coarse_model_swells_over_does_not():
+    import xml.etree.ElementTree as ET
+
+    from scripts.fit_spheres import URDF, collision_geometry
+
+    hand = collision_geometry(ET.parse(URDF).getroot())["panda_hand"]
+    F = kin.frames(Q)[kin.HAND]
+    on_mesh = hand[len(hand) // 2] @ F[:3, :3].T + F[:3, 3]
+    touching = check_path(Q[None], VoxelGrid.build(np.array([[*on_mesh, 0.001]])))
+    assert touching.contact
+    coarse, fine = model_spheres(Q, kin.COARSE_MODEL), model_spheres(Q, kin.FINE_MODEL)
+    rng = np.random.default_rng(0)
+    centre = coarse[kin.SPHERE_BODY == kin.HAND][0]
+    for _ in range(2000):  # a point inside the coarse hand, well off every fine sphere
+        p = centre[:3] + rng.uniform(-1, 1, 3) * centre[3]
+        inside_coarse = np.linalg.norm(coarse[:, :3] - p, axis=1) < coarse[:, 3] - 0.003
+        off_fine = np.linalg.norm(fine[:, :3] - p, axis=1) - fine[:, 3]
+        if inside_coarse.any() and off_fine.min() > 0.005:
+            break
+    else:
+        raise AssertionError("no point of the coarse hand lies off the fine model")
+    grid = VoxelGrid.build(np.array([[*p, 0.001]]))
+    assert check_path(Q[None], grid, fine=False).contact
+    assert not check_path(Q[None], grid).contact
 
 
 def test_an_empty_scene_is_clear():

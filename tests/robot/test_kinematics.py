@@ -53,22 +53,24 @@ def test_point_jacobian_is_the_derivative_of_the_sphere_centres():
             np.testing.assert_allclose(J[:, j], numeric, atol=1e-5)
 
 
-def test_sphere_model_covers_every_collision_mesh_sample():
+@pytest.mark.parametrize("table", ["coarse", "fine"])
+def test_sphere_model_covers_every_collision_mesh_sample(table):
     """Every vertex of the URDF's collision meshes, and points on every triangle <= 4 mm
-    apart, lies inside the union of spheres (in each body's frame: FK moves both rigidly)."""
+    apart, lies inside the union of spheres (in each body's frame: FK moves both rigidly):
+    for the planner's model and the final check's fine one alike."""
     import xml.etree.ElementTree as ET
 
     from cfplan.robot.sphere_table import BODIES
     from scripts.fit_spheres import URDF, collision_geometry
 
     bodies = collision_geometry(ET.parse(URDF).getroot())
-    table = kin.SPHERE_TABLE
+    spheres = kin.SPHERE_TABLE if table == "coarse" else kin.FINE_SPHERES
     for name, points in bodies.items():
         index = list(BODIES).index(name)
-        sph = table[table[:, 0] == index, 1:]
+        sph = spheres[spheres[:, 0] == index, 1:]
         gap = np.linalg.norm(points[:, None] - sph[None, :, :3], axis=2) - sph[None, :, 3]
         assert gap.min(axis=1).max() <= 1e-9, name
-    assert len(table) <= 60
+    assert len(spheres) <= (60 if table == "coarse" else 240)
 
 
 def test_constrained_step_ignores_a_row_no_joint_can_change():
