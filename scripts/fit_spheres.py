@@ -167,10 +167,13 @@ def outward_rounded(spheres: np.ndarray) -> np.ndarray:
 
 def coverage_figures(bodies: dict[str, np.ndarray], table: dict[str, np.ndarray]) -> dict:
     """Worst uncovered sample (<= 0 means every sample inside) and the worst over-coverage:
-    the largest distance from a point of the union's outer surface to the mesh samples."""
+    the largest distance from a point of the union's outer surface to the mesh samples;
+    per body, its median, 95th percentile and maximum over random points of that surface."""
     worst_outside, worst_over = -np.inf, 0.0
+    per_body = {}
     rng = np.random.default_rng(0)
     for name, pts in bodies.items():
+        over = []
         sph = table[name]
         inside = np.min(
             np.linalg.norm(pts[:, None] - sph[None, :, :3], axis=2) - sph[None, :, 3], axis=1
@@ -183,8 +186,15 @@ def coverage_figures(bodies: dict[str, np.ndarray], table: dict[str, np.ndarray]
             gap = np.linalg.norm(surf[:, None] - sph[None, :, :3], axis=2) - sph[None, :, 3]
             outer = surf[np.all(gap >= -1e-9, axis=1)]  # on no other sphere's inside
             if len(outer):
-                worst_over = max(worst_over, float(tree.query(outer)[0].max()))
-    return {"worst_outside_m": worst_outside, "worst_over_coverage_m": worst_over}
+                over.append(tree.query(outer)[0])
+        over = np.concatenate(over)
+        worst_over = max(worst_over, float(over.max()))
+        per_body[name] = np.percentile(over, [50, 95, 100])
+    return {
+        "worst_outside_m": worst_outside,
+        "worst_over_coverage_m": worst_over,
+        "over_coverage_m": per_body,
+    }
 
 
 def write_table(table: dict[str, np.ndarray], figures: dict, path: Path, what: str) -> None:
@@ -226,10 +236,17 @@ def main() -> None:
             name: outward_rounded(fit_body(bodies[name], k * factor)) for name, k in COUNTS.items()
         }
     figures = coverage_figures(bodies, table)
-    print("| body | spheres | largest radius [cm] | surface samples |")
-    print("| --- | --- | --- | --- |")
+    print(
+        "| body | spheres | largest radius [cm] | surface samples | over-coverage p50 / p95 "
+        "/ max [cm] |"
+    )
+    print("| --- | --- | --- | --- | --- |")
     for name, sph in table.items():
-        print(f"| {name} | {len(sph)} | {sph[:, 3].max() * 100:.1f} | {len(bodies[name])} |")
+        over = " / ".join(f"{v * 100:.1f}" for v in figures["over_coverage_m"][name])
+        print(
+            f"| {name} | {len(sph)} | {sph[:, 3].max() * 100:.1f} | {len(bodies[name])} "
+            f"| {over} |"
+        )
     total = sum(len(s) for s in table.values())
     outside_mm = figures["worst_outside_m"] * 1000
     over_cm = figures["worst_over_coverage_m"] * 100

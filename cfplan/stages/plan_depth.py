@@ -28,8 +28,8 @@ ROBOT_MASK_MARGIN = 4  # pixels added round the rendered robot silhouette
 MAX_CANDIDATES = 64  # gain vectors verified per plan; each costs a rollout
 # K when a model plans and none is given: tried in the model's order until one is safe
 # (pick "first"), so a plan costs one rollout while the first is safe. On the 200 test
-# scenes the shipped model's 8 (its prediction, then its portfolio bank) succeed on 94 %
-# against 86 % for its prediction alone (README, Studies, "2 cm voxel spheres").
+# scenes the shipped model's 8 (its prediction, then its portfolio bank) succeed on 95 %
+# against 86 % for its prediction alone (README, Studies, "The final check's fine arm model").
 DEFAULT_CANDIDATES = 8
 IN_FRONT_OF_ROBOT = 0.03  # m: measured this much nearer than the arm, a pixel is no arm
 GainsFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
