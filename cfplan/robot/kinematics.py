@@ -48,19 +48,23 @@ LINK7_TO_HAND = origin_transform((0, 0, 0.107), (0, 0, 0)) @ origin_transform(
 )
 EE_IN_HAND = np.array([0.0, 0.0, 0.105])
 
+
+def sphere_model(table: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A sphere table (S, 5) as the kernels take it: body (S,), local (S, 3), radius (S,)."""
+    return (
+        np.ascontiguousarray(table[:, 0].astype(np.int64)),
+        np.ascontiguousarray(table[:, 1:4]),
+        np.ascontiguousarray(table[:, 4]),
+    )
+
+
 SPHERE_TABLE = SPHERES
-SPHERE_BODY = np.ascontiguousarray(SPHERES[:, 0].astype(np.int64))
-SPHERE_LOCAL = np.ascontiguousarray(SPHERES[:, 1:4])
-SPHERE_RADIUS = np.ascontiguousarray(SPHERES[:, 4])
-N_SPHERES = len(SPHERES)
 # The planner's model (every kernel above the final check), and the final check's second
 # opinion: 4 x the spheres, which stand off the hand by less (scripts/fit_spheres.py --fine).
-COARSE_MODEL = (SPHERE_BODY, SPHERE_LOCAL, SPHERE_RADIUS)
-FINE_MODEL = (
-    np.ascontiguousarray(FINE_SPHERES[:, 0].astype(np.int64)),
-    np.ascontiguousarray(FINE_SPHERES[:, 1:4]),
-    np.ascontiguousarray(FINE_SPHERES[:, 4]),
-)
+COARSE_MODEL = sphere_model(SPHERES)
+FINE_MODEL = sphere_model(FINE_SPHERES)
+SPHERE_BODY, SPHERE_LOCAL, SPHERE_RADIUS = COARSE_MODEL
+N_SPHERES = len(SPHERES)
 NO_MODEL = (np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros(0))
 
 
@@ -171,7 +175,7 @@ def path_check(q_path, grid, step, joint_reach, joint_origins, link7_to_hand, mo
     clearance, the index of the first waypoint segment with contact (-1: none), the body in
     first contact and the fraction along that segment."""
     body, local, radius = model
-    fine_body, fine_local, fine_radius = fine
+    has_fine = fine[0].shape[0] > 0
     min_clear = np.inf
     first_seg, first_body, first_frac = -1, -1, 0.0
     per_body = np.empty(N_BODIES)
@@ -193,7 +197,7 @@ def path_check(q_path, grid, step, joint_reach, joint_origins, link7_to_hand, mo
             for s in range(clear.shape[0]):
                 per_body[body[s]] = min(per_body[body[s]], clear[s])
             for bb in range(N_BODIES):
-                if per_body[bb] <= 0.0 and fine_body.shape[0] > 0:
+                if per_body[bb] <= 0.0 and has_fine:
                     per_body[bb] = max(per_body[bb], _body_clearance(F, bb, fine, grid))
                 if per_body[bb] < min_clear:
                     min_clear = per_body[bb]
