@@ -107,10 +107,38 @@ def label(
     )
 
 
+@app.command("label-bank")
+def label_bank(
+    scenes: Annotated[Path, typer.Option("--scenes", help="Scenes file.")],
+    model: Annotated[Path, typer.Option("--model", help="Model whose bank is measured.")],
+    out: Annotated[Path, typer.Option("--out", help="Outcomes file (resumed if present).")],
+    workers: WorkersOpt = 1,
+    config: ConfigOpt = None,
+    set_: SetOpt = None,
+) -> None:
+    """Roll every bank vector of a model out on every scene: the choice target's labels."""
+    from cfplan.stages import label_bank as stage
+
+    cfg = _config(config, set_)
+    s = stage.run(scenes, model, out, cfg, workers, progress=True)
+    shares = ", ".join(f"{x:.0%}" for x in s.success)
+    typer.echo(
+        f"measured {s.measured} scenes ({s.already} already in {out}); success per bank "
+        f"vector {shares}; any vector {s.any_success:.0%}; {s.wall_seconds:.1f} s"
+    )
+
+
 @app.command("train")
 def train(
     scenes: Annotated[Path, typer.Option("--scenes", help="Scenes file.")],
-    labels: Annotated[Path, typer.Option("--labels", help="Labels file of those scenes.")],
+    labels: Annotated[
+        Path,
+        typer.Option(
+            "--labels",
+            help="Labels file of those scenes (train.target=choice: their outcomes file, "
+            "cfplan label-bank).",
+        ),
+    ],
     out: Annotated[
         Path, typer.Option("--out", help="Best checkpoint (the last: STEM.last.SUFFIX).")
     ],

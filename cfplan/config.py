@@ -629,10 +629,12 @@ class TrainConfig:
     # log-mean of the robust_k cheapest successful evaluations of its search) or leader (the
     # argmin, each agent's gains weighted in the loss by its share of the labelled rollout)
     # or critic (a network scoring gains for a scene, trained on every evaluation, choosing
-    # from the training labels: learn/critic.py). robust by default: the four tie on
+    # from the training labels: learn/critic.py) or choice (the critic trained on a fixed
+    # bank's outcomes on every training scene, `cfplan label-bank`, choosing among that
+    # bank; --labels is then the outcomes file). robust by default: the four tie on
     # validation with 200 scenes, robust trains longest before stopping and scored best on
     # the test scenes (README, "Studies").
-    target: Literal["argmin", "robust", "leader", "critic"] = "robust"
+    target: Literal["argmin", "robust", "leader", "critic", "choice"] = "robust"
     robust_k: int = 5
     rotate_z: bool = True  # augmentation: rotate scene and task about the base z axis
     jitter: float = 0.005  # m, std. dev. of point jitter (augmentation)

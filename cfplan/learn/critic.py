@@ -25,6 +25,7 @@ from cfplan.learn.predictor import CriticChoice, centred
 from cfplan.learn.targets import GainNormaliser, gain_bank
 from cfplan.planner.gains import N_GAINS, default_gains
 from cfplan.storage.labels import LabelsFile
+from cfplan.storage.outcomes import OutcomesFile
 from cfplan.storage.scenes import ScenesFile
 
 CRITIC = "critic"  # the checkpoint's model_type
@@ -117,22 +118,54 @@ def critic_loss(out, success, cost_z) -> torch.Tensor:
     return bce + mse
 
 
+def load_outcomes(scenes: str | Path, outcomes: str | Path) -> tuple[Evaluations, np.ndarray]:
+    """The choice target's data: every scene's outcomes of one bank (label-bank), as
+    evaluations of the same V vectors everywhere (gains (S, V, 36)); each scene's label is
+    its cheapest successful bank vector (the first vector where none succeeded). Returns
+    (evaluations, bank (V, 36))."""
+    with ScenesFile(scenes) as sf, OutcomesFile(outcomes) as of:
+        of.check_scenes(sf.fingerprint, scenes)
+        got = of.read_all()
+        recs = [sf.read(int(k)) for k in got.indices]
+    if not recs:
+        raise CfplanError(f"{outcomes} holds no scenes to train on")
+    s, v = got.success.shape
+    best = np.argmin(np.where(got.success, got.cost, np.inf), axis=1)
+    data = Evaluations(
+        got.indices,
+        np.stack([rec.points for rec in recs]).astype(np.float32),
+        np.stack([np.concatenate([rec.start_ee, rec.goal]) for rec in recs]).astype(np.float32),
+        np.broadcast_to(got.bank, (s, v, N_GAINS)).copy(),
+        got.success,
+        got.cost,
+        got.bank[np.where(got.success.any(axis=1), best, 0)],
+        got.success.any(axis=1),
+    )
+    return data, got.bank
+
+
 def train_critic(
     scenes: str | Path, labels: str | Path, out: Path, cfg: Config, dev, progress: bool
 ):
     """Train the critic; writes the best checkpoint (model_type critic) with its pool of
-    candidate gains. Deterministic in the config's seed; a rerun starts again."""
+    candidate gains. The critic target learns from the labels' search histories and
+    chooses among the successful training labels; the choice target learns from a bank's
+    outcomes (labels is then an outcomes file) and chooses among that bank, which is also
+    the checkpoint's bank. Deterministic in the config's seed; a rerun starts again."""
     from cfplan.learn.train import TrainReport  # train dispatches here: imported late
 
     tc = cfg.train
-    data = load_evaluations(scenes, labels)
+    if tc.target == "choice":
+        data, bank = load_outcomes(scenes, labels)
+    else:
+        data, bank = load_evaluations(scenes, labels), None
     if len(data) < 2:
         raise CfplanError(f"need at least 2 labelled scenes to train, found {len(data)}")
     train_rows, val_rows = split(len(data), tc.val_fraction, tc.seed)
     train_set, val_set = data.subset(train_rows), data.subset(val_rows)
     normaliser = GainNormaliser.fit(train_set.gains.reshape(-1, N_GAINS))
     scale = CostScale.fit(train_set.cost, train_set.success)
-    pool = candidate_pool(train_set, cfg)
+    pool = candidate_pool(train_set, cfg) if bank is None else bank
     torch.manual_seed(tc.seed)
     model = CriticNet(tc.network).to(dev)
     opt = torch.optim.Adam(model.parameters(), lr=tc.lr, weight_decay=tc.weight_decay)
@@ -150,7 +183,7 @@ def train_critic(
             rows = order[start : start + tc.batch]
             if len(rows) < 2:
                 continue
-            cols = np.stack([rng.choice(data.gains.shape[1], EVALS_PER_STEP) for _ in rows])
+            cols = _columns(rng, data.gains.shape[1], len(rows))
             pts, task = augment(
                 train_set.points[rows], train_set.task[rows], rng, tc.rotate_z, tc.jitter
             )
@@ -162,7 +195,7 @@ def train_critic(
                     torch.from_numpy(task).to(dev),
                     _tensor(
                         normaliser.encode(train_set.gains[pick].reshape(-1, N_GAINS)), dev
-                    ).reshape(len(rows), EVALS_PER_STEP, N_GAINS),
+                    ).reshape(*cols.shape, N_GAINS),
                 ),
                 _tensor(train_set.success[pick], dev),
                 _tensor(scale.encode(train_set.cost[pick]), dev),
@@ -196,10 +229,22 @@ def train_critic(
         metrics=report.metrics,
         train_rows=train_set.indices.tolist(),
         val_rows=val_set.indices.tolist(),
-        bank=gain_bank(train_set.label[train_set.label_success], normaliser).tolist(),
+        bank=(
+            gain_bank(train_set.label[train_set.label_success], normaliser)
+            if bank is None
+            else bank
+        ).tolist(),
         **extra,
     )
     return report
+
+
+def _columns(rng: np.random.Generator, evaluations: int, rows: int) -> np.ndarray:
+    """Which evaluations of each scene a batch trains on (rows, n): EVALS_PER_STEP drawn at
+    random from a search history, or every one when there are no more (a bank's outcomes)."""
+    if evaluations <= EVALS_PER_STEP:
+        return np.tile(np.arange(evaluations), (rows, 1))
+    return np.stack([rng.choice(evaluations, EVALS_PER_STEP) for _ in range(rows)])
 
 
 def candidate_pool(data: Evaluations, cfg: Config) -> np.ndarray:

@@ -70,7 +70,7 @@ def train_model(
     for existing in (out, last_path(out)):
         if existing.exists():
             _check_same_settings(existing, cfg)
-    if tc.target == "critic":
+    if tc.target in ("critic", "choice"):
         from cfplan.learn.critic import train_critic
 
         return train_critic(scenes, labels, out, cfg, dev, progress)

@@ -5,8 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from cfplan.config import Config
+from cfplan.errors import CfplanError
 from cfplan.learn.train import TrainReport, last_path, train_model
-from cfplan.storage.guard import MODEL, check_output
+from cfplan.storage.guard import MODEL, check_output, file_kind
+from cfplan.storage.outcomes import OUTCOMES_KIND
 
 
 def run(
@@ -20,6 +22,7 @@ def run(
     inputs = {"--scenes": scenes, "--labels": labels}
     check_output(out, MODEL, inputs)
     check_output(last_path(out), MODEL, inputs)
+    _check_labels_kind(labels, cfg.train.target)
     shares = None
     if cfg.train.target == "leader":  # rolls the labels out again: pybullet, imported here
         from cfplan.label.leaders import leader_shares
@@ -28,3 +31,20 @@ def run(
         kept = training_indices(labels, cfg.train.successful_only)
         shares = leader_shares(scenes, labels, kept, cfg, progress)
     return train_model(scenes, labels, out, cfg, device, progress, shares)
+
+
+def _check_labels_kind(labels: Path, target: str) -> None:
+    """The choice target learns from a bank's outcomes, every other from labels."""
+    if not Path(labels).is_file():
+        return  # the readers say what is missing
+    outcomes = file_kind(Path(labels)) == OUTCOMES_KIND
+    if target == "choice" and not outcomes:
+        raise CfplanError(
+            f"train.target=choice learns from a bank's outcomes: --labels {labels} is not an "
+            "outcomes file (make one with cfplan label-bank)"
+        )
+    if target != "choice" and outcomes:
+        raise CfplanError(
+            f"--labels {labels} is an outcomes file (cfplan label-bank): it trains "
+            f"train.target=choice, not {target}"
+        )
