@@ -244,8 +244,7 @@ def main() -> None:
     for name, sph in table.items():
         over = " / ".join(f"{v * 100:.1f}" for v in figures["over_coverage_m"][name])
         print(
-            f"| {name} | {len(sph)} | {sph[:, 3].max() * 100:.1f} | {len(bodies[name])} "
-            f"| {over} |"
+            f"| {name} | {len(sph)} | {sph[:, 3].max() * 100:.1f} | {len(bodies[name])} | {over} |"
         )
     total = sum(len(s) for s in table.values())
     outside_mm = figures["worst_outside_m"] * 1000

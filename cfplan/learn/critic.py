@@ -218,7 +218,10 @@ def train_critic(
             break
     report.seconds_per_epoch = (time.perf_counter() - t0) / max(report.epochs_run, 1)
     best = CriticPredictor(read_checkpoint(out))
-    report.metrics = pick_metrics(best, val_set)
+    # A bank's columns are the same vectors everywhere: its best one on the training scenes
+    # is the fixed vector the choice must beat.
+    fixed = None if bank is None else int(np.argmax(train_set.success.mean(axis=0)))
+    report.metrics = pick_metrics(best, val_set, fixed)
     save_checkpoint(
         out,
         best.model,
@@ -254,10 +257,11 @@ def candidate_pool(data: Evaluations, cfg: Config) -> np.ndarray:
     return np.concatenate([default_gains(cfg.planner)[None], labels])
 
 
-def pick_metrics(critic: CriticPredictor, data: Evaluations) -> dict:
+def pick_metrics(critic: CriticPredictor, data: Evaluations, fixed: int | None = None) -> dict:
     """On held-out scenes, the critic choosing among each scene's own evaluated gains: how
-    often its pick succeeded, against evaluation 0 (the default gains), a random pick and the
-    best of the search (any success)."""
+    often its pick succeeded, against evaluation 0 (the default gains), a random pick, the
+    best of the search (any success) and, given `fixed`, always evaluation `fixed` (a bank's
+    vector that succeeded most often on the training scenes)."""
     picks = [
         int(np.argmax(critic.scores(data.points[i], data.task[i], data.gains[i])))
         for i in range(len(data))
@@ -269,6 +273,7 @@ def pick_metrics(critic: CriticPredictor, data: Evaluations) -> dict:
         "default_success": float(data.success[:, 0].mean()),
         "random_success": float(data.success.mean()),
         "best_success": float(data.success.any(axis=1).mean()),
+        **({} if fixed is None else {"fixed_success": float(data.success[:, fixed].mean())}),
     }
 
 

@@ -14,6 +14,11 @@ def format_metrics(metrics: dict) -> str:
             f"gains: critic's pick succeeds {metrics['pick_success']:.0%}, the default gains "
             f"{metrics['default_success']:.0%}, a random pick {metrics['random_success']:.0%}, "
             f"the best of the search {metrics['best_success']:.0%}"
+            + (
+                f", the bank vector best on the training scenes {metrics['fixed_success']:.0%}"
+                if "fixed_success" in metrics
+                else ""
+            )
         )
     methods = [m for m in ("model", "mean label", "default gains") if m in metrics]
     if not methods:
