@@ -139,6 +139,7 @@ def cases(f: Path) -> list[tuple[list[str], str]]:
     tune = ["tune-fixed", "--scenes", p(S), "--evals", "2", "--batch", "2", *FAST]
     label = ["label", "--scenes", p(S), "--evals", "2", "--batch", "2", *FAST]
     gen = ["gen-scenes", "--n", "1", "--config", str(SMOKE)]
+    bank = ["label-bank", "--scenes", p(S), *FAST]
     evaluate = ["evaluate", "--config", str(SMOKE)]
     plan = ["plan", "--scenes", p(S), "--config", str(SMOKE)]
     big_q = yaml.safe_load((f / "task_0.yaml").read_text())["start_q"]
@@ -158,6 +159,11 @@ def cases(f: Path) -> list[tuple[list[str], str]]:
         ([*label, "--out", p(S)], "also the --scenes input"),
         ([*label, "--out", p(CAM)], "a camera file"),
         ([*label, "--out", p(M)], "'cfplan.model' file"),
+        ([*bank, "--model", p(M), "--out", p(S)], "also the --scenes input"),
+        ([*bank, "--model", p(M), "--out", p(M)], "also the --model input"),
+        ([*bank, "--model", p(M), "--out", p(L)], "'cfplan.labels' file"),
+        ([*bank, "--model", p("typo.pt"), "--out", p("o.h5")], "not found"),
+        ([*train, "--out", p("c.pt"), *FAST, "--set", "train.target=choice"], "label-bank"),
         ([*gen, "--out", p(L)], "'cfplan.labels' file"),
         ([*gen, "--out", p(CAM)], "a camera file"),
         ([*gen, "--out", p(M)], "'cfplan.model' file"),
@@ -235,7 +241,7 @@ def cases(f: Path) -> list[tuple[list[str], str]]:
     ]  # fmt: skip
 
 
-N_CASES = 75  # the length of cases(): one test each
+N_CASES = 80  # the length of cases(): one test each
 
 
 def test_every_case_has_its_test(files):
