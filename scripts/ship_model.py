@@ -42,6 +42,12 @@ def main() -> None:
     else:
         tested = ["Not evaluated on the test scenes yet."]
     used = [*state.get("train_rows", []), *state.get("val_rows", [])]
+    choice = cfg.train.target == "choice"
+    kept = (
+        "scenes with the bank's outcomes, "
+        if choice
+        else f"labels kept (`train.successful_only: {cfg.train.successful_only}`), "
+    )
     SHIPPED.parent.mkdir(exist_ok=True)
     atomic_write(SHIPPED, lambda tmp: shutil.copyfile(args.model, tmp))
     gap = export_model(SHIPPED, PORTABLE)
@@ -58,8 +64,7 @@ def main() -> None:
         "## How it was made",
         "",
         f"- data: `{args.data}` (see its CARD.md), the labelled mixed-family training scenes "
-        f"up to index {max(used, default=-1)}: {len(used)} labels kept "
-        f"(`train.successful_only: {cfg.train.successful_only}`), "
+        f"up to index {max(used, default=-1)}: {len(used)} {kept}"
         f"{len(state.get('train_rows', []))} trained on and {len(state.get('val_rows', []))} "
         "held out for validation",
         f"- target: `train.target: {cfg.train.target}`; best epoch {state['epoch'] + 1}",
@@ -68,7 +73,7 @@ def main() -> None:
         f"- command: `{args.made_by}`, then `python scripts/ship_model.py --model {args.model}"
         + (f" --eval {args.eval}`" if args.eval else "`"),
         "",
-        "## Validation (normalised log-gains)",
+        "## Validation" + (" (choosing among the bank)" if choice else " (normalised log-gains)"),
         "",
         "```",
         format_metrics(state.get("metrics", {})),
@@ -91,7 +96,14 @@ def main() -> None:
 
 def bank_kind(state: dict) -> str:
     bank = state.get("bank", [])
-    return state.get("bank_kind", f"{len(bank)} typical training labels (learn.targets.gain_bank)")
+    if "bank_kind" in state:
+        return state["bank_kind"]
+    if stored_config(state["config"], "the model").train.target == "choice":
+        return (
+            f"the {len(bank)} vectors whose outcomes it learned (a label-bank file): the "
+            "network chooses among them; bank + verify tries them in their stored order"
+        )
+    return f"{len(bank)} typical training labels (learn.targets.gain_bank)"
 
 
 def demoted(markdown: str) -> str:

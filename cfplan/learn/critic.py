@@ -174,6 +174,11 @@ def train_critic(
     report = TrainReport(0, -1, math.inf)
     stale, t0 = 0, time.perf_counter()
     extra = {"model_type": CRITIC, "cost_scale": [scale.mean, scale.std], "pool": pool.tolist()}
+    if bank is not None:
+        extra["bank_kind"] = (
+            f"the {len(bank)} vectors whose outcomes it learned ({Path(labels).name}): the "
+            "network chooses among them; bank + verify tries them in their stored order"
+        )
     for epoch in tqdm(range(tc.epochs), desc="critic", unit="epoch", disable=not progress):
         rng = np.random.default_rng(np.random.SeedSequence(tc.seed, spawn_key=(epoch,)))
         model.train()

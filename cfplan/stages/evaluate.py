@@ -392,6 +392,9 @@ def family_groups(family: np.ndarray) -> dict[str, np.ndarray]:
     return groups
 
 
+LEARNED_RIVALS = ("default", "best fixed", "fixed per family", "mean label")
+
+
 def report_markdown(
     arrays: dict[str, dict[str, np.ndarray]], family: np.ndarray, command: str
 ) -> str:
@@ -429,6 +432,17 @@ def report_markdown(
             _difference_table(arrays, groups),
             "",
         ]
+    rivals = [b for b in LEARNED_RIVALS if b in arrays]
+    if "learned" in arrays and rivals:
+        lines += [
+            "## Learned (K = 1) against the baselines",
+            "",
+            "Success of the learned gains minus that of each baseline on the same scenes "
+            "(percentage points, paired bootstrap 95 % interval as above).",
+            "",
+            _difference_table(arrays, groups, "learned", rivals),
+            "",
+        ]
     for group, mask in groups.items():
         title = "All scenes" if group == "all" else f"Family: {group}"
         lines += [f"## {title} ({int(mask.sum())})", "", _method_table(arrays, mask), ""]
@@ -436,18 +450,25 @@ def report_markdown(
     return "\n".join(lines)
 
 
-def _difference_table(arrays: dict, groups: dict[str, np.ndarray]) -> str:
+def _difference_table(
+    arrays: dict, groups: dict[str, np.ndarray], method: str | None = None, bases=("default",)
+) -> str:
+    """Rows of success differences: every method against the first base (method None), or
+    `method` against each base."""
     head = "| method | " + " | ".join(f"{g} ({int(m.sum())})" for g, m in groups.items()) + " |"
     lines = [head, "| --- |" + " --- |" * len(groups)]
-    base = arrays["default"]["success"]
-    for name, a in arrays.items():
-        if name == "default":
-            continue
+    if method is None:
+        pairs = [(name, bases[0], name) for name in arrays if name != bases[0]]
+    else:
+        pairs = [(method, base, f"{method} - {base}") for base in bases]
+    for name, base, label in pairs:
         cells = []
         for mask in groups.values():
-            mean, lo, hi = paired_bootstrap(a["success"][mask], base[mask])
+            mean, lo, hi = paired_bootstrap(
+                arrays[name]["success"][mask], arrays[base]["success"][mask]
+            )
             cells.append(f"{mean * 100:+.0f} [{lo * 100:+.0f}, {hi * 100:+.0f}]")
-        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 

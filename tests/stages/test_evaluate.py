@@ -230,3 +230,29 @@ def test_evaluate_writes_every_method_row(tmp_path, smoke_scenes):
         *FAST,
     )
     assert proc.returncode == 2 and "paper.yaml is missing" in proc.stderr
+
+
+def test_the_report_sets_learned_against_each_baseline():
+    from cfplan.stages.evaluate import report_markdown
+    from cfplan.storage.results import METRICS
+
+    def method(success):
+        values = {k: np.zeros(6) for k in METRICS}
+        values["success"] = np.array(success, float)
+        return values
+
+    arrays = {
+        "default": method([0, 0, 0, 1, 1, 1]),
+        "learned": method([1, 1, 1, 1, 1, 1]),
+        "best fixed": method([1, 1, 1, 1, 1, 0]),
+    }
+    family = np.array(["bin"] * 3 + ["cage"] * 3)
+    text = report_markdown(arrays, family, "")
+    section = text.split("## Learned (K = 1) against the baselines")[1].split("\n## ")[0]
+    rows = {line.split(" | ")[0]: line for line in section.splitlines() if line.startswith("| l")}
+    # all, bin, cage: learned wins 3 of 6 over the default (all on bins), 1 of 6 over best fixed
+    assert rows["| learned - default"].count("+50") == 1 and "+100 [+100, +100]" in section
+    assert "| +17 [" in rows["| learned - best fixed"]
+    assert "| +0 [+0, +0] | +33 [" in rows["| learned - best fixed"]
+    no_rivals = report_markdown({"default": arrays["default"]}, family, "")
+    assert "against the baselines" not in no_rivals
