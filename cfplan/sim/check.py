@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 
 from cfplan.config import Config
-from cfplan.sim.rollout import Rollout, path_cost
+from cfplan.sim.rollout import Rollout, path_cost, run_rollout
 from cfplan.sim.world import SimWorld, arm_in_contact
 
 RECHECK_STEP = 0.01  # m of end-effector travel between two contact checks
@@ -57,3 +57,11 @@ def fine_checked(world: SimWorld, r: Rollout, goal: np.ndarray, cfg: Config) -> 
     if not contact or r.contact:
         return r
     return replace(r, contact=True, cost=path_cost(r.ee, r.clearance, goal, True, cfg))
+
+
+def judged_rollout(world: SimWorld, rec, gains: np.ndarray, cfg: Config) -> Rollout:
+    """The rollout of gains (36,) on scene record `rec` as evaluate judges a gain vector: the
+    planner on the robot among the true obstacles (`world` holds them), stopped by a
+    contact, then densely re-checked (fine_checked); its cost carries success and J."""
+    r = run_rollout(world, rec.primitives, rec.voxels, rec.start_q, rec.goal, gains, cfg)
+    return fine_checked(world, r, rec.goal, cfg)

@@ -26,7 +26,7 @@ from cfplan.core.geometry import clearance
 from cfplan.core.stats import paired_bootstrap
 from cfplan.errors import CfplanError
 from cfplan.planner.gains import default_gains
-from cfplan.sim.check import arm_clearance_along, fine_checked, recheck_contact
+from cfplan.sim.check import arm_clearance_along, judged_rollout, recheck_contact
 from cfplan.sim.rollout import Rollout, path_cost, run_rollout
 from cfplan.sim.verify import PICKS, verify_candidates
 from cfplan.sim.world import SimWorld
@@ -270,8 +270,7 @@ def _metrics(ee, clear, arm, goal, contact, cfg: Config, wall: float, solved: bo
 def run_gains(world: SimWorld, rec: SceneRecord, gains: np.ndarray, cfg: Config) -> MethodRun:
     """The rollout of gains on the true scene (the planner on the robot, stopped by a
     contact), densely re-checked."""
-    r = run_rollout(world, rec.primitives, rec.voxels, rec.start_q, rec.goal, gains, cfg)
-    r = fine_checked(world, r, rec.goal, cfg)
+    r = judged_rollout(world, rec, gains, cfg)
     arm = arm_clearance_along(world, r.q)
     return MethodRun(_metrics(r.ee, r.clearance, arm, rec.goal, r.contact, cfg, r.wall_time), r.ee)
 

@@ -1,5 +1,5 @@
 """label-bank: the choice target's labels. Every vector of a model's bank is rolled out on
-every scene and judged as evaluate judges a gain vector (stages.evaluate.run_gains: the
+every scene and judged as evaluate judges a gain vector (sim.check.judged_rollout: the
 planner on the true scene, densely re-checked); per scene the success and cost J of each
 vector go into an outcomes file (resumable, one record per scene)."""
 
@@ -34,8 +34,8 @@ class BankSummary:
 
 def bank_outcomes(scenes_path: str, index: int, bank: np.ndarray, cfg: Config):
     """Worker entry point: (index, success (V,), cost (V,)) of the bank on one scene."""
+    from cfplan.sim.check import judged_rollout
     from cfplan.sim.world import SimWorld
-    from cfplan.stages.evaluate import run_gains
 
     with ScenesFile(scenes_path) as f:
         rec = f.read(index).with_voxel_radius(cfg.perception.voxel_radius)
@@ -44,8 +44,8 @@ def bank_outcomes(scenes_path: str, index: int, bank: np.ndarray, cfg: Config):
     with SimWorld() as world:
         world.set_obstacles(rec.primitives)
         for v, gains in enumerate(bank):
-            metrics = run_gains(world, rec, gains, cfg).metrics
-            success[v], cost[v] = bool(metrics["success"]), metrics["J"]
+            judged = judged_rollout(world, rec, gains, cfg).cost
+            success[v], cost[v] = judged.success, judged.J
     return index, success, cost
 
 

@@ -157,7 +157,9 @@ def test_evaluate_writes_every_method_row(tmp_path, smoke_scenes):
         assert method in rows, text
     assert "4 held-out scenes" in text and "cfplan evaluate" in text
     results = read_results(report / "results.h5")
-    assert set(results) == set(rows) - {"---"}
+    against = {r for r in rows if r.startswith("learned - ")}
+    assert against == {"learned - default", "learned - best fixed", "learned - mean label"}
+    assert set(results) == set(rows) - {"---"} - against
     rrt = results["rrt-connect"]
     assert len(rrt["success"]) == 4
     assert rrt["success"].sum() >= 1  # OMPL really ran: it solved at least one smoke scene
