@@ -2,14 +2,10 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
-from cfplan.config import Config
 from cfplan.core.labels import LabelRecord
-from cfplan.errors import StoreError
-from cfplan.storage.records import LABELS_KIND, LABELS_SCHEMA, RecordReader, stored_config
+from cfplan.storage.records import LABELS_KIND, LABELS_SCHEMA, SceneDerivedFile
 
 
 def label_datasets(rec: LabelRecord) -> tuple[dict[str, np.ndarray], dict]:
@@ -33,26 +29,10 @@ def label_datasets(rec: LabelRecord) -> tuple[dict[str, np.ndarray], dict]:
     return datasets, attrs
 
 
-class LabelsFile:
+class LabelsFile(SceneDerivedFile):
     """A labels.h5 opened for reading."""
 
-    def __init__(self, path: str | Path):
-        self.reader = RecordReader(path, LABELS_KIND, LABELS_SCHEMA)
-        self.path = self.reader.path
-        self.config: Config = stored_config(self.reader.attrs["config"], self.path)
-        self.scenes_fingerprint = str(self.reader.attrs["scenes_fingerprint"])
-
-    @property
-    def indices(self) -> list[int]:
-        return self.reader.indices
-
-    def check_scenes(self, fingerprint: str, scenes_path: str | Path) -> None:
-        """StoreError unless these labels were made from the scenes with `fingerprint`."""
-        if fingerprint != self.scenes_fingerprint:
-            raise StoreError(
-                f"{self.path} was labelled from other scenes than {scenes_path} "
-                f"(made from '{self.reader.attrs.get('scenes_file', '?')}')"
-            )
+    KIND, SCHEMA, MADE = LABELS_KIND, LABELS_SCHEMA, "labelled from"
 
     def read(self, index: int) -> LabelRecord:
         g = self.reader.group(index)
@@ -70,12 +50,3 @@ class LabelsFile:
             search_seconds=float(g.attrs.get("search_seconds", 0.0)),
             rollout_seconds=float(g.attrs.get("rollout_seconds", 0.0)),
         )
-
-    def close(self) -> None:
-        self.reader.close()
-
-    def __enter__(self) -> LabelsFile:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()

@@ -9,9 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cfplan.config import Config
-from cfplan.errors import StoreError
-from cfplan.storage.records import RecordReader, stored_config
+from cfplan.storage.records import SceneDerivedFile
 
 OUTCOMES_KIND = "cfplan.outcomes"
 OUTCOMES_SCHEMA = 1
@@ -28,27 +26,14 @@ class Outcomes:
     bank: np.ndarray
 
 
-class OutcomesFile:
+class OutcomesFile(SceneDerivedFile):
     """An outcomes file opened for reading."""
 
+    KIND, SCHEMA, MADE = OUTCOMES_KIND, OUTCOMES_SCHEMA, "measured on"
+
     def __init__(self, path: str | Path):
-        self.reader = RecordReader(path, OUTCOMES_KIND, OUTCOMES_SCHEMA)
-        self.path = self.reader.path
-        self.config: Config = stored_config(self.reader.attrs["config"], self.path)
-        self.scenes_fingerprint = str(self.reader.attrs["scenes_fingerprint"])
+        super().__init__(path)
         self.bank = np.asarray(self.reader.attrs["bank"], float).reshape(-1, 36)
-
-    @property
-    def indices(self) -> list[int]:
-        return self.reader.indices
-
-    def check_scenes(self, fingerprint: str, scenes_path: str | Path) -> None:
-        """StoreError unless these outcomes were measured on the scenes with `fingerprint`."""
-        if fingerprint != self.scenes_fingerprint:
-            raise StoreError(
-                f"{self.path} was measured on other scenes than {scenes_path} "
-                f"(made from '{self.reader.attrs.get('scenes_file', '?')}')"
-            )
 
     def read_all(self) -> Outcomes:
         groups = [self.reader.group(k) for k in self.indices]
@@ -59,12 +44,3 @@ class OutcomesFile:
             np.array([g["cost"][()] for g in groups], float).reshape(-1, v),
             self.bank,
         )
-
-    def close(self) -> None:
-        self.reader.close()
-
-    def __enter__(self) -> OutcomesFile:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()

@@ -382,3 +382,40 @@ def _same(a: Any, b: Any) -> bool:
     if isinstance(a, np.ndarray | np.generic) or isinstance(b, np.ndarray):
         return bool(np.array_equal(np.asarray(a), np.asarray(b)))
     return a == b
+
+
+class SceneDerivedFile:
+    """A record file made from a scenes file (labels, a bank's outcomes), opened for
+    reading: its records, stored config and the fingerprint of the scenes it came from.
+    Subclasses name KIND, SCHEMA and MADE (how the file came from its scenes, for errors)."""
+
+    KIND: str
+    SCHEMA: int
+    MADE: str
+
+    def __init__(self, path: str | Path):
+        self.reader = RecordReader(path, self.KIND, self.SCHEMA)
+        self.path = self.reader.path
+        self.config: Config = stored_config(self.reader.attrs["config"], self.path)
+        self.scenes_fingerprint = str(self.reader.attrs["scenes_fingerprint"])
+
+    @property
+    def indices(self) -> list[int]:
+        return self.reader.indices
+
+    def check_scenes(self, fingerprint: str, scenes_path: str | Path) -> None:
+        """StoreError unless this file was made from the scenes with `fingerprint`."""
+        if fingerprint != self.scenes_fingerprint:
+            raise StoreError(
+                f"{self.path} was {self.MADE} other scenes than {scenes_path} "
+                f"(made from '{self.reader.attrs.get('scenes_file', '?')}')"
+            )
+
+    def close(self) -> None:
+        self.reader.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
