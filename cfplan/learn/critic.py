@@ -152,13 +152,27 @@ def train_critic(
     chooses among the successful training labels; the choice target learns from a bank's
     outcomes (labels is then an outcomes file) and chooses among that bank, which is also
     the checkpoint's bank. Deterministic in the config's seed; a rerun starts again."""
-    from cfplan.learn.train import TrainReport  # train dispatches here: imported late
-
-    tc = cfg.train
-    if tc.target == "choice":
+    if cfg.train.target == "choice":
         data, bank = load_outcomes(scenes, labels)
     else:
         data, bank = load_evaluations(scenes, labels), None
+    return fit_critic(data, bank, Path(labels).name, out, cfg, dev, progress)
+
+
+def fit_critic(
+    data: Evaluations,
+    bank: np.ndarray | None,
+    source: str,
+    out: Path,
+    cfg: Config,
+    dev,
+    progress: bool,
+):
+    """train_critic on loaded evaluations; bank: the vectors to choose among (None: the
+    successful training labels); source names where the evaluations came from."""
+    from cfplan.learn.train import TrainReport  # train dispatches here: imported late
+
+    tc = cfg.train
     if len(data) < 2:
         raise CfplanError(f"need at least 2 labelled scenes to train, found {len(data)}")
     train_rows, val_rows = split(len(data), tc.val_fraction, tc.seed)
@@ -176,7 +190,7 @@ def train_critic(
     extra = {"model_type": CRITIC, "cost_scale": [scale.mean, scale.std], "pool": pool.tolist()}
     if bank is not None:
         extra["bank_kind"] = (
-            f"the {len(bank)} vectors whose outcomes it learned ({Path(labels).name}): the "
+            f"the {len(bank)} vectors whose outcomes it learned ({source}): the "
             "network chooses among them; bank + verify tries them in their stored order"
         )
     for epoch in tqdm(range(tc.epochs), desc="critic", unit="epoch", disable=not progress):
