@@ -62,7 +62,7 @@ def main() -> None:
             n = min(n, total)
             t0 = time.perf_counter()
             generate_scenes(cfg, n, SEEDS[split], scenes)
-            label_scenes(scenes, labels, cfg, workers=args.workers)
+            label_scenes(scenes, labels, cfg, workers=args.workers, first=n)
             write_card(args.out, cfg, overrides, args)
             done = labelled_count(labels)  # a scenes file grown further earlier counts too
             print(f"{split}: {done}/{total} scenes labelled ({time.perf_counter() - t0:.0f} s)")

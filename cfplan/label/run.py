@@ -61,15 +61,18 @@ def label_scenes(
     backend: str = "local",
     scheduler: str | None = None,
     progress: bool = False,
+    first: int | None = None,
 ) -> LabelSummary:
-    """Label every scene of `scenes` not yet in `out`."""
+    """Label every scene of `scenes` not yet in `out` (with `first`, of its first `first`
+    scenes only: a dataset labelled in steps stays in steps when its scenes file holds
+    more)."""
     lc = cfg.label
     try:
         S.check_inside(lc, default_gains(cfg.planner))
     except ValueError as exc:
         raise CfplanError(f"the default gains must lie inside the search space: {exc}") from None
     with ScenesFile(scenes) as sf:
-        indices = sf.indices
+        indices = sf.indices[:first]
         if not indices:
             raise CfplanError(f"{scenes} holds no scenes to label")
         sf.require_voxel_radius(cfg, "labels")

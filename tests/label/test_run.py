@@ -154,3 +154,14 @@ def test_config_errors_are_user_errors(smoke_scenes, tmp_path):
         load_config(SMOKE, ["label.space=wide"])
     with pytest.raises(StoreError):
         label_scenes(tmp_path / "missing.h5", tmp_path / "x.h5", smoke_label_cfg())
+
+
+def test_labelling_the_first_scenes_then_the_rest_equals_one_run(
+    tmp_path, smoke_scenes, serial_labels
+):
+    out = tmp_path / "steps.h5"
+    first = label_scenes(smoke_scenes, out, smoke_label_cfg(), workers=1, first=2)
+    assert (first.labelled, sorted(read_labels(out))) == (2, [0, 1])
+    rest = label_scenes(smoke_scenes, out, smoke_label_cfg(), workers=1)
+    assert (rest.labelled, rest.already) == (2, 2)
+    assert_same_labels(read_labels(out), read_labels(serial_labels))
