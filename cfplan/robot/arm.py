@@ -23,6 +23,7 @@ class KinematicArm:
 
     q_lower = Q_LOWER
     q_upper = Q_UPPER
+    holds_obstacles = False  # nothing to test contacts against
 
     def __init__(self) -> None:
         self.q = np.zeros(7)

@@ -423,3 +423,144 @@ def follow_paths(
         d = paths[a, s] - ee
         error[a] = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
     return min_clear, error
+
+
+# ------------------------------------------------------------ the rollout's tracking step
+# Primitive kinds as in cfplan/core/geometry.py (BOX, SPHERE, CYLINDER); the distance is
+# written here again because numba's cache would not see a change in another file's kernel.
+_BOX, _SPHERE, _CYLINDER = 0, 1, 2
+
+
+@numba.njit(cache=True, inline="always")
+def _primitive_distance(p, kind, centre, rot, size):
+    """Signed distance from p (3,) to one primitive's surface (< 0 inside); rot (3, 3)
+    turns the primitive's frame into the base frame."""
+    d0, d1, d2 = p[0] - centre[0], p[1] - centre[1], p[2] - centre[2]
+    x = rot[0, 0] * d0 + rot[1, 0] * d1 + rot[2, 0] * d2
+    y = rot[0, 1] * d0 + rot[1, 1] * d1 + rot[2, 1] * d2
+    z = rot[0, 2] * d0 + rot[1, 2] * d1 + rot[2, 2] * d2
+    if kind == _SPHERE:
+        return math.sqrt(x * x + y * y + z * z) - size[0]
+    if kind == _BOX:
+        qx, qy, qz = abs(x) - size[0], abs(y) - size[1], abs(z) - size[2]
+        ox, oy, oz = max(qx, 0.0), max(qy, 0.0), max(qz, 0.0)
+        return math.sqrt(ox * ox + oy * oy + oz * oz) + min(max(qx, max(qy, qz)), 0.0)
+    radial = math.sqrt(x * x + y * y) - size[0]
+    axial = abs(z) - size[1]
+    o0, o1 = max(radial, 0.0), max(axial, 0.0)
+    return math.sqrt(o0 * o0 + o1 * o1) + min(max(radial, axial), 0.0)
+
+
+@numba.njit(cache=True)
+def arm_primitive_clearance(arm, primitives):
+    """The smallest distance from the arm spheres (S, 4) to primitives (kind (P,), centre
+    (P, 3), rotation (P, 3, 3), size (P, 3)), surface to surface (inf: no primitives)."""
+    kinds, centres, rots, sizes = primitives
+    best = np.inf
+    for s in range(arm.shape[0]):
+        for k in range(kinds.shape[0]):
+            d = _primitive_distance(arm[s], kinds[k], centres[k], rots[k], sizes[k]) - arm[s, 3]
+            best = min(best, d)
+    return best
+
+
+@numba.njit(cache=True)
+def tracking_step(q, target, q_rest, grid, avoid, dt, gains, limits, arm):
+    """One step of the rollout's controller from q (7,) towards the end-effector target
+    (3,): the damped least-squares step J^T (J J^T + d^2 I)^-1 e plus, in the task's null
+    space, a pull null_gain (q_rest - q); where the arm's velocity dampers (avoid: influence,
+    stop, approach speed as in damper_rows; avoid[0] <= 0: off) would be broken, the nearest
+    step in the task's metric that keeps them (constrained_step); scaled to at most max_dq
+    per joint, clipped to limits (q_lower (7,), q_upper (7,)). gains: (damping, null_gain,
+    max_dq); arm: (joint_origins, link7_to_hand, sphere model, ee_local). Returns q (7,)."""
+    damping, null_gain, max_dq = gains[0], gains[1], gains[2]
+    joint_origins, link7_to_hand, model, ee_local = arm
+    F = body_frames(q, joint_origins, link7_to_hand)
+    ee = ee_point(F, ee_local)
+    J = point_jacobian(F, HAND, ee)
+    error = target - ee
+    JJt = J @ J.T + damping * damping * np.eye(3)
+    pull = (np.eye(7) - np.linalg.pinv(J) @ J) @ (null_gain * (q_rest - q))
+    dq = J.T @ np.linalg.solve(JJt, error) + pull
+    if avoid[0] > 0.0:
+        body, local, radius = model
+        A, bound, active, _ = damper_rows(
+            q,
+            grid,
+            avoid[0],
+            avoid[1],
+            avoid[2],
+            joint_origins,
+            link7_to_hand,
+            body,
+            local,
+            radius,
+        )
+        kept = True
+        for s in range(active.shape[0]):
+            if active[s] and A[s] @ dq < bound[s] * dt - 1e-12:
+                kept = False
+                break
+        if not kept:
+            H = J.T @ J + damping * damping * np.eye(7)
+            dq = constrained_step(H, J.T @ error + damping * damping * pull, A, bound, active, dt)
+    scale = min(1.0, max_dq / max(np.abs(dq).max(), 1e-12))  # keeps the direction
+    out = np.empty(7)
+    for j in range(7):
+        out[j] = min(max(q[j] + dq[j] * scale, limits[0][j]), limits[1][j])
+    return out
+
+
+@numba.njit(cache=True)
+def track_targets(q0, targets, q_rest, grid, avoid, dt, gains, limits, arm, primitives):
+    """The controller through targets (n, 3), one tracking_step each from q0 (7,). Returns
+    joint angles (n, 7) and end-effector points (n, 3) after each step, and after each step
+    the smallest distance from the arm spheres to `primitives` (n,) (arm_primitive_clearance;
+    inf without primitives)."""
+    n = targets.shape[0]
+    qs = np.empty((n, 7))
+    ees = np.empty((n, 3))
+    near = np.empty(n)
+    joint_origins, link7_to_hand, model, ee_local = arm
+    body, local, radius = model
+    q = q0.copy()
+    for i in range(n):
+        q = tracking_step(q, targets[i], q_rest, grid, avoid, dt, gains, limits, arm)
+        F = body_frames(q, joint_origins, link7_to_hand)
+        qs[i] = q
+        ees[i] = ee_point(F, ee_local)
+        near[i] = arm_primitive_clearance(spheres_in_world(F, body, local, radius), primitives)
+    return qs, ees, near
+
+
+@numba.njit(cache=True)
+def _sigma_min(q, joint_origins, link7_to_hand, ee_local):
+    F = body_frames(q, joint_origins, link7_to_hand)
+    J = point_jacobian(F, HAND, ee_point(F, ee_local))
+    _, S, _ = np.linalg.svd(J)
+    return S[2]
+
+
+@numba.njit(cache=True)
+def manipulability_force(q, threshold, probe, arm):
+    """lambda * w_min (3,), the unscaled manipulability force at q (7,) (the numba form of
+    cfplan/planner/manipulability.py on the end-effector Jacobian): w_min, the left singular
+    vector of sigma_min, signed the way a probe-metre motion raises sigma_min; lambda rises
+    from 0 at sigma_min = threshold to 1 at a singular pose. arm as in tracking_step."""
+    joint_origins, link7_to_hand, _, ee_local = arm
+    F = body_frames(q, joint_origins, link7_to_hand)
+    J = point_jacobian(F, HAND, ee_point(F, ee_local))
+    U, S, _ = np.linalg.svd(J)
+    sigma = S[2]
+    out = np.zeros(3)
+    if sigma >= threshold:
+        return out
+    w = U[:, 2].copy()
+    dq = np.linalg.pinv(J) @ (probe * w)
+    plus = _sigma_min(q + dq, joint_origins, link7_to_hand, ee_local)
+    minus = _sigma_min(q - dq, joint_origins, link7_to_hand, ee_local)
+    lam = max(0.0, 1.0 - sigma / threshold)
+    sign = 1.0 if plus >= minus else -1.0
+    for k in range(3):
+        out[k] = lam * sign * w[k]
+    return out

@@ -1,5 +1,6 @@
-"""A PMAF rollout in PyBullet: the planner steers a point, the Panda's end effector tracks
-it (damped least squares, kinematic), the whole arm is checked against the true obstacles.
+"""A PMAF rollout: the planner steers a point, the Panda's end effector tracks it (damped
+least squares, kinematic, in the numba arm model), and the world (PyBullet's link meshes
+against the true obstacles) is asked about contact wherever the arm comes near them.
 """
 
 from __future__ import annotations
@@ -12,13 +13,8 @@ import numpy as np
 
 from cfplan.config import Config, RolloutConfig
 from cfplan.core.cost import CostTerms, trajectory_cost
-from cfplan.core.geometry import Primitives, clearance
+from cfplan.core.geometry import Primitives, clearance, quat_to_matrix
 from cfplan.planner.field import approach_fade
-from cfplan.planner.manipulability import (
-    joint_step_along,
-    manipulability_direction,
-    smallest_singular,
-)
 from cfplan.planner.pmaf import PMAF
 from cfplan.robot import kinematics as kin
 from cfplan.robot.distance import VoxelGrid
@@ -29,6 +25,12 @@ if TYPE_CHECKING:  # the rollout drives either: pybullet is imported only by a S
     from cfplan.sim.world import SimWorld
 
 MANIP_PROBE = 0.01  # m of end-effector motion used to find which way sigma_min rises
+# The world's contact test (PyBullet, on the link meshes) runs only where the arm's sphere
+# model comes this close to a true primitive. The spheres cover every mesh: along rollouts
+# on 40 mixed test scenes the spheres' distance never exceeded the meshes' (by 0.18 mm at
+# the closest) and every contact had the spheres 4 mm or more inside (/tmp ad hoc check,
+# tests/sim/test_rollout.py holds the rule), so the screen changes no contact.
+CONTACT_SCREEN = 0.01  # m
 
 
 @dataclass(frozen=True)
@@ -73,61 +75,56 @@ class Rollout:
         }
 
 
-def dls_step(
-    J: np.ndarray,
-    error: np.ndarray,
-    q: np.ndarray,
-    q_rest: np.ndarray,
-    damping: float,
-    null_gain: float,
-    dampers: tuple | None = None,
-) -> np.ndarray:
-    """Damped least-squares joint step (7,) for an end-effector position error (3,), plus in
-    the task's null space a pull towards q_rest: J^T (J J^T + damping^2 I)^-1 error + N pull.
-    dampers (A, bound, active, dt): the arm's velocity dampers (ArmAvoidance), which take
-    priority: where the step would break one, the step is the nearest one (in the
-    tracking task's metric, with the pull as a damped target: the same formula where no
-    damper binds) that keeps them all."""
-    JJt = J @ J.T + damping**2 * np.eye(3)
-    pull = (np.eye(7) - np.linalg.pinv(J) @ J) @ (null_gain * (q_rest - q))
-    dq = J.T @ np.linalg.solve(JJt, error) + pull
-    if dampers is None:
-        return dq
-    A, bound, active, dt = dampers
-    if not active.any() or np.all(A[active] @ dq >= bound[active] * dt - 1e-12):
-        return dq
-    H = J.T @ J + damping**2 * np.eye(7)
-    return kin.constrained_step(H, J.T @ error + damping**2 * pull, A, bound, active, dt)
+class Controller:
+    """The rollout's tracking controller (numba: robot.kinematics.tracking_step): damped least
+    squares towards the end-effector target, a null-space pull towards the rest posture and,
+    with rollout.arm_avoidance, velocity dampers on the sphere model of every link, hand and
+    finger against the voxel spheres the planner sees, with priority over the task."""
 
-
-class ArmAvoidance:
-    """Whole-arm reactive avoidance against the voxel spheres the planner sees: velocity
-    dampers on the sphere model of every link, hand and finger (cfplan/robot), with priority
-    over the end-effector task."""
-
-    def __init__(self, grid: VoxelGrid | None, cfg: RolloutConfig):
-        """grid: the voxel spheres (None: nothing to avoid)."""
-        self.cfg = cfg
-        self.grid = grid if cfg.arm_avoidance else None
-
-    def dampers(self, q: np.ndarray) -> tuple | None:
-        """(A, bound, active, dt) for dls_step at q, or None when avoidance is off."""
-        if self.grid is None:
-            return None
-        c = self.cfg
-        A, bound, active, _ = kin.damper_rows(
-            np.asarray(q, float),
-            self.grid.args(),
-            c.avoid_influence,
-            c.avoid_stop,
-            c.avoid_speed,
-            kin.JOINT_ORIGINS,
-            kin.LINK7_TO_HAND,
-            kin.SPHERE_BODY,
-            kin.SPHERE_LOCAL,
-            kin.SPHERE_RADIUS,
+    def __init__(self, grid: VoxelGrid | None, cfg: RolloutConfig, null_gain: float | None = None):
+        """grid: the voxel spheres (None: nothing to avoid); null_gain: the pull's gain
+        (default rollout.null_space_gain)."""
+        on = cfg.arm_avoidance and grid is not None
+        self.grid = (grid if grid is not None else NO_VOXELS).args()
+        self.avoid = np.array(
+            [cfg.avoid_influence, cfg.avoid_stop, cfg.avoid_speed] if on else [0.0, 0.0, 0.0]
         )
-        return A, bound, active, c.control_dt
+        self.dt = cfg.control_dt
+        pull = cfg.null_space_gain if null_gain is None else null_gain
+        self.gains = np.array([cfg.ik_damping, pull, cfg.max_joint_speed * cfg.control_dt])
+
+    def step(self, q: np.ndarray, target: np.ndarray, q_rest: np.ndarray) -> np.ndarray:
+        """The joint angles (7,) one control period after q (7,), tracking target (3,)."""
+        args = (self.grid, self.avoid, self.dt, self.gains, LIMITS, ARM)
+        return kin.tracking_step(_vec(q), _vec(target), _vec(q_rest), *args)
+
+    def track(
+        self, q: np.ndarray, targets: np.ndarray, q_rest: np.ndarray, truth: tuple
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One step per target (n, 3) from q (7,): joint angles (n, 7), end-effector points
+        (n, 3) and the arm spheres' distance to the primitives `truth` (n,) after each."""
+        args = (self.grid, self.avoid, self.dt, self.gains, LIMITS, ARM, truth)
+        return kin.track_targets(_vec(q), np.ascontiguousarray(targets, float), _vec(q_rest), *args)
+
+
+def _vec(x: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(x, dtype=float)
+
+
+def primitive_args(prims: Primitives) -> tuple:
+    """Primitives as robot.kinematics.arm_primitive_clearance takes them."""
+    return (
+        np.ascontiguousarray(prims.kind, np.int64),
+        np.ascontiguousarray(prims.position, float),
+        np.ascontiguousarray(quat_to_matrix(prims.quaternion).reshape(-1, 3, 3)),
+        np.ascontiguousarray(prims.size, float),
+    )
+
+
+NO_VOXELS = VoxelGrid.build(np.zeros((0, 4)))
+NO_PRIMITIVES = primitive_args(Primitives.empty())
+LIMITS = (Q_LOWER, Q_UPPER)
+ARM = (kin.JOINT_ORIGINS, kin.LINK7_TO_HAND, kin.COARSE_MODEL, kin.EE_IN_HAND)
 
 
 class ArmAwareCost:
@@ -183,19 +180,6 @@ class ArmAwareCost:
         return cost
 
 
-def manipulability_force_direction(
-    world: SimWorld | KinematicArm, q: np.ndarray, threshold: float
-) -> np.ndarray:
-    J = world.jacobian(q)
-    sigma, w = smallest_singular(J)
-    if sigma >= threshold:
-        return np.zeros(3)
-    dq = joint_step_along(J, w, MANIP_PROBE)
-    plus = smallest_singular(world.jacobian(q + dq))[0]
-    minus = smallest_singular(world.jacobian(q - dq))[0]
-    return manipulability_direction(J, plus, minus, threshold)
-
-
 def path_cost(
     ee: np.ndarray, clear: np.ndarray, goal: np.ndarray, contact: bool, cfg: Config
 ) -> CostTerms:
@@ -226,46 +210,45 @@ def run_rollout(
 ) -> Rollout:
     """Roll out PMAF with `gains` on one scene. The world must hold `primitives` as its
     obstacles (the truth the arm is checked against); `spheres` (N, 4) are what the
-    planner sees (voxels). Deterministic in (scene, gains, seed, cfg)."""
+    planner sees (voxels). The arm moves in the numba model (robot.kinematics, PyBullet's
+    frames to 1e-6 m); a world that holds obstacles is asked about contact at every control
+    step where the arm's spheres come within CONTACT_SCREEN of a primitive, and is left at
+    the final joint angles. Deterministic in (scene, gains, seed, cfg)."""
     pc, rc = cfg.planner, cfg.rollout
     wall0 = time.perf_counter()
     planner = PMAF(spheres, goal, gains, pc, seed)
     q = np.asarray(start_q, float).copy()
-    world.set_q(q)
-    ee = world.ee_position()
+    ee = kin.ee_position(q)
     planner.reset(ee)
     spheres = np.asarray(spheres, float).reshape(-1, 4)
     grid = VoxelGrid.build(spheres) if len(spheres) else None  # one grid for both users
-    avoidance = ArmAvoidance(grid, rc)
+    controller = Controller(grid, rc)
     arm_cost = ArmAwareCost(grid, cfg, goal)
+    truth = primitive_args(primitives) if world.holds_obstacles else NO_PRIMITIVES
     per_control = int(round(rc.control_dt / pc.dt))
-    max_dq = rc.max_joint_speed * rc.control_dt
     ts, qs, ees, agents, leaders = [0.0], [q.copy()], [ee], [ee.copy()], [0]
     contact = reached = stalled = False
     t = 0.0
     best, best_t = np.linalg.norm(ee - goal), 0.0  # the stall watch
     n_ticks = int(np.ceil(rc.time_limit / pc.tick))
     for _ in range(n_ticks):
-        manip = manipulability_force_direction(world, q, pc.manip_sigma)
+        manip = kin.manipulability_force(q, pc.manip_sigma, MANIP_PROBE, ARM)
         tick = planner.tick(manip, arm_cost.for_configuration(q))
-        for target in tick.positions[per_control - 1 :: per_control]:
-            J = world.jacobian(q)
-            dq = dls_step(
-                J, target - ee, q, start_q, rc.ik_damping, rc.null_space_gain, avoidance.dampers(q)
-            )
-            dq = dq * min(1.0, max_dq / max(np.abs(dq).max(), 1e-12))  # keeps the direction
-            q = np.clip(q + dq, world.q_lower, world.q_upper)
-            world.set_q(q)
-            ee = world.ee_position()
+        targets = tick.positions[per_control - 1 :: per_control]
+        step_q, step_ee, near = controller.track(q, targets, start_q, truth)
+        for i, target in enumerate(targets):
+            q, ee = step_q[i], step_ee[i]
             t += rc.control_dt
             ts.append(t)
-            qs.append(q.copy())
+            qs.append(q)
             ees.append(ee)
             agents.append(target.copy())
             leaders.append(tick.leader)
-            if world.in_contact():
-                contact = True
-                break
+            if near[i] <= CONTACT_SCREEN:
+                world.set_q(q)
+                if world.in_contact():
+                    contact = True
+                    break
             distance = np.linalg.norm(ee - goal)
             if distance <= rc.stop_distance:
                 reached = True
@@ -277,6 +260,7 @@ def run_rollout(
                 break
         if contact or reached or stalled:
             break
+    world.set_q(q)  # the world is left where the arm ended, as a user stepping it expects
     ee_arr = np.array(ees)
     clear = clearance(ee_arr, primitives)
     cost = path_cost(ee_arr, clear, goal, contact, cfg)

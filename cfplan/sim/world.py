@@ -26,6 +26,8 @@ PANDA_URDF = "franka_panda/panda.urdf"
 class SimWorld:
     """One PyBullet client holding the Panda and a set of static obstacle bodies."""
 
+    holds_obstacles = True  # in_contact() tests the link meshes against its bodies
+
     def __init__(self) -> None:
         with quiet_c_output():
             self.client = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)

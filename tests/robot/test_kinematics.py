@@ -85,3 +85,29 @@ def test_constrained_step_ignores_a_row_no_joint_can_change():
     dq = kin.constrained_step(H, g, A, bound, np.array([True, True]), 0.01)
     assert np.all(np.isfinite(dq))
     assert dq[0] >= -1e-9
+
+
+def test_arm_to_primitive_clearance_equals_the_numpy_signed_distance():
+    from cfplan.core.geometry import (
+        BOX,
+        CYLINDER,
+        SPHERE,
+        Primitives,
+        make_primitive,
+        random_quaternion,
+        signed_distance,
+    )
+    from cfplan.sim.rollout import primitive_args
+
+    rng = np.random.default_rng(2)
+    prims = Primitives.empty()
+    for kind in (BOX, SPHERE, CYLINDER, BOX, CYLINDER):
+        size = rng.uniform(0.02, 0.2, 3)
+        position = rng.uniform([-0.2, -0.5, 0.0], [0.7, 0.5, 0.8])
+        prims = prims.concat(make_primitive(kind, position, size, random_quaternion(rng)))
+    for q in random_configurations(10, seed=4):
+        arm = kin.arm_spheres(q)
+        expected = (signed_distance(arm[:, :3], prims) - arm[:, 3:]).min()
+        got = kin.arm_primitive_clearance(arm, primitive_args(prims))
+        np.testing.assert_allclose(got, expected, atol=1e-12)
+    assert kin.arm_primitive_clearance(arm, primitive_args(Primitives.empty())) == np.inf

@@ -8,7 +8,7 @@ from cfplan.core.geometry import BOX, Primitives, make_primitive
 from cfplan.planner.gains import default_gains
 from cfplan.robot import kinematics as kin
 from cfplan.robot.distance import VoxelGrid, arm_clearance, check_path
-from cfplan.sim.rollout import ArmAvoidance, dls_step, run_rollout
+from cfplan.sim.rollout import Controller, run_rollout
 from cfplan.sim.world import SimWorld
 
 Q_READY = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785])
@@ -96,21 +96,15 @@ def wall_beside_the_arm(q: np.ndarray, clearance: float, side: float = 1.0) -> n
     return wall(hi)
 
 
-def hold_target(q, rest, dampers_of, pull: float, steps: int = 100) -> list[np.ndarray]:
+def hold_target(q, rest, grid, pull: float, steps: int = 100) -> list[np.ndarray]:
     """Joint configurations of the tracking controller with its target held still and a
-    pull of gain `pull` towards `rest`."""
-    cfg = WHOLE_ARM.rollout
+    pull of gain `pull` towards `rest`, avoiding the voxels of grid (None: no avoidance)."""
+    controller = Controller(grid, WHOLE_ARM.rollout, null_gain=pull)
+    target = kin.ee_position(q)
     qs = [q]
-    with SimWorld() as world:
-        world.set_q(q)
-        target = world.ee_position()
-        for _ in range(steps):
-            world.set_q(q)
-            J = world.jacobian(q)
-            error = target - world.ee_position()
-            dq = dls_step(J, error, q, rest, cfg.ik_damping, pull, dampers_of(q))
-            q = q + dq * min(1.0, cfg.max_joint_speed * cfg.control_dt / np.abs(dq).max())
-            qs.append(q)
+    for _ in range(steps):
+        q = controller.step(q, target, rest)
+        qs.append(q)
     return qs
 
 
@@ -121,8 +115,7 @@ def test_avoidance_never_reduces_the_clearance_while_the_target_is_held():
     q = Q_READY.copy()
     voxels = wall_beside_the_arm(q, 0.5 * cfg.avoid_stop)
     grid = VoxelGrid.build(voxels)
-    avoidance = ArmAvoidance(grid, cfg)
-    clearances = [arm_clearance(c, grid) for c in hold_target(q, q, avoidance.dampers, 0.0)]
+    clearances = [arm_clearance(c, grid) for c in hold_target(q, q, grid, 0.0)]
     assert np.all(np.diff(clearances) >= -1e-9), np.diff(clearances).min()
     assert clearances[-1] >= cfg.avoid_stop - 1e-4
 
@@ -132,15 +125,14 @@ def test_dampers_halt_a_pull_into_a_wall_that_alone_would_hit_it():
     q = Q_READY.copy()
     rest = q.copy()
     rest[2] = 1.0  # the posture pull swings the elbow sideways (the arm's self-motion)
-    swing = hold_target(q, rest, lambda q: None, 1.0, steps=20)
+    swing = hold_target(q, rest, None, 1.0, steps=20)
     side = (
         kin.arm_spheres(swing[-1])[kin.SPHERE_BODY == 4][0, 1]
         - kin.arm_spheres(q)[kin.SPHERE_BODY == 4][0, 1]
     )
     voxels = wall_beside_the_arm(q, 0.03, side)
     grid = VoxelGrid.build(voxels)
-    avoidance = ArmAvoidance(grid, cfg)
-    held = [arm_clearance(c, grid) for c in hold_target(q, rest, avoidance.dampers, 1.0)]
-    free = [arm_clearance(c, grid) for c in hold_target(q, rest, lambda q: None, 1.0)]
+    held = [arm_clearance(c, grid) for c in hold_target(q, rest, grid, 1.0)]
+    free = [arm_clearance(c, grid) for c in hold_target(q, rest, None, 1.0)]
     assert min(free) < 0  # without dampers: into the wall
     assert min(held) > 0.5 * cfg.avoid_stop

@@ -7,8 +7,20 @@ from cfplan.config import load_config, replace_section
 from cfplan.core.geometry import BOX, Primitives, make_primitive
 from cfplan.planner import gains as G  # noqa: N812
 from cfplan.planner.gains import default_gains
-from cfplan.planner.manipulability import smallest_singular
-from cfplan.sim.rollout import dls_step, manipulability_force_direction, run_rollout
+from cfplan.planner.manipulability import (
+    joint_step_along,
+    manipulability_direction,
+    smallest_singular,
+)
+from cfplan.robot import kinematics as kin
+from cfplan.sim.rollout import (
+    ARM,
+    CONTACT_SCREEN,
+    MANIP_PROBE,
+    Controller,
+    primitive_args,
+    run_rollout,
+)
 from cfplan.sim.world import SimWorld
 from cfplan.storage.scenes import ScenesFile
 
@@ -25,17 +37,56 @@ def world():
 def test_manipulability_force_raises_the_smallest_singular_value(world):
     q = np.array([0.0, 0.5, 0.0, -0.07, 0.0, 0.0, 0.0])  # arm stretched: near singular
     sigma0 = smallest_singular(world.jacobian(q))[0]
-    direction = manipulability_force_direction(world, q, CFG.planner.manip_sigma)
+    direction = kin.manipulability_force(q, CFG.planner.manip_sigma, MANIP_PROBE, ARM)
     assert np.linalg.norm(direction) > 0.3  # active this close to the singularity
-    J = world.jacobian(q)
-    dq = dls_step(J, 0.02 * direction / np.linalg.norm(direction), q, q, 0.05, 0.0)
-    assert smallest_singular(world.jacobian(q + dq))[0] > sigma0
-    dq_away = dls_step(J, -0.02 * direction / np.linalg.norm(direction), q, q, 0.05, 0.0)
-    assert smallest_singular(world.jacobian(q + dq_away))[0] < sigma0
+    controller = Controller(None, replace_section(CFG, "rollout", null_space_gain=0.0).rollout)
+    ee = kin.ee_position(q)
+    for sign, rises in ((1.0, True), (-1.0, False)):
+        target = ee + sign * 0.02 * direction / np.linalg.norm(direction)
+        sigma = smallest_singular(world.jacobian(controller.step(q, target, q)))[0]
+        assert (sigma > sigma0) == rises
 
 
-def test_manipulability_force_is_off_far_from_singularities(world):
-    assert np.all(manipulability_force_direction(world, Q_READY, 0.05) == 0.0)
+def test_manipulability_force_equals_the_numpy_form_on_pybullet_jacobians(world):
+    rng = np.random.default_rng(3)
+    threshold = CFG.planner.manip_sigma
+    for _ in range(30):
+        q = rng.uniform(-1.0, 1.0, 7) * np.array([2.5, 0.1, 2.5, 0.1, 2.5, 0.1, 2.5])
+        q[3] -= 0.1  # near the stretched, singular pose and round it
+        J = world.jacobian(q)
+        dq = joint_step_along(J, smallest_singular(J)[1], MANIP_PROBE)
+        plus = smallest_singular(world.jacobian(q + dq))[0]
+        minus = smallest_singular(world.jacobian(q - dq))[0]
+        expected = manipulability_direction(J, plus, minus, threshold)
+        got = kin.manipulability_force(q, threshold, MANIP_PROBE, ARM)
+        np.testing.assert_allclose(got, expected, atol=1e-5)
+
+
+def test_manipulability_force_is_off_far_from_singularities():
+    assert np.all(kin.manipulability_force(Q_READY, 0.05, MANIP_PROBE, ARM) == 0.0)
+
+
+def test_the_sphere_model_screen_misses_no_mesh_contact(world):
+    """The rollout asks PyBullet about contact only where the arm's spheres come within
+    CONTACT_SCREEN of a primitive: every configuration PyBullet calls touching, and every
+    one its meshes come within the screen, must be inside it (the spheres cover the
+    meshes)."""
+    slab = make_primitive(BOX, (0.45, 0.0, 0.35), (0.02, 0.3, 0.3))
+    world.set_obstacles(slab)
+    truth = primitive_args(slab)
+    rng = np.random.default_rng(5)
+    touching = 0
+    for _ in range(300):
+        q = Q_READY + rng.normal(0.0, 0.35, 7)
+        world.set_q(q)
+        spheres = kin.arm_primitive_clearance(kin.arm_spheres(q), truth)
+        mesh = world.arm_min_distance(0.1)
+        if 0.0 <= mesh < 0.1:  # clear of the slab: the spheres are nearer than the meshes
+            assert spheres <= mesh + 1e-9
+        if world.in_contact():
+            touching += 1
+            assert spheres <= CONTACT_SCREEN
+    assert touching >= 10  # the sample reaches the slab
 
 
 def test_a_rollout_whose_arm_touches_an_obstacle_is_never_a_success(world):
