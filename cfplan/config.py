@@ -569,6 +569,10 @@ class LabelConfig:
     # 0.3.6 runs 100; 30 took HEBO's share of labelling from 39 % to 21 % with an equal or
     # lower J on the 10 scenes of scripts/bench_label.py (README).
     acq_generations: int = 30
+    # How that search runs: "arrays" (pymoo's NSGA-II on arrays, the same operators) or
+    # "dicts" (HEBO's own, on pymoo's mixed-variable individuals: 70 % of the search in
+    # Python bookkeeping). README "Labelling" has both measured.
+    acq_search: Literal["arrays", "dicts"] = "arrays"
     # The searcher is told min(J, fit_cap): the contact penalty (+10) would otherwise swamp
     # the GP's view of the small differences between successes. 0 = tell the raw J.
     fit_cap: float = 0.0

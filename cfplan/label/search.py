@@ -27,6 +27,7 @@ class _Acquisition:
     (HEBO builds that search inside suggest, out of our reach otherwise)."""
 
     generations: int | None = None
+    arrays: bool = False  # label.acq_search == "arrays"
 
 
 ACQUISITION = _Acquisition()
@@ -93,6 +94,87 @@ def _seed_hebo_acquisition_search() -> None:
     evo.minimize = seeded_minimize
 
 
+def _search_on_arrays():
+    """HEBO's EvolutionOpt.optimize for a box of real variables, on arrays: the same NSGA-II
+    (random mating selection, SBX eta 15 at 0.9, polynomial mutation eta 20, rank and
+    crowding survival; HEBO's Sobol start population led by the best point so far), the
+    same acquisition and the same answer format, without pymoo's per-individual dicts
+    (mixed-variable mating and duplicate tests in Python: 70 % of the search's time)."""
+    import pandas as pd
+    import torch
+    from pymoo.algorithms.moo.nsga2 import NSGA2
+    from pymoo.core.problem import Problem
+    from pymoo.operators.crossover.sbx import SBX
+    from pymoo.operators.mutation.pm import PM
+    from pymoo.operators.selection.rnd import RandomSelection
+    from pymoo.optimize import minimize
+
+    def optimize(opt, initial_suggest=None, fix_input=None, return_pop=False):
+        space, acq = opt.space, opt.acq
+        lower, upper = space.opt_lb.numpy().astype(float), space.opt_ub.numpy().astype(float)
+
+        def no_enums(n: int):
+            return torch.zeros((n, 0), dtype=torch.long)
+
+        class Acquisition(Problem):
+            def __init__(self):
+                super().__init__(
+                    n_var=len(lower),
+                    n_obj=acq.num_obj,
+                    n_ieq_constr=acq.num_constr,
+                    xl=lower,
+                    xu=upper,
+                )
+
+            def _evaluate(self, x, out, *args, **kwargs):
+                with torch.no_grad():
+                    value = acq(torch.FloatTensor(x), no_enums(len(x))).numpy()
+                out["F"] = value[:, : acq.num_obj]
+                if acq.num_constr:
+                    out["G"] = value[:, acq.num_obj :]
+
+        start = space.sample(opt.pop)
+        if initial_suggest is not None:
+            start = pd.concat([initial_suggest, start], axis=0).head(opt.pop)
+        algorithm = NSGA2(
+            pop_size=opt.pop,
+            sampling=space.transform(start)[0].numpy().astype(float),
+            selection=RandomSelection(),
+            crossover=SBX(eta=15, prob=0.9),
+            mutation=PM(eta=20),
+        )
+        generations = ACQUISITION.generations or opt.iter
+        seed = int(np.random.randint(0, 2**31 - 1))
+        result = minimize(Acquisition(), algorithm, ("n_gen", generations), seed=seed)
+        best = np.atleast_2d(result.X if result.X is not None else result.pop.get("X"))
+        opt.res = result
+        return space.inverse_transform(torch.from_numpy(best), no_enums(len(best)))
+
+    return optimize
+
+
+def _route_acquisition_search() -> None:
+    """EvolutionOpt.optimize on arrays (_search_on_arrays) while ACQUISITION.arrays is set
+    and the space is a box of real variables; HEBO's own search otherwise."""
+    from hebo.acq_optimizers import evolution_optimizer as evo
+
+    if getattr(evo.EvolutionOpt.optimize, "_cfplan_routed", False):
+        return
+    original = evo.EvolutionOpt.optimize
+    on_arrays = _search_on_arrays()
+
+    def optimize(self, initial_suggest=None, fix_input=None, return_pop=False):
+        plain = self.space.num_categorical == 0 and not any(
+            self.space.paras[n].is_discrete_after_transform for n in self.space.numeric_names
+        )
+        if ACQUISITION.arrays and plain and fix_input is None and not return_pop:
+            return on_arrays(self, initial_suggest)
+        return original(self, initial_suggest, fix_input, return_pop)
+
+    optimize._cfplan_routed = True
+    evo.EvolutionOpt.optimize = optimize
+
+
 def round_seed(seed: int, round_index: int) -> int:
     return int(np.random.SeedSequence(seed, spawn_key=(round_index,)).generate_state(1)[0])
 
@@ -128,6 +210,8 @@ class HeboSearch:
 
         torch.set_num_threads(1)  # importing HEBO already does; make it explicit
         _seed_hebo_acquisition_search()
+        _route_acquisition_search()
+        self.arrays = cfg.acq_search == "arrays"
         self.names = S.parameter_names(cfg.space)
         self.generations = cfg.acq_generations
         self.seed = seed
@@ -169,12 +253,12 @@ class HeboSearch:
         self.fallbacks += sum(any(m in line for m in FALLBACK_MARKERS) for line in lines)
 
     def suggest(self, n: int) -> np.ndarray:
-        ACQUISITION.generations = self.generations
+        ACQUISITION.generations, ACQUISITION.arrays = self.generations, self.arrays
         try:
             with self._seeded():
                 frame = self.opt.suggest(n_suggestions=n)
         finally:
-            ACQUISITION.generations = None
+            ACQUISITION.generations, ACQUISITION.arrays = None, False
         return frame[self.names].to_numpy(dtype=float)
 
     def observe(self, X: np.ndarray, y: np.ndarray) -> None:

@@ -41,6 +41,9 @@ class KinematicArm:
     def in_contact(self) -> bool:
         return False
 
+    def contact_at(self, q: np.ndarray) -> bool:
+        return False
+
     def close(self) -> None:
         pass
 

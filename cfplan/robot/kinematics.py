@@ -18,6 +18,7 @@ import math
 import numba
 import numpy as np
 
+from cfplan.core.geometry import Primitives, quat_to_matrix
 from cfplan.planner.obstacles import cells_within
 from cfplan.robot.panda import origin_transform
 from cfplan.robot.sphere_table import SPHERES
@@ -429,6 +430,28 @@ def follow_paths(
 # Primitive kinds as in cfplan/core/geometry.py (BOX, SPHERE, CYLINDER); the distance is
 # written here again because numba's cache would not see a change in another file's kernel.
 _BOX, _SPHERE, _CYLINDER = 0, 1, 2
+# A simulator's contact test on the link meshes need only run where the arm's sphere model
+# comes this close to a true primitive: the spheres cover every mesh. Along rollouts on 40
+# mixed test scenes the spheres' distance never exceeded the meshes' (0.18 mm below at the
+# closest) and every PyBullet contact had the spheres 4 mm or more inside
+# (tests/sim/test_rollout.py holds the rule on random poses round a slab).
+CONTACT_SCREEN = 0.01  # m
+
+
+def primitive_args(prims: Primitives) -> tuple:
+    """Primitives as arm_primitive_clearance takes them: kind (P,), centre (P, 3), rotation
+    (P, 3, 3) of each primitive's frame in the base frame, size (P, 3)."""
+    return (
+        np.ascontiguousarray(prims.kind, np.int64),
+        np.ascontiguousarray(prims.position, float),
+        np.ascontiguousarray(quat_to_matrix(prims.quaternion).reshape(-1, 3, 3)),
+        np.ascontiguousarray(prims.size, float),
+    )
+
+
+def primitive_clearance(q: np.ndarray, primitives: tuple) -> float:
+    """The arm's sphere model at q (7,) to primitives (primitive_args), surface to surface."""
+    return float(arm_primitive_clearance(arm_spheres(q), primitives))
 
 
 @numba.njit(cache=True, inline="always")

@@ -7,8 +7,9 @@ from dataclasses import replace
 import numpy as np
 
 from cfplan.config import Config
+from cfplan.robot import kinematics as kin
 from cfplan.sim.rollout import Rollout, path_cost, run_rollout
-from cfplan.sim.world import SimWorld, arm_in_contact
+from cfplan.sim.world import SimWorld
 
 RECHECK_STEP = 0.01  # m of end-effector travel between two contact checks
 
@@ -17,24 +18,18 @@ def recheck_contact(
     world: SimWorld, q_path: np.ndarray, step: float = RECHECK_STEP
 ) -> tuple[bool, np.ndarray, np.ndarray]:
     """Densify a joint path (T, 7) so the end effector moves <= step between checks; return
-    (contact anywhere, the dense joint path (D, 7), its end-effector path (D, 3))."""
-    dense_q, dense_ee = [], []
-    world.set_q(q_path[0])
-    prev_ee = world.ee_position()
-    dense_q.append(q_path[0])
-    dense_ee.append(prev_ee)
-    contact = arm_in_contact(world)
+    (contact anywhere, the dense joint path (D, 7), its end-effector path (D, 3)).
+    Contacts are the world's (contact_at: PyBullet's meshes where the spheres come near)."""
+    dense_q, dense_ee = [q_path[0]], [kin.ee_position(q_path[0])]
+    contact = world.contact_at(q_path[0])
     for a, b in zip(q_path[:-1], q_path[1:], strict=True):
-        world.set_q(b)
-        travel = np.linalg.norm(world.ee_position() - prev_ee)
+        travel = np.linalg.norm(kin.ee_position(b) - dense_ee[-1])
         n = max(1, int(np.ceil(travel / step)))
         for s in np.linspace(0, 1, n + 1)[1:]:
             q = a + s * (b - a)
-            world.set_q(q)
-            contact = contact or arm_in_contact(world)
+            contact = contact or world.contact_at(q)
             dense_q.append(q)
-            dense_ee.append(world.ee_position())
-        prev_ee = dense_ee[-1]
+            dense_ee.append(kin.ee_position(q))
     return contact, np.array(dense_q), np.array(dense_ee)
 
 

@@ -13,7 +13,7 @@ import numpy as np
 
 from cfplan.config import Config, RolloutConfig
 from cfplan.core.cost import CostTerms, trajectory_cost
-from cfplan.core.geometry import Primitives, clearance, quat_to_matrix
+from cfplan.core.geometry import Primitives, clearance
 from cfplan.planner.field import approach_fade
 from cfplan.planner.pmaf import PMAF
 from cfplan.robot import kinematics as kin
@@ -25,12 +25,6 @@ if TYPE_CHECKING:  # the rollout drives either: pybullet is imported only by a S
     from cfplan.sim.world import SimWorld
 
 MANIP_PROBE = 0.01  # m of end-effector motion used to find which way sigma_min rises
-# The world's contact test (PyBullet, on the link meshes) runs only where the arm's sphere
-# model comes this close to a true primitive. The spheres cover every mesh: along rollouts
-# on 40 mixed test scenes the spheres' distance never exceeded the meshes' (by 0.18 mm at
-# the closest) and every contact had the spheres 4 mm or more inside (/tmp ad hoc check,
-# tests/sim/test_rollout.py holds the rule), so the screen changes no contact.
-CONTACT_SCREEN = 0.01  # m
 
 
 @dataclass(frozen=True)
@@ -111,18 +105,8 @@ def _vec(x: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(x, dtype=float)
 
 
-def primitive_args(prims: Primitives) -> tuple:
-    """Primitives as robot.kinematics.arm_primitive_clearance takes them."""
-    return (
-        np.ascontiguousarray(prims.kind, np.int64),
-        np.ascontiguousarray(prims.position, float),
-        np.ascontiguousarray(quat_to_matrix(prims.quaternion).reshape(-1, 3, 3)),
-        np.ascontiguousarray(prims.size, float),
-    )
-
-
 NO_VOXELS = VoxelGrid.build(np.zeros((0, 4)))
-NO_PRIMITIVES = primitive_args(Primitives.empty())
+NO_PRIMITIVES = kin.primitive_args(Primitives.empty())
 LIMITS = (Q_LOWER, Q_UPPER)
 ARM = (kin.JOINT_ORIGINS, kin.LINK7_TO_HAND, kin.COARSE_MODEL, kin.EE_IN_HAND)
 
@@ -212,8 +196,8 @@ def run_rollout(
     obstacles (the truth the arm is checked against); `spheres` (N, 4) are what the
     planner sees (voxels). The arm moves in the numba model (robot.kinematics, PyBullet's
     frames to 1e-6 m); a world that holds obstacles is asked about contact at every control
-    step where the arm's spheres come within CONTACT_SCREEN of a primitive, and is left at
-    the final joint angles. Deterministic in (scene, gains, seed, cfg)."""
+    step where the arm's spheres come within kin.CONTACT_SCREEN of one, and is left at the
+    final joint angles. Deterministic in (scene, gains, seed, cfg)."""
     pc, rc = cfg.planner, cfg.rollout
     wall0 = time.perf_counter()
     planner = PMAF(spheres, goal, gains, pc, seed)
@@ -224,7 +208,7 @@ def run_rollout(
     grid = VoxelGrid.build(spheres) if len(spheres) else None  # one grid for both users
     controller = Controller(grid, rc)
     arm_cost = ArmAwareCost(grid, cfg, goal)
-    truth = primitive_args(primitives) if world.holds_obstacles else NO_PRIMITIVES
+    truth = world.primitive_args if world.holds_obstacles else NO_PRIMITIVES
     per_control = int(round(rc.control_dt / pc.dt))
     ts, qs, ees, agents, leaders = [0.0], [q.copy()], [ee], [ee.copy()], [0]
     contact = reached = stalled = False
@@ -244,7 +228,7 @@ def run_rollout(
             ees.append(ee)
             agents.append(target.copy())
             leaders.append(tick.leader)
-            if near[i] <= CONTACT_SCREEN:
+            if near[i] <= kin.CONTACT_SCREEN:  # the same screen as world.contact_at
                 world.set_q(q)
                 if world.in_contact():
                     contact = True

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from cfplan.core.geometry import BOX, CYLINDER, SPHERE, Primitives
+from cfplan.robot import kinematics as kin
 from cfplan.sim import quiet_c_output
 
 with quiet_c_output():  # PyBullet prints its build time on import
@@ -37,6 +38,8 @@ class SimWorld:
         self.q_lower = np.array([i[8] for i in info])
         self.q_upper = np.array([i[9] for i in info])
         self.obstacles: list[int] = []
+        self._primitive_of: dict[int, Primitives] = {}  # body id -> its primitive
+        self._truth: tuple | None = None  # primitive_args of the bodies, built when asked
         self._movable = [
             j
             for j in range(self.client.getNumJoints(self.robot))
@@ -60,7 +63,7 @@ class SimWorld:
         """Replace every obstacle body with the given primitives."""
         for body in self.obstacles:
             self.client.removeBody(body)
-        self.obstacles = []
+        self.obstacles, self._primitive_of, self._truth = [], {}, None
         for i in range(len(prims)):
             self.add_obstacle(prims.select(slice(i, i + 1)))
 
@@ -94,11 +97,24 @@ class SimWorld:
             baseOrientation=prim.quaternion[0].tolist(),
         )
         self.obstacles.append(body)
+        self._primitive_of[body], self._truth = prim, None
         return body
 
     def remove_obstacle(self, body: int) -> None:
         self.client.removeBody(body)
         self.obstacles.remove(body)
+        del self._primitive_of[body]
+        self._truth = None
+
+    @property
+    def primitive_args(self) -> tuple:
+        """The obstacle bodies' primitives as kin.arm_primitive_clearance takes them."""
+        if self._truth is None:
+            prims = Primitives.empty()
+            for body in self.obstacles:
+                prims = prims.concat(self._primitive_of[body])
+            self._truth = kin.primitive_args(prims)
+        return self._truth
 
     # ----------------------------------------------------------------- the arm
     def set_q(self, q: np.ndarray) -> None:
@@ -171,6 +187,15 @@ class SimWorld:
 
     def in_contact(self) -> bool:
         """True if any arm link touches or penetrates an obstacle body."""
+        return arm_in_contact(self)
+
+    def contact_at(self, q: np.ndarray) -> bool:
+        """in_contact() with the arm at q (7,), asked of PyBullet only where the arm's sphere
+        model comes within kin.CONTACT_SCREEN of an obstacle (the spheres cover the link
+        meshes, so farther off nothing touches); the arm is left at q only when asked."""
+        if kin.primitive_clearance(q, self.primitive_args) > kin.CONTACT_SCREEN:
+            return False
+        self.set_q(q)
         return arm_in_contact(self)
 
     # ----------------------------------------------------------------- camera

@@ -49,10 +49,13 @@ def test_best_prefers_success_over_cheaper_failure():
 
 
 @pytest.mark.slow
-def test_hebo_beats_random_search_on_a_shared_space_bowl():
+@pytest.mark.parametrize("acq_search", ["arrays", "dicts"])
+def test_hebo_beats_random_search_on_a_shared_space_bowl(acq_search):
     objective = bowl(0.5)
     cfg = dict(evals=32, batch=8, space="shared")
-    hebo = optimise(objective, label_cfg(optimizer="hebo", **cfg), DEFAULT, seed=1)
+    hebo = optimise(
+        objective, label_cfg(optimizer="hebo", acq_search=acq_search, **cfg), DEFAULT, seed=1
+    )
     rand = optimise(objective, label_cfg(optimizer="random", **cfg), DEFAULT, seed=1)
     assert hebo.cost < rand.cost
     assert hebo.cost < hebo.default_cost
@@ -60,12 +63,18 @@ def test_hebo_beats_random_search_on_a_shared_space_bowl():
 
 
 @pytest.mark.slow
-def test_same_seed_same_labels():
+def test_same_seed_same_labels_and_the_two_acquisition_searches_differ():
     objective = bowl(0.3)
-    cfg = label_cfg(evals=16, batch=8, space="shared")
-    a = optimise(objective, cfg, DEFAULT, seed=5)
-    b = optimise(objective, cfg, DEFAULT, seed=5)
-    np.testing.assert_array_equal(a.history_gains, b.history_gains)
+    histories = {}
+    for acq_search in ("arrays", "dicts"):
+        cfg = label_cfg(evals=16, batch=8, space="shared", acq_search=acq_search)
+        a = optimise(objective, cfg, DEFAULT, seed=5)
+        b = optimise(objective, cfg, DEFAULT, seed=5)
+        np.testing.assert_array_equal(a.history_gains, b.history_gains)
+        histories[acq_search] = a.history_gains
+    # The first batch (defaults and Sobol points) is the same; the searches after it are not.
+    np.testing.assert_array_equal(histories["arrays"][:8], histories["dicts"][:8])
+    assert not np.array_equal(histories["arrays"][8:], histories["dicts"][8:])
 
 
 def test_the_searcher_is_told_capped_costs_and_the_record_keeps_the_real_ones(monkeypatch):

@@ -97,7 +97,6 @@ def test_arm_to_primitive_clearance_equals_the_numpy_signed_distance():
         random_quaternion,
         signed_distance,
     )
-    from cfplan.sim.rollout import primitive_args
 
     rng = np.random.default_rng(2)
     prims = Primitives.empty()
@@ -108,6 +107,6 @@ def test_arm_to_primitive_clearance_equals_the_numpy_signed_distance():
     for q in random_configurations(10, seed=4):
         arm = kin.arm_spheres(q)
         expected = (signed_distance(arm[:, :3], prims) - arm[:, 3:]).min()
-        got = kin.arm_primitive_clearance(arm, primitive_args(prims))
+        got = kin.arm_primitive_clearance(arm, kin.primitive_args(prims))
         np.testing.assert_allclose(got, expected, atol=1e-12)
-    assert kin.arm_primitive_clearance(arm, primitive_args(Primitives.empty())) == np.inf
+    assert kin.arm_primitive_clearance(arm, kin.primitive_args(Primitives.empty())) == np.inf

@@ -13,14 +13,7 @@ from cfplan.planner.manipulability import (
     smallest_singular,
 )
 from cfplan.robot import kinematics as kin
-from cfplan.sim.rollout import (
-    ARM,
-    CONTACT_SCREEN,
-    MANIP_PROBE,
-    Controller,
-    primitive_args,
-    run_rollout,
-)
+from cfplan.sim.rollout import ARM, MANIP_PROBE, Controller, run_rollout
 from cfplan.sim.world import SimWorld
 from cfplan.storage.scenes import ScenesFile
 
@@ -68,12 +61,12 @@ def test_manipulability_force_is_off_far_from_singularities():
 
 def test_the_sphere_model_screen_misses_no_mesh_contact(world):
     """The rollout asks PyBullet about contact only where the arm's spheres come within
-    CONTACT_SCREEN of a primitive: every configuration PyBullet calls touching, and every
+    kin.CONTACT_SCREEN of a primitive: every configuration PyBullet calls touching, and every
     one its meshes come within the screen, must be inside it (the spheres cover the
     meshes)."""
     slab = make_primitive(BOX, (0.45, 0.0, 0.35), (0.02, 0.3, 0.3))
     world.set_obstacles(slab)
-    truth = primitive_args(slab)
+    truth = kin.primitive_args(slab)
     rng = np.random.default_rng(5)
     touching = 0
     for _ in range(300):
@@ -85,7 +78,8 @@ def test_the_sphere_model_screen_misses_no_mesh_contact(world):
             assert spheres <= mesh + 1e-9
         if world.in_contact():
             touching += 1
-            assert spheres <= CONTACT_SCREEN
+            assert spheres <= kin.CONTACT_SCREEN
+        assert world.contact_at(q) == world.in_contact()
     assert touching >= 10  # the sample reaches the slab
 
 
