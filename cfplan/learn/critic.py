@@ -55,6 +55,14 @@ class Evaluations:
         return Evaluations(*(getattr(self, f)[rows] for f in self.__dataclass_fields__))
 
 
+def scene_inputs(recs: list) -> tuple[np.ndarray, np.ndarray]:
+    """The network's inputs of scene records: points (S, P, 3) and tasks (S, 6) = start
+    end effector, goal (float32)."""
+    points = np.stack([rec.points for rec in recs]).astype(np.float32)
+    tasks = np.stack([np.concatenate([rec.start_ee, rec.goal]) for rec in recs])
+    return points, tasks.astype(np.float32)
+
+
 def load_evaluations(scenes: str | Path, labels: str | Path) -> Evaluations:
     """The search histories of every labelled scene (the first E evaluations of each, E the
     shortest history), with the scenes' points and tasks."""
@@ -66,8 +74,7 @@ def load_evaluations(scenes: str | Path, labels: str | Path) -> Evaluations:
     e = min(len(lab.history_cost) for lab, _ in recs)
     return Evaluations(
         np.array([lab.index for lab, _ in recs]),
-        np.stack([rec.points for _, rec in recs]).astype(np.float32),
-        np.stack([np.concatenate([rec.start_ee, rec.goal]) for _, rec in recs]).astype(np.float32),
+        *scene_inputs([rec for _, rec in recs]),
         np.stack([lab.history_gains[:e] for lab, _ in recs]),
         np.stack([lab.history_success[:e] for lab, _ in recs]).astype(bool),
         np.stack([lab.history_cost[:e] for lab, _ in recs]),
@@ -133,8 +140,7 @@ def load_outcomes(scenes: str | Path, outcomes: str | Path) -> tuple[Evaluations
     best = np.argmin(np.where(got.success, got.cost, np.inf), axis=1)
     data = Evaluations(
         got.indices,
-        np.stack([rec.points for rec in recs]).astype(np.float32),
-        np.stack([np.concatenate([rec.start_ee, rec.goal]) for rec in recs]).astype(np.float32),
+        *scene_inputs(recs),
         np.broadcast_to(got.bank, (s, v, N_GAINS)).copy(),
         got.success,
         got.cost,
