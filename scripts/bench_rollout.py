@@ -7,7 +7,7 @@ Prints a percentile table of rollout wall time and control steps per second for 
 default gains, then J and success over the same scenes for the default gains and three
 other gain vectors. With --out, writes each default-gain rollout's summary.json there.
 With --replay DATA: rolls out again the labelling search (every --every-th evaluation of
-the first --n labelled training scenes of DATA, config scenes.family=mixed) and tells how
+the first --n labelled training scenes of DATA, with the labels' stored config) and tells how
 those rollouts end (goal reached, contact, stalled, time limit): their count, simulated
 time and share of the wall time, i.e. where labelling spends its rollout time.
 """
@@ -130,13 +130,13 @@ def main() -> None:
 def replay(data: Path, n: int, every: int) -> None:
     from cfplan.storage.labels import LabelsFile
 
-    cfg = load_config(None, ["scenes.family=mixed"])
     ends: dict[str, list[tuple[float, float]]] = {}
     with (
         ScenesFile(data / "train_scenes.h5") as sf,
         LabelsFile(data / "train_labels.h5") as lf,
         SimWorld() as world,
     ):
+        cfg = lf.config  # the settings the search ran with (e.g. its stall stop)
         for k in lf.indices[:n]:
             rec, lab = sf.read(k), lf.read(k)
             world.set_obstacles(rec.primitives)
