@@ -29,6 +29,10 @@ class VoxelGrid:
     dims: np.ndarray
     cell_size: float
     max_radius: float
+    # (C,): a lower bound on the distance from any point of each cell to any sphere's
+    # surface (kinematics.cell_floors): a query from a cell whose floor is beyond its reach
+    # is answered without visiting a sphere.
+    floor: np.ndarray
 
     @staticmethod
     def build(spheres: np.ndarray, cell_size: float = 0.1) -> VoxelGrid:
@@ -37,7 +41,9 @@ class VoxelGrid:
         radii = np.ascontiguousarray(spheres[:, 3])
         start, order, lo, dims = grid_of(centres, cell_size)
         rmax = float(radii.max()) if len(radii) else 0.0
-        return VoxelGrid(centres, radii, start, order, lo, dims, float(cell_size), rmax)
+        box = cell_boxes(centres, radii, start, order)
+        floor = kin.cell_floors(box, lo, dims, float(cell_size))
+        return VoxelGrid(centres, radii, start, order, lo, dims, float(cell_size), rmax, floor)
 
     def args(self) -> tuple:
         return (
@@ -49,7 +55,23 @@ class VoxelGrid:
             self.dims,
             self.cell_size,
             self.max_radius,
+            self.floor,
         )
+
+
+def cell_boxes(
+    centres: np.ndarray, radii: np.ndarray, cell_start: np.ndarray, cell_order: np.ndarray
+) -> np.ndarray:
+    """(C, 6): the bounding box (lo, hi) of the spheres in each grid cell; lo = inf and
+    hi = -inf for an empty cell."""
+    n_cells = len(cell_start) - 1
+    lo = np.full((n_cells, 3), np.inf)
+    hi = np.full((n_cells, 3), -np.inf)
+    cell_of_slot = np.repeat(np.arange(n_cells), np.diff(cell_start))
+    pick = np.asarray(cell_order, np.int64)
+    np.minimum.at(lo, cell_of_slot, centres[pick] - radii[pick, None])
+    np.maximum.at(hi, cell_of_slot, centres[pick] + radii[pick, None])
+    return np.ascontiguousarray(np.hstack([lo, hi]))
 
 
 def joint_reach() -> np.ndarray:

@@ -140,11 +140,61 @@ def _cells_within(x, reach, grid):
     return cells_within(x, reach, grid[4], grid[5], grid[6])
 
 
+CELL_MARGIN = 1e-6  # m: far above the rounding of a bound against a centre distance
+
+
+@numba.njit(cache=True, inline="always")
+def _beyond(x, reach, grid):
+    """True when no obstacle sphere's surface can lie within reach of the point x (3,): x is
+    in a grid cell whose floor (VoxelGrid.floor: a lower bound on the distance from any point
+    of the cell to any sphere's surface) is at least reach. Outside the grid: False."""
+    grid_lo, dims, cell_size, floor = grid[4], grid[5], grid[6], grid[8]
+    i0 = int(math.floor((x[0] - grid_lo[0]) / cell_size))
+    i1 = int(math.floor((x[1] - grid_lo[1]) / cell_size))
+    i2 = int(math.floor((x[2] - grid_lo[2]) / cell_size))
+    if i0 < 0 or i1 < 0 or i2 < 0 or i0 >= dims[0] or i1 >= dims[1] or i2 >= dims[2]:
+        return False
+    return floor[(i0 * dims[1] + i1) * dims[2] + i2] >= reach + CELL_MARGIN
+
+
+@numba.njit(cache=True)
+def cell_floors(cell_box, grid_lo, dims, cell_size):
+    """(C,): for each grid cell, the smallest distance from its box to the bounding box of
+    any cell's spheres (cell_box (C, 6): lo, hi; empty cells inf), a lower bound on the
+    distance from any point of the cell to any sphere's surface (a sphere lies in its box)."""
+    n = dims[0] * dims[1] * dims[2]
+    full = np.flatnonzero(cell_box[:, 0] <= cell_box[:, 3])
+    floor = np.full(n, np.inf)
+    for c in range(n):
+        i0, rest = c // (dims[1] * dims[2]), c % (dims[1] * dims[2])
+        i1, i2 = rest // dims[2], rest % dims[2]
+        lo0, lo1, lo2 = (
+            grid_lo[0] + i0 * cell_size,
+            grid_lo[1] + i1 * cell_size,
+            grid_lo[2] + i2 * cell_size,
+        )
+        best = np.inf
+        for k in full:
+            b = cell_box[k]
+            g = _interval_gap(lo0, lo0 + cell_size, b[0], b[3]) ** 2
+            g += _interval_gap(lo1, lo1 + cell_size, b[1], b[4]) ** 2
+            g += _interval_gap(lo2, lo2 + cell_size, b[2], b[5]) ** 2
+            best = min(best, g)
+        floor[c] = math.sqrt(best)
+    return floor
+
+
+@numba.njit(cache=True, inline="always")
+def _interval_gap(a_lo, a_hi, b_lo, b_hi):
+    """The gap between the intervals [a_lo, a_hi] and [b_lo, b_hi] (0 where they overlap)."""
+    return max(0.0, max(b_lo - a_hi, a_lo - b_hi))
+
+
 @numba.njit(cache=True)
 def sphere_clearances(arm, grid, horizon):
     """Per arm sphere (S,): clearance to the nearest obstacle sphere, capped at horizon.
     arm (S, 4)."""
-    centres, radii, cell_start, cell_order, grid_lo, dims, cell_size, rmax = grid
+    centres, radii, cell_start, cell_order, grid_lo, dims, cell_size, rmax, _ = grid
     n = arm.shape[0]
     clear = np.full(n, horizon)
     if centres.shape[0] == 0:
@@ -153,6 +203,8 @@ def sphere_clearances(arm, grid, horizon):
         x0, x1, x2, r = arm[s, 0], arm[s, 1], arm[s, 2], arm[s, 3]
         lo0, lo1, lo2, hi0, hi1, hi2 = _cells_within(arm[s], horizon + r + rmax, grid)
         best = clear[s]
+        if _beyond(arm[s], horizon + r, grid):
+            continue
         for ix in range(lo0, hi0 + 1):
             for iy in range(lo1, hi1 + 1):
                 for iz in range(lo2, hi2 + 1):
@@ -248,7 +300,7 @@ def surface_normals(arm, grid, horizon, tau):
     the obstacle spheres within horizon to the arm sphere, weighted exp(-(d - d_min) / tau).
     A wall of voxel spheres then pushes along its normal, not towards the one bump nearest,
     so an arm sliding along it does not run into the next bump."""
-    centres, radii, cell_start, cell_order, grid_lo, dims, cell_size, rmax = grid
+    centres, radii, cell_start, cell_order, grid_lo, dims, cell_size, rmax, _ = grid
     n = arm.shape[0]
     clear = np.full(n, horizon)
     normals = np.zeros((n, 3))
@@ -260,6 +312,8 @@ def surface_normals(arm, grid, horizon, tau):
         # One pass: the weights are kept relative to the smallest distance seen so far.
         best = horizon
         m0 = m1 = m2 = 0.0
+        if _beyond(arm[s], horizon + r, grid):
+            continue
         for ix in range(lo0, hi0 + 1):
             for iy in range(lo1, hi1 + 1):
                 for iz in range(lo2, hi2 + 1):

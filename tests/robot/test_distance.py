@@ -24,6 +24,23 @@ def test_grid_clearance_equals_brute_force():
         assert abs(got - exact) < 1e-12
 
 
+def test_cell_floors_bound_the_distance_to_every_sphere_from_anywhere_in_the_cell():
+    """The floor lets a query skip a cell's neighbourhood: it must never exceed the true
+    distance from a point of the cell to the nearest sphere surface."""
+    rng = np.random.default_rng(1)
+    # a wall and a few blobs, as voxels of a cell are laid out
+    wall = np.column_stack([np.full(400, 0.5), rng.uniform(-0.3, 0.3, (400, 2))])
+    blobs = rng.normal([0.1, 0.2, 0.3], 0.05, (200, 3))
+    voxels = np.column_stack([np.vstack([wall, blobs]), rng.uniform(0.015, 0.03, 600)])
+    grid = VoxelGrid.build(voxels)
+    points = rng.uniform(grid.grid_lo, grid.grid_lo + grid.dims * grid.cell_size, (5000, 3))
+    cells = np.floor((points - grid.grid_lo) / grid.cell_size).astype(int)
+    flat = (cells[:, 0] * grid.dims[1] + cells[:, 1]) * grid.dims[2] + cells[:, 2]
+    true = (np.linalg.norm(points[:, None] - voxels[None, :, :3], axis=2) - voxels[:, 3]).min(1)
+    assert np.all(grid.floor[flat] <= np.maximum(true, 0.0) + 1e-12)  # inside a sphere: 0
+    assert np.mean(grid.floor[flat] > 0.05) > 0.2  # and it is not trivially 0
+
+
 def brute_force_normals(arm, voxels, horizon, tau):
     """Per arm sphere: min(horizon, clearance) and the exp(-(d - d_min) / tau)-weighted mean
     direction from the voxels within horizon (kin.surface_normals' definition)."""
