@@ -371,6 +371,15 @@ def damper_rows(
     return A, bound, active, clear.min()
 
 
+@numba.njit(cache=True, inline="always")
+def _dampers(q, grid, avoid, joint_origins, link7_to_hand, model):
+    """damper_rows for avoid (3,) = influence, stop, approach and a sphere model."""
+    body, local, radius = model
+    return damper_rows(
+        q, grid, avoid[0], avoid[1], avoid[2], joint_origins, link7_to_hand, body, local, radius
+    )
+
+
 @numba.njit(cache=True)
 def constrained_step(H, g, A, bound, active, dt):
     """The joint step dq (7,) minimising 1/2 dq^T H dq - g^T dq (the tracking task, H
@@ -447,18 +456,8 @@ def follow_paths(
             F = body_frames(q, joint_origins, link7_to_hand)
             ee = ee_point(F, ee_local)
             J = point_jacobian(F, HAND, ee)
-            A, bound, active, clear = damper_rows(
-                q,
-                grid,
-                avoid[0],
-                avoid[1],
-                avoid[2],
-                joint_origins,
-                link7_to_hand,
-                body,
-                local,
-                radius,
-            )
+            model = (body, local, radius)
+            A, bound, active, clear = _dampers(q, grid, avoid, joint_origins, link7_to_hand, model)
             worst = min(worst, clear)
             e = paths[a, s] - ee
             H = J.T @ J + damping * damping * eye
@@ -560,19 +559,7 @@ def tracking_step(q, target, q_rest, grid, avoid, dt, gains, limits, arm):
     pull = (np.eye(7) - np.linalg.pinv(J) @ J) @ (null_gain * (q_rest - q))
     dq = J.T @ np.linalg.solve(JJt, error) + pull
     if avoid[0] > 0.0:
-        body, local, radius = model
-        A, bound, active, _ = damper_rows(
-            q,
-            grid,
-            avoid[0],
-            avoid[1],
-            avoid[2],
-            joint_origins,
-            link7_to_hand,
-            body,
-            local,
-            radius,
-        )
+        A, bound, active, _ = _dampers(q, grid, avoid, joint_origins, link7_to_hand, model)
         kept = True
         for s in range(active.shape[0]):
             if active[s] and A[s] @ dq < bound[s] * dt - 1e-12:
