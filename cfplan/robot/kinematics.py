@@ -540,6 +540,14 @@ def arm_primitive_clearance(arm, primitives):
     return best
 
 
+@numba.njit(cache=True, inline="always")
+def _ee_and_jacobian(q, joint_origins, link7_to_hand, ee_local):
+    """The end-effector point (3,) at q (7,) and its translational Jacobian (3, 7)."""
+    F = body_frames(q, joint_origins, link7_to_hand)
+    ee = ee_point(F, ee_local)
+    return ee, point_jacobian(F, HAND, ee)
+
+
 @numba.njit(cache=True)
 def tracking_step(q, target, q_rest, grid, avoid, dt, gains, limits, arm):
     """One step of the rollout's controller from q (7,) towards the end-effector target
@@ -551,9 +559,7 @@ def tracking_step(q, target, q_rest, grid, avoid, dt, gains, limits, arm):
     max_dq); arm: (joint_origins, link7_to_hand, sphere model, ee_local). Returns q (7,)."""
     damping, null_gain, max_dq = gains[0], gains[1], gains[2]
     joint_origins, link7_to_hand, model, ee_local = arm
-    F = body_frames(q, joint_origins, link7_to_hand)
-    ee = ee_point(F, ee_local)
-    J = point_jacobian(F, HAND, ee)
+    ee, J = _ee_and_jacobian(q, joint_origins, link7_to_hand, ee_local)
     error = target - ee
     JJt = J @ J.T + damping * damping * np.eye(3)
     pull = (np.eye(7) - np.linalg.pinv(J) @ J) @ (null_gain * (q_rest - q))
@@ -599,9 +605,7 @@ def track_targets(q0, targets, q_rest, grid, avoid, dt, gains, limits, arm, prim
 
 @numba.njit(cache=True)
 def _sigma_min(q, joint_origins, link7_to_hand, ee_local):
-    F = body_frames(q, joint_origins, link7_to_hand)
-    J = point_jacobian(F, HAND, ee_point(F, ee_local))
-    _, S, _ = np.linalg.svd(J)
+    _, S, _ = np.linalg.svd(_ee_and_jacobian(q, joint_origins, link7_to_hand, ee_local)[1])
     return S[2]
 
 
@@ -612,8 +616,7 @@ def manipulability_force(q, threshold, probe, arm):
     vector of sigma_min, signed the way a probe-metre motion raises sigma_min; lambda rises
     from 0 at sigma_min = threshold to 1 at a singular pose. arm as in tracking_step."""
     joint_origins, link7_to_hand, _, ee_local = arm
-    F = body_frames(q, joint_origins, link7_to_hand)
-    J = point_jacobian(F, HAND, ee_point(F, ee_local))
+    J = _ee_and_jacobian(q, joint_origins, link7_to_hand, ee_local)[1]
     U, S, _ = np.linalg.svd(J)
     sigma = S[2]
     out = np.zeros(3)
