@@ -72,49 +72,116 @@ def _dot(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
+# The axis choice on 3-tuples: it runs once per sphere an agent meets in each look-ahead,
+# and the array form allocated a dozen small arrays per call. The same operations in the
+# same order as the vector formulas they stand for, so the results are bit for bit those.
 @numba.njit(cache=True, inline="always")
-def _cross(a, b):
-    return np.array(
-        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-    )
+def _tnorm(a):
+    return math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+
+
+@numba.njit(cache=True, inline="always")
+def _tdot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@numba.njit(cache=True, inline="always")
+def _tcross(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+@numba.njit(cache=True, inline="always")
+def _tscale(a, s):
+    """a / s."""
+    return (a[0] / s, a[1] / s, a[2] / s)
+
+
+@numba.njit(cache=True)
+def _perpendicular(u):
+    """A unit vector perpendicular to unit u (3-tuple), chosen deterministically."""
+    ref = (0.0, 0.0, 1.0) if abs(u[2]) < 0.9 else (1.0, 0.0, 0.0)
+    p = _tcross(u, ref)
+    return _tscale(p, _tnorm(p))
 
 
 @numba.njit(cache=True)
 def any_perpendicular(u):
     """A unit vector perpendicular to unit u, chosen deterministically (ties broken by axis)."""
-    ref = np.array([0.0, 0.0, 1.0]) if abs(u[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
-    p = _cross(u, ref)
-    return p / _norm(p)
+    p = _perpendicular((u[0], u[1], u[2]))
+    return np.array([p[0], p[1], p[2]])
+
+
+@numba.njit(cache=True)
+def _project_perpendicular(a, u):
+    dot = _tdot(a, u)
+    p = (a[0] - dot * u[0], a[1] - dot * u[1], a[2] - dot * u[2])
+    n = _tnorm(p)
+    if n < 1e-6:
+        return _perpendicular(u)
+    return _tscale(p, n)
 
 
 @numba.njit(cache=True)
 def project_perpendicular(a, u):
     """unit(a - (a.u) u): the part of a normal to unit u; any perpendicular if a is along u."""
-    p = a - _dot(a, u) * u
-    n = _norm(p)
-    if n < 1e-6:
-        return any_perpendicular(u)
-    return p / n
+    p = _project_perpendicular((a[0], a[1], a[2]), (u[0], u[1], u[2]))
+    return np.array([p[0], p[1], p[2]])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _axis_from_current(c, u):
     """The rotation axis whose current at direction u is c (c = u x axis for c normal to u)."""
-    axis = _cross(c, u)
-    return axis / max(_norm(axis), _EPS)
+    axis = _tcross(c, u)
+    return _tscale(axis, max(_tnorm(axis), _EPS))
 
 
 @numba.njit(cache=True)
 def _obstacle_direction(u, q, goal_dir):
     """Tangent pointing away from the nearest other obstacle (q: vector to it), normal to u;
     falls back to the goal direction without a neighbour."""
-    if _norm(q) < _EPS:
+    if _tnorm(q) < _EPS:
         return goal_dir
-    t = u * _dot(u, q) - q
-    n = _norm(t)
+    dot = _tdot(u, q)
+    t = (u[0] * dot - q[0], u[1] * dot - q[1], u[2] * dot - q[2])
+    n = _tnorm(t)
     if n < 1e-6:
         return goal_dir
-    return t / n
+    return _tscale(t, n)
+
+
+@numba.njit(cache=True)
+def axis_for(heuristic, x, goal, u, topo, rand_vec):
+    """new_axis on 3-tuples x, goal, u, rand_vec and the topology row topo (6,)."""
+    q = (topo[0], topo[1], topo[2])
+    o = (topo[3], topo[4], topo[5])
+    dg = (goal[0] - x[0], goal[1] - x[1], goal[2] - x[2])
+    gn = _tnorm(dg)
+    ghat = _tscale(dg, gn) if gn > _EPS else _perpendicular(u)
+    goal_dir = _project_perpendicular(ghat, u)
+    if heuristic == HAD:
+        s = _tdot((o[0] - x[0], o[1] - x[1], o[2] - x[2]), ghat)
+        e = (x[0] + s * ghat[0] - o[0], x[1] + s * ghat[1] - o[1], x[2] + s * ghat[2] - o[2])
+        if _tnorm(e) < 1e-6:  # the straight line hits the centre: deterministic tie-break
+            e = _perpendicular(ghat)
+        axis = _tcross(e, ghat)
+        n = _tnorm(axis)
+        if n < _EPS:
+            return _axis_from_current(goal_dir, u)
+        return _tscale(axis, n)
+    if heuristic == OBSTACLE:
+        return _axis_from_current(_obstacle_direction(u, q, goal_dir), u)
+    if heuristic == GOAL_OBSTACLE:
+        t = _obstacle_direction(u, q, goal_dir)
+        mixed = (goal_dir[0] + t[0], goal_dir[1] + t[1], goal_dir[2] + t[2])
+        if _tnorm(mixed) < 1e-6:
+            mixed = goal_dir
+        return _axis_from_current(_project_perpendicular(mixed, u), u)
+    # RANDOM
+    axis = _tcross(ghat, rand_vec)
+    n = _tnorm(axis)
+    if n < 1e-6:
+        return _axis_from_current(goal_dir, u)
+    return _tscale(axis, n)
 
 
 @numba.njit(cache=True)
@@ -124,36 +191,16 @@ def new_axis(heuristic, x, v, goal, u, topo, rand_vec):
     u: unit direction agent -> sphere; topo (6,): vector from the sphere to the nearest
     sphere of another cluster, then the centroid of the sphere's own cluster; rand_vec: the
     agent's random unit vector. HAD decides the side from the cluster's centroid, so all
-    voxels of one object send the agent round the same side."""
-    q = topo[:3]
-    o = topo[3:]
-    dg = goal - x
-    gn = _norm(dg)
-    ghat = dg / gn if gn > _EPS else any_perpendicular(u)
-    goal_dir = project_perpendicular(ghat, u)
-    if heuristic == HAD:
-        foot = x + _dot(o - x, ghat) * ghat
-        e = foot - o
-        if _norm(e) < 1e-6:  # the straight line hits the centre: deterministic tie-break
-            e = any_perpendicular(ghat)
-        axis = _cross(e, ghat)
-        n = _norm(axis)
-        if n < _EPS:
-            return _axis_from_current(goal_dir, u)
-        return axis / n
-    if heuristic == OBSTACLE:
-        return _axis_from_current(_obstacle_direction(u, q, goal_dir), u)
-    if heuristic == GOAL_OBSTACLE:
-        mixed = goal_dir + _obstacle_direction(u, q, goal_dir)
-        if _norm(mixed) < 1e-6:
-            mixed = goal_dir
-        return _axis_from_current(project_perpendicular(mixed, u), u)
-    # RANDOM
-    axis = _cross(ghat, rand_vec)
-    n = _norm(axis)
-    if n < 1e-6:
-        return _axis_from_current(goal_dir, u)
-    return axis / n
+    voxels of one object send the agent round the same side. (v is not used.)"""
+    a = axis_for(
+        heuristic,
+        (x[0], x[1], x[2]),
+        (goal[0], goal[1], goal[2]),
+        (u[0], u[1], u[2]),
+        topo,
+        (rand_vec[0], rand_vec[1], rand_vec[2]),
+    )
+    return np.array([a[0], a[1], a[2]])
 
 
 @numba.njit(cache=True, inline="always")
@@ -287,9 +334,11 @@ def steering(x, v, goal, agent, memory, obstacles, params):
     lo0, lo1, lo2, hi0, hi1, hi2 = cells_within(x, reach, grid_lo, dims, cell_size)
     axis_based = is_axis_based(heuristic)
     x0, x1, x2 = x[0], x[1], x[2]
+    xt, gt = (x0, x1, x2), (goal[0], goal[1], goal[2])
+    rt = (rand_vec[0], rand_vec[1], rand_vec[2])
     # Exact culling, so that results stay bit for bit those of the plain cube of cells:
-    # a cell whose box lies beyond reach (plus a rounding margin) holds only spheres the
-    # test d >= r_d below would skip, and so does a centre beyond r_d + radius + agent_r.
+    # a cell whose box lies beyond reach (plus a rounding margin) holds only spheres with
+    # d >= r_d, which add nothing below, and so does a centre beyond r_d + radius + agent_r.
     cull = (reach + CULL_MARGIN) ** 2
     shell = r_d + agent_r + CULL_MARGIN
     for ix in range(lo0, hi0 + 1):
@@ -310,8 +359,8 @@ def steering(x, v, goal, agent, memory, obstacles, params):
                         continue
                     dc = math.sqrt(dc2)
                     d = dc - radii[j] - agent_r
-                    if d >= r_d:
-                        continue
+                    # No branch on d >= r_d here (it mispredicts): such a sphere adds an exact
+                    # zero, phi = 0 there and the clearance is already at most r_d.
                     dd = max(d, d_floor)
                     clearance = min(clearance, d)
                     inv = 1.0 / max(dc, _EPS)
@@ -322,11 +371,11 @@ def steering(x, v, goal, agent, memory, obstacles, params):
                     srz -= phi * uz
                     w_r += phi
                     # The circular field acts on obstacles ahead that are nearer than the goal.
-                    if ux * w0 + uy * w1 + uz * w2 <= 0.0 or dc - radii[j] > dist_goal:
+                    ahead = ux * w0 + uy * w1 + uz * w2 > 0.0 and dc - radii[j] <= dist_goal
+                    if d >= r_d or not ahead:
                         continue
                     if axis_based and not has_axis[j]:
-                        u = np.array([ux, uy, uz])
-                        ax = new_axis(heuristic, x, v, goal, u, topology[j], rand_vec)
+                        ax = axis_for(heuristic, xt, gt, (ux, uy, uz), topology[j], rt)
                         if freeze:
                             axes[j] = ax
                             has_axis[j] = True

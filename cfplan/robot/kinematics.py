@@ -353,6 +353,12 @@ def damper_rows(
     clearance
     (capped at influence)."""
     F = body_frames(q, joint_origins, link7_to_hand)
+    return dampers_at(F, grid, influence, stop, approach, body, local, radius)
+
+
+@numba.njit(cache=True)
+def dampers_at(F, grid, influence, stop, approach, body, local, radius):
+    """damper_rows at the pose whose body frames (9, 4, 4) are F."""
     arm = spheres_in_world(F, body, local, radius)
     clear, normals = surface_normals(arm, grid, influence, NORMAL_SOFTNESS)
     n_s = arm.shape[0]
@@ -372,12 +378,10 @@ def damper_rows(
 
 
 @numba.njit(cache=True, inline="always")
-def _dampers(q, grid, avoid, joint_origins, link7_to_hand, model):
-    """damper_rows for avoid (3,) = influence, stop, approach and a sphere model."""
+def _dampers(F, grid, avoid, model):
+    """dampers_at for avoid (3,) = influence, stop, approach and a sphere model."""
     body, local, radius = model
-    return damper_rows(
-        q, grid, avoid[0], avoid[1], avoid[2], joint_origins, link7_to_hand, body, local, radius
-    )
+    return dampers_at(F, grid, avoid[0], avoid[1], avoid[2], body, local, radius)
 
 
 @numba.njit(cache=True)
@@ -456,8 +460,7 @@ def follow_paths(
             F = body_frames(q, joint_origins, link7_to_hand)
             ee = ee_point(F, ee_local)
             J = point_jacobian(F, HAND, ee)
-            model = (body, local, radius)
-            A, bound, active, clear = _dampers(q, grid, avoid, joint_origins, link7_to_hand, model)
+            A, bound, active, clear = _dampers(F, grid, avoid, (body, local, radius))
             worst = min(worst, clear)
             e = paths[a, s] - ee
             H = J.T @ J + damping * damping * eye
@@ -559,13 +562,15 @@ def tracking_step(q, target, q_rest, grid, avoid, dt, gains, limits, arm):
     max_dq); arm: (joint_origins, link7_to_hand, sphere model, ee_local). Returns q (7,)."""
     damping, null_gain, max_dq = gains[0], gains[1], gains[2]
     joint_origins, link7_to_hand, model, ee_local = arm
-    ee, J = _ee_and_jacobian(q, joint_origins, link7_to_hand, ee_local)
+    F = body_frames(q, joint_origins, link7_to_hand)  # one set of frames for all below
+    ee = ee_point(F, ee_local)
+    J = point_jacobian(F, HAND, ee)
     error = target - ee
     JJt = J @ J.T + damping * damping * np.eye(3)
     pull = (np.eye(7) - np.linalg.pinv(J) @ J) @ (null_gain * (q_rest - q))
     dq = J.T @ np.linalg.solve(JJt, error) + pull
     if avoid[0] > 0.0:
-        A, bound, active, _ = _dampers(q, grid, avoid, joint_origins, link7_to_hand, model)
+        A, bound, active, _ = _dampers(F, grid, avoid, model)
         kept = True
         for s in range(active.shape[0]):
             if active[s] and A[s] @ dq < bound[s] * dt - 1e-12:
