@@ -136,7 +136,7 @@ def gain_sources(
             lf = stack.enter_context(LabelsFile(labels))
             with ScenesFile(scenes) as sf:
                 lf.check_scenes(sf.fingerprint, scenes)
-            sources["oracle (per-scene HEBO)"] = _labelled(lf)
+            sources[ORACLE] = _labelled(lf)
     return sources
 
 
@@ -392,6 +392,7 @@ def family_groups(family: np.ndarray) -> dict[str, np.ndarray]:
 
 
 LEARNED_RIVALS = ("default", "best fixed", "fixed per family", "mean label")
+ORACLE = "oracle (per-scene HEBO)"
 
 
 def report_markdown(
@@ -440,6 +441,16 @@ def report_markdown(
             "(percentage points, paired bootstrap 95 % interval as above).",
             "",
             _difference_table(arrays, groups, "learned", rivals),
+            "",
+        ]
+    if ORACLE in arrays and rivals:
+        lines += [
+            "## The oracle against the same baselines",
+            "",
+            "What one prediction could gain at best by predicting each scene's HEBO label: "
+            "the oracle's success minus each baseline's, as above.",
+            "",
+            _difference_table(arrays, groups, ORACLE, rivals),
             "",
         ]
     for group, mask in groups.items():

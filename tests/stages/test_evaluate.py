@@ -258,3 +258,21 @@ def test_the_report_sets_learned_against_each_baseline():
     assert "| +0 [+0, +0] | +33 [" in rows["| learned - best fixed"]
     no_rivals = report_markdown({"default": arrays["default"]}, family, "")
     assert "against the baselines" not in no_rivals
+
+
+def test_the_report_sets_the_oracle_against_the_same_baselines():
+    from cfplan.stages.evaluate import ORACLE, report_markdown
+    from cfplan.storage.results import METRICS
+
+    def method(success):
+        values = {k: np.zeros(4) for k in METRICS}
+        values["success"] = np.array(success, float)
+        return values
+
+    arrays = {"best fixed": method([1, 0, 0, 1]), ORACLE: method([1, 1, 0, 1])}
+    text = report_markdown(arrays, np.array(["bin"] * 4), "")
+    section = text.split("## The oracle against the same baselines")[1].split("\n## ")[0]
+    assert f"| {ORACLE} - best fixed | +25 [" in section
+    assert "oracle against" not in report_markdown(
+        {"best fixed": arrays["best fixed"]}, np.array(["bin"] * 4), ""
+    )
