@@ -63,7 +63,7 @@ Scoring = namedtuple("Scoring", ["ws_lo", "ws_hi", "weights"])
 
 
 @numba.njit(cache=True, inline="always")
-def _norm(a):
+def _norm(a):  # a: a (3,) array or a 3-tuple (numba compiles one kernel for each)
     return math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
 
 
@@ -75,16 +75,6 @@ def _dot(a, b):
 # The axis choice on 3-tuples: it runs once per sphere an agent meets in each look-ahead,
 # and the array form allocated a dozen small arrays per call. The same operations in the
 # same order as the vector formulas they stand for, so the results are bit for bit those.
-@numba.njit(cache=True, inline="always")
-def _tnorm(a):
-    return math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
-
-
-@numba.njit(cache=True, inline="always")
-def _tdot(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
 @numba.njit(cache=True, inline="always")
 def _tcross(a, b):
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
@@ -101,7 +91,7 @@ def _perpendicular(u):
     """A unit vector perpendicular to unit u (3-tuple), chosen deterministically."""
     ref = (0.0, 0.0, 1.0) if abs(u[2]) < 0.9 else (1.0, 0.0, 0.0)
     p = _tcross(u, ref)
-    return _tscale(p, _tnorm(p))
+    return _tscale(p, _norm(p))
 
 
 @numba.njit(cache=True)
@@ -113,9 +103,9 @@ def any_perpendicular(u):
 
 @numba.njit(cache=True)
 def _project_perpendicular(a, u):
-    dot = _tdot(a, u)
+    dot = _dot(a, u)
     p = (a[0] - dot * u[0], a[1] - dot * u[1], a[2] - dot * u[2])
-    n = _tnorm(p)
+    n = _norm(p)
     if n < 1e-6:
         return _perpendicular(u)
     return _tscale(p, n)
@@ -132,18 +122,18 @@ def project_perpendicular(a, u):
 def _axis_from_current(c, u):
     """The rotation axis whose current at direction u is c (c = u x axis for c normal to u)."""
     axis = _tcross(c, u)
-    return _tscale(axis, max(_tnorm(axis), _EPS))
+    return _tscale(axis, max(_norm(axis), _EPS))
 
 
 @numba.njit(cache=True)
 def _obstacle_direction(u, q, goal_dir):
     """Tangent pointing away from the nearest other obstacle (q: vector to it), normal to u;
     falls back to the goal direction without a neighbour."""
-    if _tnorm(q) < _EPS:
+    if _norm(q) < _EPS:
         return goal_dir
-    dot = _tdot(u, q)
+    dot = _dot(u, q)
     t = (u[0] * dot - q[0], u[1] * dot - q[1], u[2] * dot - q[2])
-    n = _tnorm(t)
+    n = _norm(t)
     if n < 1e-6:
         return goal_dir
     return _tscale(t, n)
@@ -155,16 +145,16 @@ def axis_for(heuristic, x, goal, u, topo, rand_vec):
     q = (topo[0], topo[1], topo[2])
     o = (topo[3], topo[4], topo[5])
     dg = (goal[0] - x[0], goal[1] - x[1], goal[2] - x[2])
-    gn = _tnorm(dg)
+    gn = _norm(dg)
     ghat = _tscale(dg, gn) if gn > _EPS else _perpendicular(u)
     goal_dir = _project_perpendicular(ghat, u)
     if heuristic == HAD:
-        s = _tdot((o[0] - x[0], o[1] - x[1], o[2] - x[2]), ghat)
+        s = _dot((o[0] - x[0], o[1] - x[1], o[2] - x[2]), ghat)
         e = (x[0] + s * ghat[0] - o[0], x[1] + s * ghat[1] - o[1], x[2] + s * ghat[2] - o[2])
-        if _tnorm(e) < 1e-6:  # the straight line hits the centre: deterministic tie-break
+        if _norm(e) < 1e-6:  # the straight line hits the centre: deterministic tie-break
             e = _perpendicular(ghat)
         axis = _tcross(e, ghat)
-        n = _tnorm(axis)
+        n = _norm(axis)
         if n < _EPS:
             return _axis_from_current(goal_dir, u)
         return _tscale(axis, n)
@@ -173,12 +163,12 @@ def axis_for(heuristic, x, goal, u, topo, rand_vec):
     if heuristic == GOAL_OBSTACLE:
         t = _obstacle_direction(u, q, goal_dir)
         mixed = (goal_dir[0] + t[0], goal_dir[1] + t[1], goal_dir[2] + t[2])
-        if _tnorm(mixed) < 1e-6:
+        if _norm(mixed) < 1e-6:
             mixed = goal_dir
         return _axis_from_current(_project_perpendicular(mixed, u), u)
     # RANDOM
     axis = _tcross(ghat, rand_vec)
-    n = _tnorm(axis)
+    n = _norm(axis)
     if n < 1e-6:
         return _axis_from_current(goal_dir, u)
     return _tscale(axis, n)
