@@ -159,7 +159,11 @@ def test_evaluate_writes_every_method_row(tmp_path, smoke_scenes):
     results = read_results(report / "results.h5")
     against = {r for r in rows if r.startswith("learned - ")}
     assert against == {"learned - default", "learned - best fixed", "learned - mean label"}
-    assert set(results) == set(rows) - {"---"} - against
+    ceiling = {r for r in rows if r.startswith("oracle (per-scene HEBO) - ")}
+    assert ceiling == {
+        f"oracle (per-scene HEBO) - {b}" for b in ("default", "best fixed", "mean label")
+    }
+    assert set(results) == set(rows) - {"---"} - against - ceiling
     rrt = results["rrt-connect"]
     assert len(rrt["success"]) == 4
     assert rrt["success"].sum() >= 1  # OMPL really ran: it solved at least one smoke scene
