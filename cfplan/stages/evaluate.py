@@ -453,6 +453,17 @@ def report_markdown(
             _difference_table(arrays, groups, ORACLE, rivals),
             "",
         ]
+    verified = [name for name in arrays if "+verify" in name]
+    fixed = [b for b in rivals if b != "default"]  # the default: in the table above
+    if verified and fixed:
+        lines += [
+            "## Verified candidates against the fixed baselines",
+            "",
+            "Success of each verified method minus that of each fixed baseline, as above.",
+            "",
+            _difference_table(arrays, groups, verified, fixed),
+            "",
+        ]
     for group, mask in groups.items():
         title = "All scenes" if group == "all" else f"Family: {group}"
         lines += [f"## {title} ({int(mask.sum())})", "", _method_table(arrays, mask), ""]
@@ -461,16 +472,20 @@ def report_markdown(
 
 
 def _difference_table(
-    arrays: dict, groups: dict[str, np.ndarray], method: str | None = None, bases=("default",)
+    arrays: dict,
+    groups: dict[str, np.ndarray],
+    method: str | list | None = None,
+    bases=("default",),
 ) -> str:
     """Rows of success differences: every method against the first base (method None), or
-    `method` against each base."""
+    `method` (one name or a list) against each base."""
     head = "| method | " + " | ".join(f"{g} ({int(m.sum())})" for g, m in groups.items()) + " |"
     lines = [head, "| --- |" + " --- |" * len(groups)]
     if method is None:
         pairs = [(name, bases[0], name) for name in arrays if name != bases[0]]
     else:
-        pairs = [(method, base, f"{method} - {base}") for base in bases]
+        chosen = [method] if isinstance(method, str) else method
+        pairs = [(m, base, f"{m} - {base}") for m in chosen for base in bases]
     for name, base, label in pairs:
         cells = []
         for mask in groups.values():

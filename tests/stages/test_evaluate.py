@@ -280,3 +280,24 @@ def test_the_report_sets_the_oracle_against_the_same_baselines():
     assert "oracle against" not in report_markdown(
         {"best fixed": arrays["best fixed"]}, np.array(["bin"] * 4), ""
     )
+
+
+def test_the_report_sets_verified_methods_against_the_fixed_baselines():
+    from cfplan.stages.evaluate import report_markdown
+    from cfplan.storage.results import METRICS
+
+    def method(success):
+        values = {k: np.zeros(4) for k in METRICS}
+        values["success"] = np.array(success, float)
+        return values
+
+    arrays = {
+        "default": method([0, 0, 0, 0]),
+        "best fixed": method([1, 0, 0, 1]),
+        "learned+verify (K=8)": method([1, 1, 1, 1]),
+    }
+    text = report_markdown(arrays, np.array(["bin"] * 4), "")
+    section = text.split("## Verified candidates against the fixed baselines")[1]
+    rows = [line for line in section.split("\n## ")[0].splitlines() if line.startswith("| l")]
+    assert rows == [r for r in rows if "- best fixed | +50 [" in r] and len(rows) == 1
+    assert "learned+verify (K=8) - default" not in section  # the table above has it
