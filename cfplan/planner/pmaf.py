@@ -184,15 +184,16 @@ class PMAF:
     def tick(
         self,
         manip: np.ndarray | None = None,
-        extra_cost: Callable[[np.ndarray], np.ndarray] | None = None,
+        arm_cost: Callable[[np.ndarray, np.ndarray, int], np.ndarray] | None = None,
     ) -> TickResult:
         """One planning period: predict, pick the leader, move the real agent.
-        extra_cost(paths (A, steps + 1, 3)) -> (A,) is added to the agents' costs (the arm's
-        view of each predicted path, from the rollout)."""
+        arm_cost(costs (A,), paths (A, steps + 1, 3), leader) -> (A,): the agents' costs with
+        the arm's view of each predicted path added (from the rollout; inf where a path
+        cannot win)."""
         manip = np.zeros(3) if manip is None else np.asarray(manip, float)
         costs, paths = self.predict(manip)
-        if extra_cost is not None:
-            costs = costs + extra_cost(paths)
+        if arm_cost is not None:
+            costs = arm_cost(costs, paths, self.leader)
         best = int(np.argmin(costs))
         if costs[best] < self.cfg.hysteresis * costs[self.leader]:
             self.leader = best

@@ -127,41 +127,68 @@ class ArmAwareCost:
         self.max_dq = rc.max_joint_speed * self.step_time
 
     def for_configuration(self, q: np.ndarray):
-        """extra_cost(paths) for PMAF.tick from joint angles q (7,), or None when off."""
+        """arm_cost(costs, paths, leader) for PMAF.tick from joint angles q (7,), or None
+        when off: the agents' costs (A,) with the arm's view of each path added, where it
+        can matter (see totals)."""
         if not self.on:
             return None
-        pc = self.pc
+        q = np.asarray(q, float)
 
-        def cost(paths: np.ndarray) -> np.ndarray:
-            clear, error = kin.follow_paths(
-                np.asarray(q, float),
-                paths,
-                pc.arm_stride,
-                pc.arm_steps,
-                self.grid.args(),
-                self.avoid,
-                self.step_time,
-                self.rc.ik_damping,
-                self.max_dq,
-                Q_LOWER,
-                Q_UPPER,
-                kin.JOINT_ORIGINS,
-                kin.LINK7_TO_HAND,
-                kin.SPHERE_BODY,
-                kin.SPHERE_LOCAL,
-                kin.SPHERE_RADIUS,
-                kin.EE_IN_HAND,
-            )
-            # Like the field's repulsion, the wish for clearance fades for paths that end near
-            # the goal: a pre-grasp pose a few cm from a board is close to it by design.
-            # Contact is charged in full everywhere.
-            end = np.linalg.norm(paths[:, -1] - self.goal, axis=1)
-            fade = np.array([approach_fade(e, pc.approach_distance) for e in end])
-            extra = fade * pc.w_arm_clearance / np.maximum(clear, 1e-3)
-            extra += pc.w_arm_tracking * error
-            return extra + np.where(clear <= 0.0, pc.w_arm_contact, 0.0)
+        def cost(costs: np.ndarray, paths: np.ndarray, leader: int) -> np.ndarray:
+            return self.totals(q, costs, paths, leader)
 
         return cost
+
+    def totals(self, q: np.ndarray, costs: np.ndarray, paths: np.ndarray, leader: int):
+        """costs (A,) plus the arm's cost of following each path (A, S + 1, 3) from q (7,).
+
+        The arm follows only the paths that can still win the leader's place: the arm's
+        cost is at least fade * w_arm_clearance / avoid_influence (its clearance is capped
+        there, every other term is >= 0, and rounding is monotone), so an agent whose cost
+        plus that bound exceeds a total already known cannot be the argmin; it gets inf.
+        The leader's total is always computed (the hysteresis compares with it), so the
+        leader chosen is the one of every path followed, bit for bit."""
+        pc = self.pc
+        # Like the field's repulsion, the wish for clearance fades for paths that end near
+        # the goal: a pre-grasp pose a few cm from a board is close to it by design.
+        # Contact is charged in full everywhere.
+        end = np.linalg.norm(paths[:, -1] - self.goal, axis=1)
+        fade = np.array([approach_fade(e, pc.approach_distance) for e in end])
+        bound = costs + fade * pc.w_arm_clearance / max(self.avoid[0], 1e-3)
+        totals = np.full(len(costs), np.inf)
+        best = np.inf
+        for a in [leader, *np.argsort(bound, kind="stable")]:
+            if np.isfinite(totals[a]) or (a != leader and bound[a] > best):
+                continue
+            totals[a] = costs[a] + self._extra(q, paths[a : a + 1], fade[a : a + 1])[0]
+            best = min(best, totals[a])
+        return totals
+
+    def _extra(self, q: np.ndarray, paths: np.ndarray, fade: np.ndarray) -> np.ndarray:
+        """The arm's cost (P,) of following paths (P, S + 1, 3) from q (7,)."""
+        pc = self.pc
+        clear, error = kin.follow_paths(
+            q,
+            np.ascontiguousarray(paths),
+            pc.arm_stride,
+            pc.arm_steps,
+            self.grid.args(),
+            self.avoid,
+            self.step_time,
+            self.rc.ik_damping,
+            self.max_dq,
+            Q_LOWER,
+            Q_UPPER,
+            kin.JOINT_ORIGINS,
+            kin.LINK7_TO_HAND,
+            kin.SPHERE_BODY,
+            kin.SPHERE_LOCAL,
+            kin.SPHERE_RADIUS,
+            kin.EE_IN_HAND,
+        )
+        extra = fade * pc.w_arm_clearance / np.maximum(clear, 1e-3)
+        extra += pc.w_arm_tracking * error
+        return extra + np.where(clear <= 0.0, pc.w_arm_contact, 0.0)
 
 
 def path_cost(

@@ -6,14 +6,17 @@ import pytest
 from cfplan.config import load_config, replace_section
 from cfplan.core.geometry import BOX, Primitives, make_primitive
 from cfplan.planner import gains as G  # noqa: N812
+from cfplan.planner.field import approach_fade
 from cfplan.planner.gains import default_gains
 from cfplan.planner.manipulability import (
     joint_step_along,
     manipulability_direction,
     smallest_singular,
 )
+from cfplan.planner.pmaf import PMAF
 from cfplan.robot import kinematics as kin
-from cfplan.sim.rollout import ARM, MANIP_PROBE, Controller, run_rollout
+from cfplan.robot.distance import VoxelGrid
+from cfplan.sim.rollout import ARM, MANIP_PROBE, ArmAwareCost, Controller, run_rollout
 from cfplan.sim.world import SimWorld
 from cfplan.storage.scenes import ScenesFile
 
@@ -195,3 +198,37 @@ def test_a_rollout_that_stops_making_progress_ends_as_stalled(world):
     patient = replace_section(CFG, "rollout", stall_time=0.0, time_limit=6.0)
     r = run_rollout(world, Primitives.empty(), none, Q_READY, goal, gains, patient)
     assert not r.stalled and r.t[-1] == pytest.approx(6.0)
+
+
+def test_the_arm_follows_only_paths_that_can_lead_and_the_choice_is_unchanged(
+    smoke_scenes, smoke_cfg
+):
+    with ScenesFile(smoke_scenes) as f:
+        rec = f.read(1)
+    rng = np.random.default_rng(3)
+    gains = default_gains(smoke_cfg.planner) * np.exp(rng.normal(0.0, 0.5, G.N_GAINS))
+    planner = PMAF(rec.voxels, rec.goal, gains, smoke_cfg.planner, 0)
+    planner.reset(rec.start_ee)
+    grid = VoxelGrid.build(rec.voxels)
+    # The arm's view of the paths as the rollout has it, and as it has it where the paths
+    # end far from the goal (the clearance term in full: the bound is then > 0).
+    views = [ArmAwareCost(grid, smoke_cfg, g) for g in (rec.goal, rec.goal + [0.0, 0.0, 3.0])]
+    skipped = 0
+    for _ in range(30):
+        predicted, paths = planner.predict(np.zeros(3))
+        for arm in views:
+            end = np.linalg.norm(paths[:, -1] - arm.goal, axis=1)
+            approach = smoke_cfg.planner.approach_distance
+            fade = np.array([approach_fade(e, approach) for e in end])
+            extra = arm._extra(rec.start_q, paths, fade)
+            # The planner's own costs, and near-equal ones where the arm's cost decides.
+            for costs in (predicted, rng.uniform(0.0, 0.05, len(predicted))):
+                pruned = arm.totals(rec.start_q, costs, paths, planner.leader)
+                full = costs + extra
+                kept = np.isfinite(pruned)
+                assert kept[planner.leader] and np.array_equal(pruned[kept], full[kept])
+                assert np.argmin(pruned) == np.argmin(full)
+                assert np.all(full[~kept] > full.min())
+                skipped += int((~kept).sum())
+        planner.tick()
+    assert skipped > 0  # the bound prunes on this scene
