@@ -1,7 +1,7 @@
 """Wall time of full PMAF rollouts on generated scenes (one core), and whether gains matter.
 
     python scripts/bench_rollout.py [--n 20] [--seed 7] [--out DIR] [--profile]
-    python scripts/bench_rollout.py --replay data/mixed [--n 4] [--every 2]
+    python scripts/bench_rollout.py --replay data/mixed [--n 4] [--every 2] [--set KEY=VALUE]
 
 Prints a percentile table of rollout wall time and control steps per second for the
 default gains, then J and success over the same scenes for the default gains and three
@@ -9,7 +9,9 @@ other gain vectors. With --out, writes each default-gain rollout's summary.json 
 With --replay DATA: rolls out again the labelling search (every --every-th evaluation of
 the first --n labelled training scenes of DATA, with the labels' stored config) and tells how
 those rollouts end (goal reached, contact, stalled, time limit): their count, simulated
-time and share of the wall time, i.e. where labelling spends its rollout time.
+time and share of the wall time, i.e. where labelling spends its rollout time, the whole
+rollout wall time and the sum of their J (the same sum: the same rollouts); --set changes the
+stored config (e.g. planner.prediction_steps=60).
 """
 
 from __future__ import annotations
@@ -66,9 +68,10 @@ def main() -> None:
     parser.add_argument("--profile", action="store_true")
     parser.add_argument("--replay", type=Path, default=None)
     parser.add_argument("--every", type=int, default=2)
+    parser.add_argument("--set", action="append", default=[], help="with --replay: KEY=VALUE")
     args = parser.parse_args()
     if args.replay is not None:
-        return replay(args.replay, min(args.n, 1000), args.every)
+        return replay(args.replay, min(args.n, 1000), args.every, args.set)
     cfg = load_config(args.config)
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "scenes.h5"
@@ -127,16 +130,26 @@ def main() -> None:
         print(buf.getvalue())
 
 
-def replay(data: Path, n: int, every: int) -> None:
+def replay(data: Path, n: int, every: int, overrides: list[str]) -> None:
+    from cfplan.config import config_to_yaml
     from cfplan.storage.labels import LabelsFile
 
     ends: dict[str, list[tuple[float, float]]] = {}
+    total_j = 0.0
     with (
         ScenesFile(data / "train_scenes.h5") as sf,
         LabelsFile(data / "train_labels.h5") as lf,
         SimWorld() as world,
+        tempfile.TemporaryDirectory() as tmp,
     ):
-        cfg = lf.config  # the settings the search ran with (e.g. its stall stop)
+        # The settings the search ran with (e.g. its stall stop), changed by --set.
+        stored = Path(tmp) / "labels_config.yaml"
+        stored.write_text(config_to_yaml(lf.config))
+        cfg = load_config(stored, overrides)
+        first = sf.read(lf.indices[0])  # warm-up: numba compile / cache load, not timed
+        world.set_obstacles(first.primitives)
+        gains = lf.read(lf.indices[0]).history_gains[0]
+        run_rollout(world, first.primitives, first.voxels, first.start_q, first.goal, gains, cfg)
         for k in lf.indices[:n]:
             rec, lab = sf.read(k), lf.read(k)
             world.set_obstacles(rec.primitives)
@@ -154,9 +167,12 @@ def replay(data: Path, n: int, every: int) -> None:
                     else "time limit"
                 )
                 ends.setdefault(end, []).append((r.wall_time, float(r.t[-1])))
+                total_j += r.cost.J
     total = sum(w for rows in ends.values() for w, _ in rows)
     count = sum(len(rows) for rows in ends.values())
-    print(f"labelling rollouts replayed: {count} ({n} scenes of {data}, every {every}th)")
+    changed = f", with {' '.join(overrides)}" if overrides else ""
+    print(f"labelling rollouts replayed: {count} ({n} scenes of {data}, every {every}th{changed})")
+    print(f"rollout wall time {total:.2f} s in all; sum of J {total_j:.6f}")
     print(
         f"{'end':<14} {'rollouts':>9} {'sim t p50 [s]':>14} {'wall p50 [s]':>13} {'wall share':>11}"
     )
