@@ -11,7 +11,7 @@ the first --n labelled training scenes of DATA, with the labels' stored config) 
 those rollouts end (goal reached, contact, stalled, time limit): their count, simulated
 time and share of the wall time, i.e. where labelling spends its rollout time, the whole
 rollout wall time and the sum of their J (the same sum: the same rollouts); --set changes the
-stored config (e.g. planner.prediction_steps=60).
+stored config (e.g. planner.prediction_steps=60); --profile profiles the replayed rollouts.
 """
 
 from __future__ import annotations
@@ -71,7 +71,7 @@ def main() -> None:
     parser.add_argument("--set", action="append", default=[], help="with --replay: KEY=VALUE")
     args = parser.parse_args()
     if args.replay is not None:
-        return replay(args.replay, min(args.n, 1000), args.every, args.set)
+        return replay(args.replay, min(args.n, 1000), args.every, args.set, args.profile)
     cfg = load_config(args.config)
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "scenes.h5"
@@ -125,12 +125,16 @@ def main() -> None:
         q = np.percentile(J, [25, 50, 75])
         print(f"{name:<38} {succ:>4}/{len(rs):<3} {cont:>8} {q[0]:>8.3f} {q[1]:>8.3f} {q[2]:>8.3f}")
     if profiler:
-        buf = io.StringIO()
-        pstats.Stats(profiler, stream=buf).sort_stats("tottime").print_stats(12)
-        print(buf.getvalue())
+        _print_profile(profiler)
 
 
-def replay(data: Path, n: int, every: int, overrides: list[str]) -> None:
+def _print_profile(profiler: cProfile.Profile) -> None:
+    buf = io.StringIO()
+    pstats.Stats(profiler, stream=buf).sort_stats("tottime").print_stats(12)
+    print(buf.getvalue())
+
+
+def replay(data: Path, n: int, every: int, overrides: list[str], profile: bool = False) -> None:
     from cfplan.config import config_to_yaml
     from cfplan.storage.labels import LabelsFile
 
@@ -150,13 +154,18 @@ def replay(data: Path, n: int, every: int, overrides: list[str]) -> None:
         world.set_obstacles(first.primitives)
         gains = lf.read(lf.indices[0]).history_gains[0]
         run_rollout(world, first.primitives, first.voxels, first.start_q, first.goal, gains, cfg)
+        profiler = cProfile.Profile() if profile else None
         for k in lf.indices[:n]:
             rec, lab = sf.read(k), lf.read(k)
             world.set_obstacles(rec.primitives)
             for gains in lab.history_gains[::every]:
+                if profiler:
+                    profiler.enable()
                 r = run_rollout(
                     world, rec.primitives, rec.voxels, rec.start_q, rec.goal, gains, cfg
                 )
+                if profiler:
+                    profiler.disable()
                 end = (
                     "goal reached"
                     if r.reached
@@ -182,6 +191,8 @@ def replay(data: Path, n: int, every: int, overrides: list[str]) -> None:
             f"{end:<14} {len(rows):>9} {np.median(sims):>14.2f} {np.median(walls):>13.3f} "
             f"{walls.sum() / total:>11.0%}"
         )
+    if profiler:
+        _print_profile(profiler)
 
 
 if __name__ == "__main__":
