@@ -145,9 +145,11 @@ class ArmAwareCost:
         The arm follows only the paths that can still win the leader's place: the arm's
         cost is at least fade * w_arm_clearance / avoid_influence (its clearance is capped
         there, every other term is >= 0, and rounding is monotone), so an agent whose cost
-        plus that bound exceeds a total already known cannot be the argmin; it gets inf.
-        The leader's total is always computed (the hysteresis compares with it), so the
-        leader chosen is the one of every path followed, bit for bit."""
+        plus that bound exceeds a total already known cannot be the argmin, and one whose
+        bound reaches hysteresis x the leader's total cannot replace the leader; such an
+        agent gets inf. The leader's total is always computed (the hysteresis compares with
+        it), so PMAF.tick picks the leader it would pick with every path followed, bit for
+        bit."""
         pc = self.pc
         # Like the field's repulsion, the wish for clearance fades for paths that end near
         # the goal: a pre-grasp pose a few cm from a board is close to it by design.
@@ -156,9 +158,14 @@ class ArmAwareCost:
         fade = np.array([approach_fade(e, pc.approach_distance) for e in end])
         bound = costs + fade * pc.w_arm_clearance / max(self.avoid[0], 1e-3)
         totals = np.full(len(costs), np.inf)
-        best = np.inf
-        for a in [leader, *np.argsort(bound, kind="stable")]:
-            if np.isfinite(totals[a]) or (a != leader and bound[a] > best):
+        totals[leader] = (
+            costs[leader] + self._extra(q, paths[leader : leader + 1], fade[[leader]])[0]
+        )
+        best, switch = totals[leader], pc.hysteresis * totals[leader]  # PMAF.tick's test
+        for a in np.argsort(bound, kind="stable"):
+            # Skipped: it cannot be the argmin, or cannot undercut the leader enough to
+            # take its place (then whichever agent is the argmin, the leader stays).
+            if a == leader or bound[a] > best or bound[a] >= switch:
                 continue
             totals[a] = costs[a] + self._extra(q, paths[a : a + 1], fade[a : a + 1])[0]
             best = min(best, totals[a])

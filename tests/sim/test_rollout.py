@@ -200,6 +200,13 @@ def test_a_rollout_that_stops_making_progress_ends_as_stalled(world):
     assert not r.stalled and r.t[-1] == pytest.approx(6.0)
 
 
+def next_leader(totals: np.ndarray, planner: PMAF) -> int:
+    """PMAF.tick's choice from the agents' totals."""
+    best = int(np.argmin(totals))
+    switch = totals[best] < planner.cfg.hysteresis * totals[planner.leader]
+    return best if switch else planner.leader
+
+
 def test_the_arm_follows_only_paths_that_can_lead_and_the_choice_is_unchanged(
     smoke_scenes, smoke_cfg
 ):
@@ -227,8 +234,7 @@ def test_the_arm_follows_only_paths_that_can_lead_and_the_choice_is_unchanged(
                 full = costs + extra
                 kept = np.isfinite(pruned)
                 assert kept[planner.leader] and np.array_equal(pruned[kept], full[kept])
-                assert np.argmin(pruned) == np.argmin(full)
-                assert np.all(full[~kept] > full.min())
+                assert next_leader(pruned, planner) == next_leader(full, planner)
                 skipped += int((~kept).sum())
         planner.tick()
     assert skipped > 0  # the bound prunes on this scene
