@@ -238,14 +238,17 @@ def test_evaluate_writes_every_method_row(tmp_path, smoke_scenes):
     assert proc.returncode == 2 and "paper.yaml is missing" in proc.stderr
 
 
-def test_the_report_sets_learned_against_each_baseline():
-    from cfplan.stages.evaluate import report_markdown
+def method(success: list[int]) -> dict[str, np.ndarray]:
+    """One method's metrics over len(success) scenes: zeros but the successes given."""
     from cfplan.storage.results import METRICS
 
-    def method(success):
-        values = {k: np.zeros(6) for k in METRICS}
-        values["success"] = np.array(success, float)
-        return values
+    values = {k: np.zeros(len(success)) for k in METRICS}
+    values["success"] = np.array(success, float)
+    return values
+
+
+def test_the_report_sets_learned_against_each_baseline():
+    from cfplan.stages.evaluate import report_markdown
 
     arrays = {
         "default": method([0, 0, 0, 1, 1, 1]),
@@ -266,12 +269,6 @@ def test_the_report_sets_learned_against_each_baseline():
 
 def test_the_report_sets_the_oracle_against_the_same_baselines():
     from cfplan.stages.evaluate import ORACLE, report_markdown
-    from cfplan.storage.results import METRICS
-
-    def method(success):
-        values = {k: np.zeros(4) for k in METRICS}
-        values["success"] = np.array(success, float)
-        return values
 
     arrays = {"best fixed": method([1, 0, 0, 1]), ORACLE: method([1, 1, 0, 1])}
     text = report_markdown(arrays, np.array(["bin"] * 4), "")
@@ -284,12 +281,6 @@ def test_the_report_sets_the_oracle_against_the_same_baselines():
 
 def test_the_report_sets_verified_methods_against_the_fixed_baselines():
     from cfplan.stages.evaluate import report_markdown
-    from cfplan.storage.results import METRICS
-
-    def method(success):
-        values = {k: np.zeros(4) for k in METRICS}
-        values["success"] = np.array(success, float)
-        return values
 
     arrays = {
         "default": method([0, 0, 0, 0]),
