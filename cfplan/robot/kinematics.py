@@ -134,6 +134,15 @@ def ee_point(F, ee_local):
 
 
 @numba.njit(cache=True, inline="always")
+def _frames_ee_jacobian(q, joint_origins, link7_to_hand, ee_local):
+    """At q (7,): the body frames (9, 4, 4), the end-effector point (3,) and its
+    translational Jacobian (3, 7)."""
+    F = body_frames(q, joint_origins, link7_to_hand)
+    ee = ee_point(F, ee_local)
+    return F, ee, point_jacobian(F, HAND, ee)
+
+
+@numba.njit(cache=True, inline="always")
 def _cells_within(x, reach, grid):
     """The grid cells (index ranges lo0, lo1, lo2, hi0, hi1, hi2, inclusive) that can hold
     an obstacle centre within `reach` of the point x (3,)."""
@@ -457,9 +466,7 @@ def follow_paths(
         s = 0
         for i in range(1, n_follow + 1):
             s = min(i * stride, last)
-            F = body_frames(q, joint_origins, link7_to_hand)
-            ee = ee_point(F, ee_local)
-            J = point_jacobian(F, HAND, ee)
+            F, ee, J = _frames_ee_jacobian(q, joint_origins, link7_to_hand, ee_local)
             A, bound, active, clear = _dampers(F, grid, avoid, (body, local, radius))
             worst = min(worst, clear)
             e = paths[a, s] - ee
@@ -543,14 +550,6 @@ def arm_primitive_clearance(arm, primitives):
     return best
 
 
-@numba.njit(cache=True, inline="always")
-def _ee_and_jacobian(q, joint_origins, link7_to_hand, ee_local):
-    """The end-effector point (3,) at q (7,) and its translational Jacobian (3, 7)."""
-    F = body_frames(q, joint_origins, link7_to_hand)
-    ee = ee_point(F, ee_local)
-    return ee, point_jacobian(F, HAND, ee)
-
-
 @numba.njit(cache=True)
 def tracking_step(q, target, q_rest, grid, avoid, dt, gains, limits, arm):
     """One step of the rollout's controller from q (7,) towards the end-effector target
@@ -562,9 +561,7 @@ def tracking_step(q, target, q_rest, grid, avoid, dt, gains, limits, arm):
     max_dq); arm: (joint_origins, link7_to_hand, sphere model, ee_local). Returns q (7,)."""
     damping, null_gain, max_dq = gains[0], gains[1], gains[2]
     joint_origins, link7_to_hand, model, ee_local = arm
-    F = body_frames(q, joint_origins, link7_to_hand)  # one set of frames for all below
-    ee = ee_point(F, ee_local)
-    J = point_jacobian(F, HAND, ee)
+    F, ee, J = _frames_ee_jacobian(q, joint_origins, link7_to_hand, ee_local)
     error = target - ee
     JJt = J @ J.T + damping * damping * np.eye(3)
     pull = (np.eye(7) - np.linalg.pinv(J) @ J) @ (null_gain * (q_rest - q))
@@ -610,7 +607,7 @@ def track_targets(q0, targets, q_rest, grid, avoid, dt, gains, limits, arm, prim
 
 @numba.njit(cache=True)
 def _sigma_min(q, joint_origins, link7_to_hand, ee_local):
-    _, S, _ = np.linalg.svd(_ee_and_jacobian(q, joint_origins, link7_to_hand, ee_local)[1])
+    _, S, _ = np.linalg.svd(_frames_ee_jacobian(q, joint_origins, link7_to_hand, ee_local)[2])
     return S[2]
 
 
@@ -621,7 +618,7 @@ def manipulability_force(q, threshold, probe, arm):
     vector of sigma_min, signed the way a probe-metre motion raises sigma_min; lambda rises
     from 0 at sigma_min = threshold to 1 at a singular pose. arm as in tracking_step."""
     joint_origins, link7_to_hand, _, ee_local = arm
-    J = _ee_and_jacobian(q, joint_origins, link7_to_hand, ee_local)[1]
+    J = _frames_ee_jacobian(q, joint_origins, link7_to_hand, ee_local)[2]
     U, S, _ = np.linalg.svd(J)
     sigma = S[2]
     out = np.zeros(3)

@@ -119,7 +119,7 @@ class ArmAwareCost:
     def __init__(self, grid: VoxelGrid | None, cfg: Config, goal: np.ndarray):
         pc, rc = cfg.planner, cfg.rollout
         self.on = pc.arm_aware and grid is not None
-        self.grid = grid
+        self.grid_args = grid.args() if grid is not None else None
         self.goal = np.asarray(goal, float)
         self.pc, self.rc = pc, rc
         self.step_time = pc.arm_stride * pc.prediction_dt
@@ -158,17 +158,19 @@ class ArmAwareCost:
         fade = np.array([approach_fade(e, pc.approach_distance) for e in end])
         bound = costs + fade * pc.w_arm_clearance / max(self.avoid[0], 1e-3)
         totals = np.full(len(costs), np.inf)
-        totals[leader] = (
-            costs[leader] + self._extra(q, paths[leader : leader + 1], fade[[leader]])[0]
-        )
-        best, switch = totals[leader], pc.hysteresis * totals[leader]  # PMAF.tick's test
+
+        def follow(a: int) -> float:
+            totals[a] = costs[a] + self._extra(q, paths[a : a + 1], fade[a : a + 1])[0]
+            return totals[a]
+
+        best = follow(leader)
+        switch = pc.hysteresis * best  # PMAF.tick's test against the leader's total
         for a in np.argsort(bound, kind="stable"):
             # Skipped: it cannot be the argmin, or cannot undercut the leader enough to
             # take its place (then whichever agent is the argmin, the leader stays).
             if a == leader or bound[a] > best or bound[a] >= switch:
                 continue
-            totals[a] = costs[a] + self._extra(q, paths[a : a + 1], fade[a : a + 1])[0]
-            best = min(best, totals[a])
+            best = min(best, follow(a))
         return totals
 
     def _extra(self, q: np.ndarray, paths: np.ndarray, fade: np.ndarray) -> np.ndarray:
@@ -179,7 +181,7 @@ class ArmAwareCost:
             np.ascontiguousarray(paths),
             pc.arm_stride,
             pc.arm_steps,
-            self.grid.args(),
+            self.grid_args,
             self.avoid,
             self.step_time,
             self.rc.ik_damping,
