@@ -16,6 +16,7 @@ import typer
 from cfplan.errors import CfplanError
 
 EXIT_OK, EXIT_FAILED, EXIT_USER_ERROR = 0, 1, 2
+MAX_SEED = 2**63 - 1  # seeds live in int64 (numpy generators, HDF5 attributes)
 
 app = typer.Typer(
     add_completion=False,
@@ -47,7 +48,10 @@ def gen_scenes(
     n: Annotated[int, typer.Option("--n", help="Number of scenes (indices 0..n-1).")],
     out: Annotated[Path, typer.Option("--out", help="Scenes file to write (resumed if present).")],
     seed: Annotated[
-        int, typer.Option("--seed", help="Root seed; scene k depends on it and k only.")
+        int,
+        typer.Option(
+            "--seed", help="Root seed; scene k depends on it and k only.", min=0, max=MAX_SEED
+        ),
     ] = 0,
     family: Annotated[
         str | None,
@@ -289,7 +293,9 @@ def plan(
             "--model or --gains plans with the shipped model (models/CARD.md).",
         ),
     ] = None,
-    seed: Annotated[int, typer.Option("--seed", help="Seed of the random agents.")] = 0,
+    seed: Annotated[
+        int, typer.Option("--seed", help="Seed of the random agents.", min=0, max=MAX_SEED)
+    ] = 0,
     gif: Annotated[bool, typer.Option("--gif", help="Also write an animation.")] = False,
     picture: Annotated[
         bool, typer.Option("--picture/--no-picture", help="Write trajectory.png (--depth).")
@@ -336,7 +342,7 @@ def plan(
             seed,
             picture,
             candidates,
-            pick or "first",
+            "first" if pick is None else pick,
         )
         t = p.timings
         png = ", trajectory.png" if picture else ""
@@ -379,6 +385,10 @@ def main() -> None:
         sys.exit(EXIT_USER_ERROR)
     except CfplanError as exc:
         typer.echo(f"error: {' '.join(str(exc).split())}", err=True)
+        sys.exit(EXIT_USER_ERROR)
+    except OSError as exc:  # a place the system refuses: a name too long, no permission
+        where = f"{exc.filename}: " if exc.filename else ""
+        typer.echo(f"error: {where}{exc.strerror or exc}", err=True)
         sys.exit(EXIT_USER_ERROR)
     except (KeyboardInterrupt, typer.Abort):
         typer.echo("interrupted; rerun the same command to resume", err=True)

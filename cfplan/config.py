@@ -9,6 +9,7 @@ at load, with the key named. The resolved config is stored (as YAML) inside ever
 from __future__ import annotations
 
 import dataclasses
+import math
 import types
 import typing
 from dataclasses import dataclass, field
@@ -26,6 +27,9 @@ Problems = list[tuple[str, str]]  # (key within the section, what is wrong)
 N_AGENTS = 7
 
 
+MAX_INT = 2**63 - 1  # seeds and counts live in int64 (numpy, HDF5)
+
+
 def _check(problems: Problems, ok: bool, key: str, message: str) -> None:
     if not ok:
         problems.append((key, message))
@@ -39,6 +43,16 @@ def _positive(obj: Any, problems: Problems, *names: str) -> None:
 def _non_negative(obj: Any, problems: Problems, *names: str) -> None:
     for name in names:
         _check(problems, getattr(obj, name) >= 0, name, "must be zero or positive")
+
+
+def _within(obj: Any, problems: Problems, name: str, lo: float, hi: float) -> None:
+    """lo <= value <= hi: the bounds of values that multiply work or make a check vacuous."""
+    value = getattr(obj, name)
+    _check(problems, lo <= value <= hi, name, f"must lie in [{lo:g}, {hi:g}]")
+
+
+def _seed(obj: Any, problems: Problems, name: str = "seed") -> None:
+    _check(problems, 0 <= getattr(obj, name) <= MAX_INT, name, "must lie in 0..2^63-1")
 
 
 def _ordered(obj: Any, problems: Problems, *names: str, low: float | None = 0.0) -> None:
@@ -66,6 +80,18 @@ class BoxRegion:
 
 FAMILIES = ("paper", "shelf", "cubby", "cage", "bin", "table")
 Family = Literal["paper", "shelf", "cubby", "cage", "bin", "table", "mixed"]
+
+
+def _parallel(up: Vec3, eye: Vec3, target: Vec3) -> bool:
+    """True if up is (nearly) zero or parallel to target - eye: no camera roll follows."""
+    view = [t - e for t, e in zip(target, eye, strict=True)]
+    cross = (
+        up[1] * view[2] - up[2] * view[1],
+        up[2] * view[0] - up[0] * view[2],
+        up[0] * view[1] - up[1] * view[0],
+    )
+    norm = lambda v: math.sqrt(sum(c * c for c in v))  # noqa: E731
+    return norm(cross) <= 1e-6 * norm(up) * norm(view) or norm(up) == 0
 
 
 def _placement_problems(obj: Any, out: Problems) -> None:
@@ -286,6 +312,7 @@ class ScenesConfig:
         _ordered(self, out, "wall_distance", "desk_front")
         _ordered(self, out, "desk_top", low=None)
         _positive(self, out, "pillar_height", "max_attempts")
+        _within(self, out, "max_attempts", 1, 1_000_000)
         _non_negative(self, out, "blockers", "blocker_offset", "goal_clearance")
         _non_negative(self, out, "goal_min_distance", "start_q_noise", "start_clearance")
         _non_negative(self, out, "arm_clearance", "goal_arm_clearance")
@@ -350,6 +377,13 @@ class CameraConfig:
         _positive(self, out, "near")
         _check(out, self.far > self.near, "far", "must be greater than near")
         _check(out, self.eye != self.target, "eye", "must differ from target")
+        _check(
+            out,
+            not _parallel(self.up, self.eye, self.target),
+            "up",
+            "must not be parallel to the view direction (eye to target) nor zero",
+        )
+        _within(self, out, "far", 0.0, 100.0)
         _ordered(self, out, "shell_distance", "shell_azimuth_deg", low=None)
         _ordered(self, out, "shell_cell_azimuth_deg", low=None)
         _ordered(self, out, "shell_elevation_deg", low=-89.0)
@@ -376,6 +410,9 @@ class PerceptionConfig:
     voxel_radius: float = 0.02
     min_points_per_voxel: int = 3
     occlusion_depth: float = 0.0  # m of assumed-occupied space behind each seen voxel
+    # plan --depth refuses an image whose pixels inside the workspace are fewer than this
+    # share of the image (the examples: 41 % and 44 %): a near-empty image is no empty world
+    min_valid_share: float = 0.02
 
     def problems(self) -> Problems:
         out: Problems = []
@@ -383,6 +420,12 @@ class PerceptionConfig:
         _positive(self, out, "voxel_radius", "min_points_per_voxel")
         _non_negative(self, out, "occlusion_depth")
         _check(out, self.n_points <= 100_000, "n_points", "must be at most 100,000")
+        _within(self, out, "max_depth", 0.0, 100.0)
+        _within(self, out, "downsample_pitch", 0.002, 1.0)
+        _within(self, out, "voxel_pitch", 0.005, 1.0)
+        _within(self, out, "voxel_radius", 0.0, 0.5)
+        _within(self, out, "occlusion_depth", 0.0, 2.0)
+        _within(self, out, "min_valid_share", 0.0, 1.0)
         return out
 
 
@@ -408,6 +451,7 @@ class GainsConfig:
             elif min(values) < 0 or (name == "k_v" and min(values) <= 0):
                 out.append((name, "must be positive" if name == "k_v" else "must be >= 0"))
         _positive(self, out, "r_d")
+        _within(self, out, "r_d", 0.0, 2.0)
         return out
 
 
@@ -468,6 +512,15 @@ class PlannerConfig:
         _positive(self, out, "arm_stride", "arm_steps")
         _check(out, 0 < self.hysteresis <= 1, "hysteresis", "must lie in (0, 1]")
         _check(out, self.tick >= self.dt, "tick", "must be at least dt")
+        _within(self, out, "dt", 1e-4, 0.1)  # steps per simulated second multiply work
+        _within(self, out, "tick", 1e-3, 1.0)
+        _within(self, out, "prediction_dt", 1e-3, 1.0)
+        _within(self, out, "prediction_steps", 1, 10_000)
+        _within(self, out, "max_speed", 0.0, 5.0)
+        _within(self, out, "max_accel", 0.0, 1000.0)
+        _within(self, out, "agent_radius", 0.0, 0.5)
+        _within(self, out, "arm_stride", 1, 10_000)
+        _within(self, out, "arm_steps", 1, 10_000)
         return out
 
 
@@ -505,6 +558,11 @@ class RolloutConfig:
         _non_negative(self, out, "avoid_stop")
         ok = self.avoid_influence > self.avoid_stop
         _check(out, ok, "avoid_influence", "must exceed avoid_stop")
+        _within(self, out, "control_dt", 1e-4, 0.5)
+        _within(self, out, "time_limit", 0.0, 600.0)
+        _within(self, out, "stop_distance", 0.0, 0.1)
+        _within(self, out, "max_joint_speed", 0.0, 10.0)
+        _within(self, out, "stall_time", 0.0, 600.0)
         return out
 
 
@@ -523,6 +581,7 @@ class CostConfig:
         out: Problems = []
         _non_negative(self, out, "w_cl", "w_pl", "w_sm", "w_gd", "contact_penalty")
         _positive(self, out, "success_distance")
+        _within(self, out, "success_distance", 0.0, 0.1)  # beyond: a goal 'reached' far away
         return out
 
 
@@ -584,6 +643,10 @@ class LabelConfig:
         _check(out, self.evals <= 100_000, "evals", "must be at most 100,000")
         _ordered(self, out, "k_p", "k_v", "k_cf", "k_manip", "k_r", "r_d", low=1e-9)
         _non_negative(self, out, "fit_cap")
+        _seed(self, out)
+        _within(self, out, "batch", 1, 10_000)
+        _within(self, out, "gp_epochs", 1, 100_000)
+        _within(self, out, "acq_generations", 1, 10_000)
         return out
 
 
@@ -651,6 +714,10 @@ class TrainConfig:
         _check(out, self.batch >= 2, "batch", "must be at least 2 (batch norm)")
         _non_negative(self, out, "weight_decay", "jitter")
         _check(out, 0 < self.val_fraction < 1, "val_fraction", "must lie strictly in (0, 1)")
+        _seed(self, out)
+        _within(self, out, "epochs", 1, 100_000)
+        _within(self, out, "batch", 2, 100_000)
+        _within(self, out, "lr", 0.0, 10.0)
         return out
 
 
@@ -685,7 +752,10 @@ def load_config(path: str | Path | None = None, overrides: typing.Sequence[str] 
 
 def config_from_yaml(text: str) -> Config:
     """Rebuild a config from the YAML stored inside an output file."""
-    data = yaml.safe_load(text) or {}
+    try:
+        data = yaml.safe_load(text) or {}
+    except (yaml.YAMLError, TypeError, ValueError):
+        raise ConfigError("stored config is not valid YAML") from None
     if not isinstance(data, dict):
         raise ConfigError("stored config is not a mapping")
     return _build(Config, data, prefix="", base=Config())
@@ -719,6 +789,8 @@ def replace_section(cfg: Config, section: str, **changes: Any) -> Config:
 def _read_yaml(path: Path) -> dict[str, Any]:
     try:
         text = path.read_text()
+    except UnicodeDecodeError:
+        raise ConfigError(f"config file {path} is not text (a binary file?)") from None
     except OSError as exc:
         raise ConfigError(f"cannot read config file {path}: {exc.strerror}") from None
     try:
@@ -805,12 +877,17 @@ def _coerce(tp: Any, value: Any, key: str, default: Any = None) -> Any:
             return None
         return _coerce(args[0], value, key)
     if tp is float:
+        value = _yaml11_float(value)
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ConfigError(f"config key '{key}' must be a number, got {value!r}")
+        if not math.isfinite(value):  # NaN passes every comparison check, inf most of them
+            raise ConfigError(f"config key '{key}' must be a finite number, got {value!r}")
         return float(value)
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise ConfigError(f"config key '{key}' must be an integer, got {value!r}")
+        if not -MAX_INT <= value <= MAX_INT:
+            raise ConfigError(f"config key '{key}' must fit in 64 bits, got {value!r}")
         return value
     if tp is bool:
         if not isinstance(value, bool):
@@ -820,6 +897,16 @@ def _coerce(tp: Any, value: Any, key: str, default: Any = None) -> Any:
         if not isinstance(value, str):
             raise ConfigError(f"config key '{key}' must be a string, got {value!r}")
         return value
+    return value
+
+
+def _yaml11_float(value: Any) -> Any:
+    """PyYAML reads '1e-9' (no dot) as a string; as a float setting it is the number."""
+    if isinstance(value, str):
+        try:
+            return float(value)
+        except ValueError:
+            return value
     return value
 
 
