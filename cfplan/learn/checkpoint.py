@@ -5,16 +5,20 @@ from __future__ import annotations
 
 import contextlib
 import json
+import pickle
+import zipfile
 from pathlib import Path
 
 import numpy as np
 import torch
 
 from cfplan.config import Config, config_to_yaml
+from cfplan.core.validate import has_shape
 from cfplan.errors import StoreError
 from cfplan.learn.pointnet import PointNet2Regressor
 from cfplan.learn.predictor import Predictor
 from cfplan.learn.targets import GainNormaliser
+from cfplan.planner.gains import N_GAINS
 from cfplan.storage.atomic import atomic_write
 from cfplan.storage.records import code_version, stored_config
 
@@ -43,8 +47,17 @@ def read_checkpoint(path: str | Path) -> dict:
     path = Path(path)
     if not path.exists():
         raise StoreError(f"checkpoint not found: {path}")
+    if not zipfile.is_zipfile(path):  # torch.save writes a zip archive
+        raise StoreError(f"{path} is not a readable cfplan checkpoint (not a torch file)")
     try:
-        state = torch.load(path, map_location="cpu", weights_only=False)
+        # weights_only: tensors and plain data only. A pickle that would build any other
+        # object (and so could run code on load) is refused before it runs.
+        state = torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError:
+        raise StoreError(
+            f"{path} is not a cfplan checkpoint: it holds objects other than tensors and "
+            "plain data (a file that could run code when loaded); it was not loaded"
+        ) from None
     except Exception as exc:  # torch raises many types for a foreign or corrupt file
         raise StoreError(
             f"{path} is not a readable cfplan checkpoint ({type(exc).__name__})"
@@ -57,7 +70,52 @@ def read_checkpoint(path: str | Path) -> dict:
             f"{path} has model schema version {version}; this cfplan reads version "
             f"{MODEL_SCHEMA}: retrain with this version"
         )
+    _check_contents(state, path)
     return state
+
+
+def _check_contents(state: dict, path: Path) -> None:
+    """The keys a predictor reads, of the types it reads them as, and finite: a StoreError
+    naming the first that is missing or wrong (a hand-edited or foreign dict)."""
+
+    def refuse(what: str) -> None:
+        raise StoreError(f"{path} is not a usable cfplan checkpoint: {what}")
+
+    if not isinstance(state.get("config"), str):
+        refuse("its 'config' is missing or not text")
+    weights = state.get("model")
+    if not isinstance(weights, dict) or not weights:
+        refuse("its 'model' weights are missing")
+    for name, value in weights.items():
+        if not isinstance(value, torch.Tensor):
+            refuse(f"weight '{name}' is not a tensor")
+        if value.is_floating_point() and not bool(torch.isfinite(value).all()):
+            refuse(f"weight '{name}' holds NaN or infinite values")
+    normaliser = state.get("normaliser")
+    if not isinstance(normaliser, dict):
+        refuse("its 'normaliser' is missing")
+    for key in ("mean", "std"):
+        _finite_array(normaliser.get(key), (N_GAINS,), f"normaliser '{key}'", refuse)
+    if np.min(normaliser["std"]) <= 0:
+        refuse("its normaliser 'std' must be positive")
+    if "bank" in state:
+        _finite_array(state["bank"], (-1, N_GAINS), "'bank'", refuse)
+    if state.get("model_type") == "critic":
+        _finite_array(state.get("cost_scale"), (2,), "'cost_scale'", refuse)
+        _finite_array(state.get("pool"), (-1, N_GAINS), "'pool'", refuse)
+
+
+def _finite_array(value, shape: tuple[int, ...], what: str, refuse) -> None:
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        refuse(f"{what} is not a numeric array")
+    if shape[0] == -1 and a.size == 0:  # an empty bank
+        return
+    if not has_shape(a, shape):
+        refuse(f"{what} has shape {a.shape}, expected {tuple('N' if n < 0 else n for n in shape)}")
+    if not np.isfinite(a).all():
+        refuse(f"{what} holds NaN or infinite values")
 
 
 class GainPredictor(Predictor):
@@ -68,7 +126,12 @@ class GainPredictor(Predictor):
         normaliser = GainNormaliser.from_state(state["normaliser"])
         super().__init__(config, normaliser, state.get("bank", []))
         self.model = self.network(self.config)
-        self.model.load_state_dict(state["model"])
+        try:
+            self.model.load_state_dict(state["model"])
+        except RuntimeError:  # names or shapes of another network
+            raise StoreError(
+                "the checkpoint's weights do not fit the network its config describes"
+            ) from None
         self.model.to(device).eval()
         self.device = device
         self.state = state
