@@ -83,3 +83,8 @@ def joint_configuration(
             f"[{lo[j]:.4f}, {hi[j]:.4f}]"
         )
     return q
+
+
+def has_shape(a: np.ndarray, shape: tuple[int, ...]) -> bool:
+    """a.shape matches shape, where -1 stands for any length."""
+    return a.ndim == len(shape) and all(n in (-1, m) for n, m in zip(shape, a.shape, strict=True))

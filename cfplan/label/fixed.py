@@ -6,7 +6,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import yaml
 from tqdm import tqdm
 
 from cfplan.config import Config
@@ -15,8 +14,13 @@ from cfplan.label.loop import optimise
 from cfplan.label.pool import LocalPool
 from cfplan.planner.gains import default_gains
 from cfplan.storage.atomic import atomic_write
-from cfplan.storage.gains import load_gains, save_gains_yaml
+from cfplan.storage.gains import load_gains, load_gains_meta, save_gains_yaml
 from cfplan.storage.scenes import ScenesFile
+
+
+def cache_path(out: Path) -> Path:
+    """Where tune-fixed keeps the evaluations of an unfinished run of `out`."""
+    return out.with_name(out.name + ".partial.npz")
 
 
 def scene_costs(scenes: str, index: int, candidates: list[np.ndarray], cfg: Config):
@@ -106,10 +110,10 @@ def tune_fixed(
     if not indices:
         raise CfplanError(f"{scenes} holds no scenes of family '{family}'")
     if out.exists():
-        meta = (yaml.safe_load(out.read_text()) or {}).get("meta", {})
+        meta = load_gains_meta(out)
         if meta.get("key") == key:
             return load_gains(str(out), cfg.planner), True
-    cache = EvaluationCache(out.with_name(out.name + ".partial.npz"), key)
+    cache = EvaluationCache(cache_path(out), key)
     bar = tqdm(total=cfg.label.evals, desc="tuning", unit="eval", disable=not progress, leave=False)
     with bar, LocalPool(workers) as pool:
 

@@ -41,9 +41,21 @@ def load_gains(
         return _checked(raw, path)
     try:
         data = yaml.safe_load(path.read_text())
+    except UnicodeDecodeError:
+        raise CfplanError(f"gains file {path} is not text (a binary file?)") from None
     except (OSError, yaml.YAMLError) as exc:
         raise CfplanError(f"cannot read gains file {path}: {exc}") from None
     return _checked(_from_yaml(data, path), path)
+
+
+def load_gains_meta(path: Path) -> dict:
+    """The 'meta' mapping of a gains YAML (its provenance); {} where it holds none."""
+    try:
+        data = yaml.safe_load(path.read_text())
+    except (UnicodeDecodeError, OSError, yaml.YAMLError):
+        raise CfplanError(f"cannot read gains file {path}") from None
+    meta = data.get("meta") if isinstance(data, dict) else None
+    return meta if isinstance(meta, dict) else {}
 
 
 def save_gains_yaml(

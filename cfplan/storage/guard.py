@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import zipfile
+from collections.abc import Sequence
 from pathlib import Path
 
 import h5py
@@ -17,6 +18,7 @@ GAINS_YAML = "cfplan.gains"
 MODEL = "cfplan.model"
 PORTABLE_MODEL = "cfplan.model.portable"
 PNG = "a PNG picture"
+NAME_MAX = 255  # bytes in one file name on Linux, macOS and Windows file systems
 
 
 def file_kind(path: Path) -> str:
@@ -58,20 +60,40 @@ def file_kind(path: Path) -> str:
     return "a file of another kind"
 
 
+def _check_name(out: Path) -> None:
+    """One line instead of the system's error for a name it cannot hold."""
+    longest = max((len(part.encode()) for part in out.parts), default=0)
+    if longest > NAME_MAX:
+        raise CfplanError(f"--out: a name in {str(out)[:60]}... is longer than {NAME_MAX} bytes")
+
+
 def same_file(a: Path, b: Path) -> bool:
     if a.exists() and b.exists():
         return os.path.samefile(a, b)
     return a.resolve() == b.resolve()
 
 
-def check_output(out: Path, kind: str, inputs: dict[str, Path | None]) -> Path:
+def check_output(
+    out: Path, kind: str, inputs: dict[str, Path | None], writes: Sequence[str] = ()
+) -> Path:
     """`out` as a Path, if it is no input and either absent or already of `kind`; else
-    CfplanError saying which input or what the existing file is. For files, the folder
-    must exist and be writable."""
+    CfplanError saying which input or what the existing file is. writes: the other files
+    the command writes, names inside a folder `out` or beside a file `out` (its cache, its
+    last checkpoint); none of them may be an input either. For files, the folder must exist
+    and be writable."""
     out = Path(out)
+    _check_name(out)
     for flag, path in inputs.items():
         if path is not None and same_file(out, Path(path)):
             raise CfplanError(f"--out {out} is also the {flag} input; choose another output")
+    place = out if kind == FOLDER else out.parent
+    for name in writes:
+        for flag, path in inputs.items():
+            if path is not None and same_file(place / name, Path(path)):
+                raise CfplanError(
+                    f"the {flag} input {path} is a file that --out {out} would write "
+                    f"({name}); move it or choose another output"
+                )
     if out.exists():
         found = file_kind(out)
         if found != kind:

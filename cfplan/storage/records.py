@@ -9,6 +9,7 @@ half-written one is ignored by readers and replaced by the next writer.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import subprocess
@@ -21,6 +22,7 @@ import numpy as np
 import cfplan
 from cfplan.config import Config, config_from_yaml
 from cfplan.errors import ConfigError, StoreError
+from cfplan.storage.atomic import output_lock, remove_stale_temporaries, temporary_beside
 
 SCENES_KIND = "cfplan.scenes"
 SCENES_SCHEMA = 2  # 2: family, goal clearance, blocked straight line, attempts
@@ -104,6 +106,16 @@ class RecordWriter:
         if self.path.is_dir():
             raise StoreError(f"{self.path} is a folder; name a file to write")
         self._check_folder()
+        self._lock = contextlib.ExitStack()  # one writer per target, released by close()
+        self._lock.enter_context(output_lock(self.path))
+        try:
+            self._open(header, stored)
+        except BaseException:
+            self._lock.close()
+            raise
+
+    def _open(self, header: dict[str, Any], stored: dict[str, Any] | None) -> None:
+        kind, schema, resumable = self.kind, self.schema, self.resumable
         if self.path.exists():  # read-only: a finished file is never opened for writing
             with _open(self.path, "r") as existing:
                 # A whole file of an older schema is what regenerating replaces; a newer
@@ -115,7 +127,7 @@ class RecordWriter:
                     self._finished = set(committed_indices(existing))
                     root = dict(existing.attrs)
         if not resumable:
-            self.work = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")
+            self.work = temporary_beside(self.path)
             self._file = _open(self.work, "w")
             _write_root(self._file.attrs, self._root(header, stored))
             return
@@ -179,6 +191,12 @@ class RecordWriter:
     def close(self, completed: bool = True) -> None:
         """Finish: on a completed run, write the target whole and rename it into place; on
         a failed one, keep a partial worth resuming and drop one that is not."""
+        try:
+            self._finish(completed)
+        finally:
+            self._lock.close()
+
+    def _finish(self, completed: bool) -> None:
         if not self.resumable:
             if self._file is None:
                 return
@@ -186,6 +204,7 @@ class RecordWriter:
             self._file = None
             if completed:
                 _replace(self.work, self.path)
+                remove_stale_temporaries(self.path)
             else:
                 self.work.unlink(missing_ok=True)
             return
@@ -201,7 +220,7 @@ class RecordWriter:
 
     def _merge(self, partial: list[int]) -> None:
         """One file: the finished target's records (if any) and the partial's, whole."""
-        tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")
+        tmp = temporary_beside(self.path)
         try:
             with _open(tmp, "w") as out:
                 with _open(self.work / HEADER, "r") as head:
@@ -215,6 +234,7 @@ class RecordWriter:
                     with _open(self.work / f"{record_name(k)}.h5", "r") as rec:
                         out.copy(rec["/"], out, record_name(k))
             _replace(tmp, self.path)
+            remove_stale_temporaries(self.path)
         finally:
             tmp.unlink(missing_ok=True)
 
@@ -249,11 +269,12 @@ def _write_root(attrs, values: dict[str, Any]) -> None:
 
 def _write_whole(target: Path, fill) -> None:
     """An HDF5 file written under a temporary name beside `target`, then renamed onto it."""
-    tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp")
+    tmp = temporary_beside(target)
     try:
         with _open(tmp, "w") as f:
             fill(f)
         _replace(tmp, target)
+        remove_stale_temporaries(target)
     finally:
         tmp.unlink(missing_ok=True)
 

@@ -3,8 +3,10 @@ summary.json in an output folder."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +16,7 @@ from cfplan.errors import CfplanError
 from cfplan.storage.atomic import atomic_write, atomic_write_text
 from cfplan.storage.records import code_version
 
+RUN_FILES = ("trajectory.csv", "summary.json", "trajectory.png", "trajectory.gif")
 TRAJECTORY_COLUMNS = ["t"] + [f"q{i}" for i in range(1, 8)] + ["x", "y", "z"]
 
 
@@ -29,6 +32,21 @@ def prepare_out(out: str | Path) -> Path:
     if not os.access(out, os.W_OK):
         raise CfplanError(f"output folder {out} is not writable")
     return out
+
+
+@contextlib.contextmanager
+def output_folder(out: str | Path) -> Iterator[Path]:
+    """prepare_out for a command that fills the folder as it goes: a folder it made and
+    left empty is removed again when the command fails (nothing to trip over on rerun)."""
+    out = Path(out)
+    made = not out.exists()
+    out = prepare_out(out)
+    try:
+        yield out
+    except BaseException:
+        if made and not any(out.iterdir()):
+            out.rmdir()
+        raise
 
 
 def write_trajectory_csv(path: Path, t: np.ndarray, q: np.ndarray, ee: np.ndarray) -> None:

@@ -10,10 +10,12 @@ from typing import Any
 import numpy as np
 
 from cfplan.config import Config
-from cfplan.core.geometry import Primitives, clearance
+from cfplan.core.geometry import BOX, CYLINDER, SPHERE, Primitives, clearance
 from cfplan.core.perception import Perception
 from cfplan.core.scenes import Scene, straight_line_blocked
+from cfplan.core.validate import has_shape
 from cfplan.errors import CfplanError, StoreError
+from cfplan.robot.panda import Q_LOWER, Q_UPPER
 from cfplan.storage.records import SCENES_KIND, SCENES_SCHEMA, RecordReader, stored_config
 
 
@@ -102,6 +104,51 @@ SCENE_DATASETS = (
 )
 
 
+def check_record(r: SceneRecord, where: str) -> None:
+    """StoreError unless every array has its shape and finite values, the joint poses lie
+    within the Panda's limits and sizes and radii are positive: a scenes file is an input
+    like any other (edited by hand, or written by another program)."""
+
+    def refuse(what: str) -> None:
+        raise StoreError(f"{where}: {what}; the file is damaged or not cfplan's: regenerate it")
+
+    shapes = {
+        "depth": (-1, -1), "intrinsics": (3, 3), "base_T_camera": (4, 4), "points": (-1, 3),
+        "voxels": (-1, 4), "start_q": (7,), "start_ee": (3,), "goal": (3,), "goal_q": (7,),
+    }  # fmt: skip
+    for name, shape in shapes.items():
+        a = getattr(r, name)
+        if a.dtype.kind not in "fiu":
+            refuse(f"'{name}' holds {a.dtype} values, not real numbers")
+        if not has_shape(a, shape):
+            refuse(f"'{name}' has shape {a.shape}")
+        if not np.isfinite(a).all():
+            refuse(f"'{name}' holds NaN or infinite values")
+    if r.voxels.size and r.voxels[:, 3].min() <= 0:
+        refuse("a voxel radius is not positive")
+    for name in ("start_q", "goal_q"):
+        q = getattr(r, name)
+        if np.any(q < Q_LOWER) or np.any(q > Q_UPPER):
+            refuse(f"'{name}' lies outside the Panda's joint limits")
+    p = r.primitives
+    n = len(p.kind)
+    parts = {"position": (n, 3), "quaternion": (n, 4), "size": (n, 3)}
+    for name, shape in parts.items():
+        a = np.asarray(getattr(p, name))
+        if a.shape != shape or a.dtype.kind not in "fiu" or not np.isfinite(a).all():
+            refuse(f"primitive '{name}' is not {shape[0]} x {shape[1]} finite numbers")
+    if n and not np.isin(p.kind, KINDS).all():
+        refuse("a primitive has an unknown kind")
+    used = np.array([3, 1, 2])[np.clip(p.kind, 0, 2)]  # box: 3 half extents, sphere: radius,
+    if n and np.any((p.size <= 0) & (np.arange(3) < used[:, None])):  # cylinder: r, half length
+        refuse("a primitive's size is not positive")
+    if n and np.abs(np.linalg.norm(p.quaternion, axis=1) - 1).max() > 1e-3:
+        refuse("a primitive's quaternion is not of unit length")
+
+
+KINDS = (BOX, SPHERE, CYLINDER)
+
+
 class ScenesFile:
     """A scenes.h5 opened for reading."""
 
@@ -149,7 +196,7 @@ class ScenesFile:
         prims = Primitives(
             g["prim_kind"][()], g["prim_position"][()], g["prim_quaternion"][()], g["prim_size"][()]
         )
-        return SceneRecord(
+        record = SceneRecord(
             index=index,
             depth=g["depth"][()],
             intrinsics=g["intrinsics"][()],
@@ -167,6 +214,8 @@ class ScenesFile:
             straight_blocked=bool(g.attrs["straight_blocked"]),
             attempts=int(g.attrs["attempts"]),
         )
+        check_record(record, f"{self.path} scene {index}")
+        return record
 
     def close(self) -> None:
         self.reader.close()
