@@ -106,6 +106,7 @@ def _fit(
     report = TrainReport(0, -1, math.inf)
     start_epoch, stale = 0, 0
     resume = last_path(out)
+    started_fresh = not resume.exists() and not out.exists()
     if resume.exists():
         state = read_checkpoint(resume)
         torch.set_rng_state(state["torch_rng"])
@@ -129,6 +130,8 @@ def _fit(
     val_targets = normaliser.encode(val_set.gains).astype(np.float32)
     t_start = time.perf_counter()
     epochs_now = 0
+    if stale >= tc.patience:  # the run had stopped early: resuming adds no epoch
+        start_epoch = tc.epochs
     bar = tqdm(
         range(start_epoch, tc.epochs),
         desc="training",
@@ -145,6 +148,8 @@ def _fit(
             shared = torch.tensor([val_loss], device=dev)
             torch.distributed.broadcast(shared, 0)
             val_loss = float(shared.item())
+        if not (math.isfinite(train_loss) and math.isfinite(val_loss)):
+            _diverged(out, resume, epoch, started_fresh)
         epochs_now += 1
         report.train_loss.append(train_loss)
         report.val_loss.append(val_loss)
@@ -195,6 +200,19 @@ def _fit(
             bank=gain_bank(train_set.gains, normaliser).tolist(),
         )
     return report
+
+
+def _diverged(out: Path, resume: Path, epoch: int, started_fresh: bool) -> None:
+    """CfplanError for a loss that became NaN or infinite; the checkpoints this run began
+    are removed, so that the rerun with other settings (a lower lr) is not refused as a
+    resume of this one."""
+    if started_fresh:
+        resume.unlink(missing_ok=True)
+        out.unlink(missing_ok=True)
+    raise CfplanError(
+        f"training diverged at epoch {epoch + 1} (the loss is not finite); lower train.lr "
+        "and rerun"
+    )
 
 
 def _check_same_settings(path: Path, cfg: Config) -> None:

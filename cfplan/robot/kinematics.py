@@ -291,6 +291,16 @@ def arm_spheres(q: np.ndarray) -> np.ndarray:
     return spheres_in_world(frames(q), SPHERE_BODY, SPHERE_LOCAL, SPHERE_RADIUS)
 
 
+def base_clearance(point: np.ndarray) -> float:
+    """Distance (m) from a point (3,) to the volume that the Panda's base (link0) and first
+    link (link1) sweep as joint 1 turns: negative inside. Those two bodies move with no
+    other joint, so no pose takes them out of the way of a goal there."""
+    spheres = arm_spheres(np.zeros(7))[SPHERE_BODY <= 1]
+    rho_s = np.hypot(spheres[:, 0], spheres[:, 1])
+    rho_p = math.hypot(point[0], point[1])
+    return float(np.min(np.hypot(rho_p - rho_s, point[2] - spheres[:, 2]) - spheres[:, 3]))
+
+
 def ee_position(q: np.ndarray) -> np.ndarray:
     """The end-effector point (3,) at q (7,)."""
     return ee_point(frames(q), EE_IN_HAND)

@@ -35,8 +35,10 @@ from cfplan.storage.gains import load_gains
 from cfplan.storage.guard import FOLDER, check_output
 from cfplan.storage.labels import LabelsFile
 from cfplan.storage.results import METRICS, ResultsWriter
-from cfplan.storage.run_outputs import prepare_out
+from cfplan.storage.run_outputs import output_folder
 from cfplan.storage.scenes import SceneRecord, ScenesFile
+
+REPORT_FILES = ("report.md", "results.h5", "success.png", "cost.png", "examples.png")
 
 GainSource = Callable[[SceneRecord], np.ndarray]
 METHOD_NAMES = (
@@ -227,7 +229,7 @@ def run(
     scenes = Path(scenes)
     inputs = {"--scenes": scenes, "--model": model, "--fixed": fixed, "--labels": labels}
     inputs["--fixed-family"] = family_fixed
-    check_output(Path(out), FOLDER, inputs)
+    check_output(Path(out), FOLDER, inputs, REPORT_FILES)
     names = parse_methods(
         methods, model is not None, fixed is not None, labels is not None, bool(family_fixed)
     )
@@ -328,9 +330,12 @@ def evaluate(
     with ScenesFile(scenes) as sf:
         if not sf.indices:
             raise CfplanError(f"{scenes} holds no scenes to evaluate")
-        out = prepare_out(out)
         header = {"config": config_to_yaml(cfg), "scenes_file": str(scenes)}
-        with SimWorld() as world, ResultsWriter(out / "results.h5", names, header) as writer:
+        with (
+            output_folder(out) as out,
+            SimWorld() as world,
+            ResultsWriter(out / "results.h5", names, header) as writer,
+        ):
             radius = cfg.perception.voxel_radius  # as plan --depth would perceive the scene
             _warm_up(world, sf.read(sf.indices[0]).with_voxel_radius(radius), cfg)
             for k in tqdm(sf.indices, desc="evaluating", unit="scene", disable=not progress):

@@ -16,16 +16,18 @@ from cfplan.core.validate import finite_vector, joint_configuration
 from cfplan.errors import CfplanError
 from cfplan.robot.arm import KinematicArm, sphere_silhouette
 from cfplan.robot.distance import CHECK_STEP, FAR, PathCheck, VoxelGrid, check_path
+from cfplan.robot.kinematics import base_clearance
 from cfplan.robot.panda import Q_LOWER, Q_UPPER
 from cfplan.sim.rollout import Rollout
 from cfplan.sim.verify import PICKS, verify_candidates
-from cfplan.storage.camera import CameraFile, read_camera, read_depth
+from cfplan.storage.camera import CameraFile, checked_depth, read_camera, read_depth
 from cfplan.storage.gains import load_gains
 from cfplan.storage.guard import FOLDER, check_output
-from cfplan.storage.run_outputs import prepare_out, provenance, write_run
+from cfplan.storage.run_outputs import RUN_FILES, prepare_out, provenance, write_run
 
 ROBOT_MASK_MARGIN = 4  # pixels added round the rendered robot silhouette
 MAX_CANDIDATES = 64  # gain vectors verified per plan; each costs a rollout
+MAX_SEED = 2**63 - 1
 # K when a model plans and none is given: tried in the model's order until one is safe
 # (pick "first"), so a plan costs one rollout while the first is safe. On the 200 test
 # scenes the shipped model's 8 (its prediction, then its portfolio bank) succeed on 95 %
@@ -65,10 +67,42 @@ def check_goal(goal: np.ndarray, voxels: np.ndarray, ws: BoxRegion) -> None:
             f"goal {goal.tolist()} lies outside the perceived workspace [{lo}]..[{hi}], where "
             "obstacles are not seen; if it is reachable, widen perception.workspace"
         )
+    if base_clearance(goal) <= 0:
+        raise CfplanError(
+            f"goal {goal.tolist()} lies inside the robot's own base or first link, which no "
+            "joint motion moves away"
+        )
     if len(voxels):
         gap = np.linalg.norm(voxels[:, :3] - goal, axis=1) - voxels[:, 3]
         if gap.min() <= 0:
             raise CfplanError(f"goal {goal.tolist()} lies inside an obstacle voxel")
+
+
+def check_choices(seed, candidates, pick) -> None:
+    """CfplanError unless seed is in 0..2^63-1, candidates None or 1..MAX_CANDIDATES and
+    pick one of PICKS (the CLI's option names, for the API's caller too)."""
+    if not _integer_in(seed, 0, MAX_SEED):
+        raise CfplanError(f"--seed must be an integer in 0..2^63-1, got {seed!r}")
+    if candidates is not None and not _integer_in(candidates, 1, MAX_CANDIDATES):
+        raise CfplanError(f"--candidates must be between 1 and {MAX_CANDIDATES}, got {candidates}")
+    if pick not in PICKS:
+        raise CfplanError(f"--pick must be one of {', '.join(PICKS)}, got {pick!r}")
+
+
+def _integer_in(value, lo: int, hi: int) -> bool:
+    integer = isinstance(value, int | np.integer) and not isinstance(value, bool)
+    return integer and lo <= value <= hi
+
+
+def check_coverage(n_seen: int, n_pixels: int, min_share: float) -> None:
+    """CfplanError if too few pixels show the workspace: planning would treat what the
+    camera failed to measure as an empty world."""
+    if n_seen < min_share * n_pixels:
+        raise CfplanError(
+            f"the depth image shows the workspace in {n_seen} of {n_pixels} pixels "
+            f"({n_seen / n_pixels:.1%}), fewer than perception.min_valid_share = "
+            f"{min_share:.1%}: a camera that measured almost nothing is no empty world"
+        )
 
 
 def check_start(start_q: np.ndarray, grid: VoxelGrid, fine: bool = True) -> None:
@@ -181,6 +215,8 @@ def plan_from_depth(
     model (robot.arm.KinematicArm), the voxels the only geometry. Writes nothing."""
     goal = finite_vector(goal, 3, "--goal")
     start_q = joint_configuration(start_q, Q_LOWER, Q_UPPER)
+    depth = checked_depth(depth, camera)
+    check_choices(seed, candidates, pick)
     timings = {}
     world = KinematicArm()
     t0 = time.perf_counter()
@@ -194,6 +230,7 @@ def plan_from_depth(
     except ValueError as exc:
         raise CfplanError(f"perception failed: {exc}") from None
     timings["perception_s"] = time.perf_counter() - t0
+    check_coverage(seen.n_cloud, depth.size, cfg.perception.min_valid_share)
     check_goal(goal, seen.voxels, cfg.perception.workspace)
     # The voxels are the only geometry known here: the planner and the controller see
     # them, and the arm's sphere model is checked against them.
@@ -261,15 +298,14 @@ def run(
     summary.json and (with picture) trajectory.png into the folder `out`. Without model
     and gains, the shipped model plans (SHIPPED_MODEL)."""
     goal = finite_vector(goal, 3, "--goal")
-    if candidates is not None and not 1 <= candidates <= MAX_CANDIDATES:
-        raise CfplanError(f"--candidates must be between 1 and {MAX_CANDIDATES}, got {candidates}")
-    if pick not in PICKS:
-        raise CfplanError(f"--pick must be one of {', '.join(PICKS)}, got {pick!r}")
+    check_choices(seed, candidates, pick)
     if candidates is not None and candidates > 1 and model is None and gains is not None:
         raise CfplanError("--candidates needs a model (fixed gains propose one vector)")
     q0 = cfg.robot.home_q if start_q is None else start_q
     q0 = joint_configuration(q0, Q_LOWER, Q_UPPER)
-    check_output(out, FOLDER, {"--depth": depth_path, "--camera": camera_path})
+    inputs = {"--depth": depth_path, "--camera": camera_path, "--model": model}
+    inputs["--gains"] = None if gains in (None, "default") else Path(gains)
+    check_output(out, FOLDER, inputs, RUN_FILES)
     cam = read_camera(camera_path)
     image = read_depth(depth_path, cam)
     model = default_model(model, gains)
@@ -350,8 +386,12 @@ class DepthPlanner:
     ) -> DepthPlanner:
         """From a checkpoint (model), a gain vector (gains: 'default' or a gains YAML), or
         with neither the shipped model (models/CARD.md)."""
-        from cfplan.config import load_config
+        from cfplan.config import Config, load_config
 
+        if config is not None and not isinstance(config, Config):
+            raise CfplanError(
+                f"config must be a cfplan.Config (cfplan.load_config), got {type(config).__name__}"
+            )
         cfg = config if config is not None else load_config()
         model = default_model(Path(model) if model else None, gains)
         return DepthPlanner(_gains_source(model, gains, cfg), cfg)

@@ -14,7 +14,7 @@ from cfplan.sim.world import SimWorld
 from cfplan.storage.atomic import atomic_write
 from cfplan.storage.gains import load_gains
 from cfplan.storage.guard import FOLDER, check_output
-from cfplan.storage.run_outputs import prepare_out, provenance, write_run
+from cfplan.storage.run_outputs import RUN_FILES, prepare_out, provenance, write_run
 from cfplan.storage.scenes import ScenesFile
 from cfplan.viz.raster import write_trajectory_picture
 
@@ -31,7 +31,8 @@ def run(
     """Roll out the gains named by `gains` ('default', a gains YAML or a labels file of
     these scenes) on scene `index` and write trajectory.csv, summary.json and
     trajectory.png (and trajectory.gif) into the folder `out`."""
-    check_output(Path(out), FOLDER, {"--scenes": Path(scenes)})
+    inputs = {"--scenes": Path(scenes), "--gains": None if gains == "default" else Path(gains)}
+    check_output(Path(out), FOLDER, inputs, RUN_FILES)
     with ScenesFile(scenes) as f:
         rec = f.read(index).with_voxel_radius(cfg.perception.voxel_radius)
         cc = f.config.camera

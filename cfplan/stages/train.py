@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import contextlib
+import os
 from pathlib import Path
 
 from cfplan.config import Config
 from cfplan.errors import CfplanError
 from cfplan.learn.train import TrainReport, last_path, train_model
+from cfplan.storage.atomic import output_lock
 from cfplan.storage.guard import MODEL, check_output, file_kind
 from cfplan.storage.outcomes import OUTCOMES_KIND
 
@@ -30,7 +33,11 @@ def run(
 
         kept = training_indices(labels, cfg.train.successful_only)
         shares = leader_shares(scenes, labels, kept, cfg, progress)
-    return train_model(scenes, labels, out, cfg, device, progress, shares)
+    # Under torchrun every rank runs this command on the same --out: rank 0 writes, and
+    # holds the lock for all of them.
+    first = int(os.environ.get("RANK", "0")) == 0
+    with output_lock(out) if first else contextlib.nullcontext():
+        return train_model(scenes, labels, out, cfg, device, progress, shares)
 
 
 def _check_labels_kind(labels: Path, target: str) -> None:

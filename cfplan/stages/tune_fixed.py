@@ -8,7 +8,8 @@ import numpy as np
 
 from cfplan.config import FAMILIES, Config
 from cfplan.errors import CfplanError
-from cfplan.label.fixed import tune_fixed
+from cfplan.label.fixed import cache_path, tune_fixed
+from cfplan.storage.atomic import output_lock
 from cfplan.storage.guard import GAINS_YAML, check_output
 
 
@@ -28,5 +29,6 @@ def run(
         raise CfplanError(f"--family must be one of {', '.join(FAMILIES)}, got '{family}'")
     if max_scenes is not None and max_scenes < 1:
         raise CfplanError(f"--max-scenes must be at least 1, got {max_scenes}")
-    check_output(out, GAINS_YAML, {"--scenes": scenes})
-    return tune_fixed(scenes, out, cfg, workers, progress, family, max_scenes)
+    check_output(out, GAINS_YAML, {"--scenes": scenes}, [cache_path(Path(out)).name])
+    with output_lock(out):
+        return tune_fixed(scenes, out, cfg, workers, progress, family, max_scenes)

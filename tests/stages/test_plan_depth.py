@@ -76,7 +76,7 @@ def test_bad_images(tmp_path):
     err(run_cli(*depth_args(0, depth=eight), "--out", str(tmp_path)), "16-bit PNG")
     small = tmp_path / "small.png"
     Image.fromarray(np.full((240, 320), 1000, np.uint16)).save(small)
-    err(run_cli(*depth_args(0, depth=small), "--out", str(tmp_path)), "camera file says")
+    err(run_cli(*depth_args(0, depth=small), "--out", str(tmp_path)), "but the camera says")
     zeros = tmp_path / "zeros.png"
     Image.fromarray(np.zeros((480, 640), np.uint16)).save(zeros)
     err(run_cli(*depth_args(0, depth=zeros), "--out", str(tmp_path)), "no valid depth")
