@@ -49,3 +49,53 @@ def test_planning_from_depth_loads_no_simulator_torch_or_matplotlib():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]", out.stdout
+
+
+def _example():
+    camera = cfplan.read_camera(EXAMPLES / "camera_0.yaml")
+    depth = cfplan.read_depth(EXAMPLES / "depth_0.png", camera)
+    task = yaml.safe_load((EXAMPLES / "task_0.yaml").read_text())
+    return camera, depth, task
+
+
+def test_the_api_refuses_wrong_types_and_shapes_with_the_packages_error():
+    import pytest
+
+    camera, depth, task = _example()
+    planner = cfplan.DepthPlanner.load(gains="default")
+    goal, q = task["goal"], task["start_q"]
+    wrong = [
+        ((depth, None, goal, q), {}, "CameraFile"),
+        ((depth, {"width": 640}, goal, q), {}, "CameraFile"),
+        ((None, camera, goal, q), {}, "real numbers"),
+        ((depth[:10], camera, goal, q), {}, "but the camera says"),
+        ((depth.astype(np.complex64), camera, goal, q), {}, "real numbers"),
+        ((depth, camera, goal, q), {"candidates": 0}, "--candidates"),
+        ((depth, camera, goal, q), {"candidates": -3}, "--candidates"),
+        ((depth, camera, goal, q), {"seed": -1}, "--seed"),
+        ((depth, camera, goal, q), {"pick": ""}, "--pick"),
+        ((depth, camera, [0, 0, 0.15], q), {}, "robot's own base"),
+    ]
+    for args, kwargs, phrase in wrong:
+        with pytest.raises(cfplan.CfplanError, match=phrase):
+            planner.plan(*args, **kwargs)
+    with pytest.raises(cfplan.CfplanError, match="cfplan.Config"):
+        cfplan.DepthPlanner.load(gains="default", config="x")
+
+
+def test_a_camera_built_in_code_is_checked_like_a_camera_file():
+    import dataclasses
+
+    import pytest
+
+    camera, _, _ = _example()
+    scaled = camera.base_T_camera.copy()
+    scaled[:3, :3] *= 2
+    for change, phrase in (
+        ({"base_T_camera": scaled}, "orthonormal"),
+        ({"width": 0}, "width"),
+        ({"K": np.eye(2)}, "3x3"),
+        ({"depth_scale": float("nan")}, "depth_scale"),
+    ):
+        with pytest.raises(cfplan.CfplanError, match=phrase):
+            dataclasses.replace(camera, **change)

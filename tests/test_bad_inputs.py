@@ -62,7 +62,74 @@ def files(tmp_path_factory) -> Path:
     )
     assert code == 0, err
     (d / "a_folder").mkdir()
+    _hostile_files(d)
     return d
+
+
+def _edited_scenes(d: Path, name: str, dataset: str, change) -> None:
+    """A copy of s.h5 whose scene 0 dataset (or, with dataset '/', root) is changed."""
+    shutil.copy(d / "s.h5", d / name)
+    with h5py.File(d / name, "a") as f:
+        if dataset == "/":
+            change(f.attrs)
+            return
+        g = f["scene_000000"]
+        value = change(g[dataset][()])
+        del g[dataset]
+        g[dataset] = value
+
+
+def _hostile_files(d: Path) -> None:
+    """Files whose contents are wrong: NaN, wrong shapes, binary bytes, foreign pickles;
+    and inputs placed where an output folder would write."""
+    import torch
+
+    (d / "binary.yaml").write_bytes(bytes(range(256)) * 4)
+    nan_at = lambda a, i=0: np.where(np.arange(a.size).reshape(a.shape) == i, np.nan, a)  # noqa: E731
+    _edited_scenes(d, "nan_voxels.h5", "voxels", nan_at)
+    _edited_scenes(d, "nan_goal.h5", "goal", nan_at)
+    _edited_scenes(d, "nan_start.h5", "start_q", nan_at)
+    _edited_scenes(d, "voxels_v3.h5", "voxels", lambda a: a[:, :3])
+    _edited_scenes(d, "points_x2.h5", "points", lambda a: a[:, :2])
+    _edited_scenes(d, "neg_size.h5", "prim_size", lambda a: -a)
+    _edited_scenes(d, "neg_radius.h5", "voxels", lambda a: a * [1, 1, 1, -1])
+    _edited_scenes(d, "wide_start.h5", "start_q", lambda a: a + [0, 0, 0, 3.5, 0, 0, 0])
+
+    def not_yaml(attrs):
+        attrs["config"] = "robot: [unclosed"
+
+    _edited_scenes(d, "bad_config.h5", "/", not_yaml)
+    shutil.copy(d / "l.h5", d / "l35.h5")
+    with h5py.File(d / "l35.h5", "a") as f:
+        for name in [k for k in f if k.startswith("scene_")]:
+            gains = f[name]["gains"][()]
+            del f[name]["gains"]
+            f[name]["gains"] = gains[:35]
+    torch.save({"kind": "cfplan.model", "schema_version": 1}, d / "no_keys.pt")
+    one = np.zeros((480, 640), np.float32)
+    one[240, 320] = 1.0
+    np.save(d / "one_pixel.npy", one)
+    depth = np.asarray(cfplan_read_depth(d), np.float32)
+    np.save(d / "complex.npy", depth.astype(np.complex64))
+    np.save(d / "depth.npy", depth)
+    for folder, name, source in (
+        ("o_cam", "summary.json", CAM),
+        ("o_depth", "trajectory.png", "depth_0.png"),
+        ("o_gains", "trajectory.csv", G),
+        ("o_scenes", "summary.json", S),
+        ("r_scenes", "report.md", S),
+        ("r_fixed", "success.png", G),
+    ):
+        (d / folder).mkdir()
+        shutil.copy(d / source, d / folder / name)
+    (d / "tf").mkdir()  # a scenes file under the name of tune-fixed's cache of tf/t.yaml
+    shutil.copy(d / "s.h5", d / "tf" / "t.yaml.partial.npz")
+
+
+def cfplan_read_depth(d: Path) -> np.ndarray:
+    from cfplan.storage.camera import read_camera, read_depth
+
+    return read_depth(d / "depth_0.png", read_camera(d / CAM))
 
 
 def invoke(*args: str) -> tuple[int, str, str]:
@@ -238,10 +305,65 @@ def cases(f: Path) -> list[tuple[list[str], str]]:
         (["export-model", "--model", p("none.pt"), "--out", p("n.npz")], "not found"),
         (["export-model", "--model", p(M), "--out", p(S)], "'cfplan.scenes' file"),
         (["export-model", "--model", p(M), "--out", p("no/n.npz")], "does not exist"),
+        # seeds, non-finite and unbounded values (issue 25)
+        ([*gen, "--out", p("n.h5"), "--seed", "-1"], "--seed"),
+        ([*gen, "--out", p("n.h5"), "--seed", "9223372036854775808"], "--seed"),
+        ([*depth_task(f), "--out", out_dir(f), "--seed", "-5"], "--seed"),
+        ([*label, "--out", p("n.h5"), "--set", "label.seed=-1"], "label.seed"),
+        ([*label, "--out", p("n.h5"), "--set", "label.seed=99999999999999999999"], "label.seed"),
+        ([*train, "--out", p("n.pt"), *FAST, "--set", "train.seed=-1"], "train.seed"),
+        ([*train, "--out", p("n.pt"), *FAST, "--set", "train.lr=.inf"], "train.lr"),
+        ([*gen, "--out", p("x" * 300 + ".h5")], "longer than 255"),
+        ([*gen, "--out", p("n.h5"), "--set", "camera.far=.inf"], "camera.far"),
+        ([*gen, "--out", p("n.h5"), "--set", "camera.eye=[.nan,0,1]"], "camera.eye"),
+        ([*gen, "--out", p("n.h5"), "--set", "camera.up=[-1.5,0,-0.95]"], "camera.up"),
+        ([*plan, "--out", out_dir(f), "--set", "planner.gains.k_p=.nan"], "planner.gains.k_p"),
+        ([*plan, "--out", out_dir(f), "--set", "rollout.time_limit=.inf"], "rollout.time_limit"),
+        ([*plan, "--out", out_dir(f), "--set", "rollout.control_dt=.inf"], "rollout.control_dt"),
+        ([*plan, "--out", out_dir(f), "--set", "planner.dt=1e-9"], "planner.dt"),
+        ([*plan, "--out", out_dir(f), "--set", "cost.success_distance=100"], "success_distance"),
+        ([*depth_task(f), "--out", out_dir(f), "--set", "perception.voxel_pitch=.inf"], "pitch"),
+        ([*depth_task(f), "--out", out_dir(f), "--set", "planner.max_speed=.inf"], "max_speed"),
+        ([*depth_task(f), "--out", out_dir(f), "--pick", ""], "--pick must be one of"),
+        # files of the wrong kind or contents
+        ([*gen, "--out", p("n.h5"), "--config", p("binary.yaml")], "not text"),
+        ([*depth_task(f, Path(p("binary.yaml"))), "--out", out_dir(f)], "not text"),
+        ([*depth_task(f, camera_with(f, fx=1e-300)), "--out", out_dir(f)], "fx"),
+        (["plan", "--scenes", p("nan_voxels.h5"), "--out", out_dir(f)], "'voxels' holds NaN"),
+        (["plan", "--scenes", p("nan_goal.h5"), "--out", out_dir(f)], "'goal' holds NaN"),
+        (["plan", "--scenes", p("nan_start.h5"), "--out", out_dir(f)], "'start_q' holds NaN"),
+        (["plan", "--scenes", p("voxels_v3.h5"), "--out", out_dir(f)], "'voxels' has shape"),
+        (["plan", "--scenes", p("points_x2.h5"), "--out", out_dir(f)], "'points' has shape"),
+        (["plan", "--scenes", p("neg_size.h5"), "--out", out_dir(f)], "size is not positive"),
+        (["plan", "--scenes", p("neg_radius.h5"), "--out", out_dir(f)], "voxel radius"),
+        (["plan", "--scenes", p("wide_start.h5"), "--out", out_dir(f)], "joint limits"),
+        (["plan", "--scenes", p("bad_config.h5"), "--out", out_dir(f)], "not valid YAML"),
+        ([*train[:4], p("l35.h5"), *train[5:], "--out", p("n.pt"), *FAST], "36 gains"),
+        ([*depth_task(f), "--out", out_dir(f), "--model", p("no_keys.pt")], "not a usable"),
+        ([*depth_task(f), "--out", out_dir(f), "--model", p(G)], "not a readable cfplan"),
+        ([*depth_task(f, goal=[0, 0, 0.15]), "--out", out_dir(f)], "robot's own base"),
+        ([*depth_task(f), "--out", out_dir(f), "--set", "perception.min_valid_share=0.9"],
+         "min_valid_share"),
+        (["plan", "--depth", p("complex.npy"), *depth_task(f)[3:], "--out", out_dir(f)],
+         "real numbers"),
+        (["plan", "--depth", p("one_pixel.npy"), *depth_task(f)[3:], "--out", out_dir(f)],
+         "min_valid_share"),
+        # inputs where an output would go
+        ([*depth_task(f, Path(p("o_cam/summary.json"))), "--out", p("o_cam")], "would write"),
+        (["plan", "--depth", p("o_depth/trajectory.png"), *depth_task(f)[3:], "--out",
+          p("o_depth")], "would write"),
+        ([*depth_task(f), "--gains", p("o_gains/trajectory.csv"), "--out", p("o_gains")],
+         "would write"),
+        (["plan", "--scenes", p("o_scenes/summary.json"), "--out", p("o_scenes")], "would write"),
+        ([*evaluate, "--scenes", p("r_scenes/report.md"), "--out", p("r_scenes")], "would write"),
+        ([*evaluate, "--scenes", p(S), "--fixed", p("r_fixed/success.png"), "--out",
+          p("r_fixed")], "would write"),
+        (["tune-fixed", "--scenes", p("tf/t.yaml.partial.npz"), "--out", p("tf/t.yaml"), *FAST],
+         "would write"),
     ]  # fmt: skip
 
 
-N_CASES = 80  # the length of cases(): one test each
+N_CASES = 125  # the length of cases(): one test each
 
 
 def test_every_case_has_its_test(files):

@@ -236,3 +236,31 @@ def test_the_leader_target_weighs_each_agent_by_the_share_it_led(tiny, tmp_path)
     np.testing.assert_equal(  # NaN when the validation split holds one scene
         plain.metrics["model"]["all"]["r2_acting"], plain.metrics["model"]["all"]["r2"]
     )
+
+
+def test_a_run_that_stopped_early_resumes_to_the_same_checkpoints(tiny, tmp_path):
+    """patience 1 stops the run before its epochs are spent; rerunning the same command
+    trains no further epoch: both checkpoints stay as they were."""
+    scenes, labels = tiny
+    cfg = load_config(SMOKE, [*OVERFIT, "train.epochs=30", "train.patience=1", "train.lr=0.05"])
+    out = tmp_path / "m.pt"
+    first = train_model(scenes, labels, out, cfg, device="cpu")
+    assert first.epochs_run < 30  # it did stop early
+    before = read_checkpoint(last_path(out))
+    again = train_model(scenes, labels, out, cfg, device="cpu")
+    after = read_checkpoint(last_path(out))
+    assert again.epochs_run == first.epochs_run
+    assert after["epoch"] == before["epoch"]
+    for key in before["model"]:
+        assert torch.equal(before["model"][key], after["model"][key]), key
+
+
+def test_a_diverged_run_leaves_nothing_that_blocks_the_rerun(tiny, tmp_path):
+    scenes, labels = tiny
+    out = tmp_path / "m.pt"
+    cfg = load_config(SMOKE, [*OVERFIT, "train.epochs=3", "train.lr=10"])
+    with pytest.raises(CfplanError, match="diverged"):
+        train_model(scenes, labels, out, cfg, device="cpu")
+    assert not out.exists() and not last_path(out).exists()
+    train_model(scenes, labels, out, load_config(SMOKE, [*OVERFIT, "train.epochs=1"]), "cpu")
+    assert out.exists()
