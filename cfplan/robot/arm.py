@@ -55,11 +55,22 @@ def sphere_silhouette(
     frame base_T_camera (4, 4)) sees it: the nearest sphere front where a sphere covers the
     pixel, inf elsewhere. Each sphere is drawn as the disc of radius f r / (z - r), which
     holds its true outline (the model itself covers every link mesh)."""
+    return sphere_depth_range(q, K, base_T_camera, width, height)[0]
+
+
+def sphere_depth_range(
+    q: np.ndarray, K: np.ndarray, base_T_camera: np.ndarray, width: int, height: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """(front, back) (H, W): the depths between which the arm's sphere model at q lies on
+    each pixel's ray (front: the nearest sphere front z - r, back: the farthest sphere back
+    z + r, of the spheres whose disc covers the pixel); inf and -inf where none does. Any
+    surface of the arm a pixel sees lies in [front, back]."""
     spheres = kin.arm_spheres(q)
     camera_T_base = np.linalg.inv(base_T_camera)
     centres = spheres[:, :3] @ camera_T_base[:3, :3].T + camera_T_base[:3, 3]
     radii = spheres[:, 3]
     depth = np.full((height, width), np.inf)
+    back = np.full((height, width), -np.inf)
     fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
     for (x, y, z), r in zip(centres, radii, strict=True):
         front = z - r
@@ -75,4 +86,6 @@ def sphere_silhouette(
         inside = ((uu - u) / ru) ** 2 + ((vv - v) / rv) ** 2 <= 1.0
         patch = depth[v0 : v1 + 1, u0 : u1 + 1]
         patch[inside] = np.minimum(patch[inside], front)
-    return depth
+        far = back[v0 : v1 + 1, u0 : u1 + 1]
+        far[inside] = np.maximum(far[inside], z + r)
+    return depth, back

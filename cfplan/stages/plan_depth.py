@@ -14,7 +14,7 @@ from cfplan.config import BoxRegion, Config
 from cfplan.core.perception import dilate_cross, minimum_filter_square, perceive
 from cfplan.core.validate import finite_vector, joint_configuration
 from cfplan.errors import CfplanError
-from cfplan.robot.arm import KinematicArm, sphere_silhouette
+from cfplan.robot.arm import KinematicArm, sphere_depth_range
 from cfplan.robot.distance import CHECK_STEP, FAR, PathCheck, VoxelGrid, check_path
 from cfplan.robot.kinematics import base_clearance
 from cfplan.robot.panda import Q_LOWER, Q_UPPER
@@ -33,7 +33,9 @@ MAX_SEED = 2**63 - 1
 # scenes the shipped model's 8 (its prediction, then its portfolio bank) succeed on 95 %
 # against 86 % for its prediction alone (README, Studies, "The final check's fine arm model").
 DEFAULT_CANDIDATES = 8
-IN_FRONT_OF_ROBOT = 0.03  # m: measured this much nearer than the arm, a pixel is no arm
+# m: measured this much nearer than the arm's nearest sphere front, or farther than its
+# farthest sphere back, a pixel is no arm (depth noise of a structured-light sensor at 2 m)
+DEPTH_NOISE = 0.03
 GainsFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 # The model trained on the committed mixed-family dataset (models/CARD.md): what plan
 # --depth and DepthPlanner use when given neither a model nor gains.
@@ -43,19 +45,24 @@ SHIPPED_MODEL = Path(__file__).resolve().parents[2] / "models" / "cfplan_mixed.n
 def robot_mask(
     camera: CameraFile, start_q: np.ndarray, depth: np.ndarray | None = None
 ) -> np.ndarray:
-    """(H, W) True where the Panda at start_q is what the image shows: the silhouette of its
-    sphere model plus a margin, except where the measured depth lies clearly in front of
-    the arm (an obstacle between camera and robot stays in the scene)."""
-    robot_depth = sphere_silhouette(
+    """(H, W) True where the Panda at start_q is what the image shows: pixels of the
+    silhouette of its sphere model plus a margin whose measured depth agrees with the arm,
+    i.e. lies between the nearest sphere front and the farthest sphere back round the pixel
+    (within the sensor's noise). A surface measured clearly in front of the arm (between
+    camera and robot) or clearly beyond it (seen past the arm's outline) stays in the
+    scene; a pixel with no return is masked (the arm may have absorbed it)."""
+    front, back = sphere_depth_range(
         start_q, camera.K, camera.base_T_camera, camera.width, camera.height
     )
-    silhouette = np.isfinite(robot_depth)
-    mask = dilate_cross(silhouette, ROBOT_MASK_MARGIN)
+    mask = dilate_cross(np.isfinite(front), ROBOT_MASK_MARGIN)
     if depth is None:
         return mask
-    nearest = minimum_filter_square(robot_depth, 2 * ROBOT_MASK_MARGIN + 1)
-    in_front = (depth > 0) & (depth < nearest - IN_FRONT_OF_ROBOT)
-    return mask & ~in_front
+    window = 2 * ROBOT_MASK_MARGIN + 1
+    nearest = minimum_filter_square(front, window)
+    farthest = -minimum_filter_square(-back, window)
+    in_front = (depth > 0) & (depth < nearest - DEPTH_NOISE)
+    beyond = depth > farthest + DEPTH_NOISE
+    return mask & ~in_front & ~beyond
 
 
 def check_goal(goal: np.ndarray, voxels: np.ndarray, ws: BoxRegion) -> None:
