@@ -84,7 +84,10 @@ def _hostile_files(d: Path) -> None:
     and inputs placed where an output folder would write."""
     import torch
 
+    from PIL import Image
+
     (d / "binary.yaml").write_bytes(bytes(range(256)) * 4)
+    Image.new("RGB", (8, 8), (200, 30, 30)).save(d / "photo.png")  # the user's own picture
     nan_at = lambda a, i=0: np.where(np.arange(a.size).reshape(a.shape) == i, np.nan, a)  # noqa: E731
     _edited_scenes(d, "nan_voxels.h5", "voxels", nan_at)
     _edited_scenes(d, "nan_goal.h5", "goal", nan_at)
@@ -245,6 +248,7 @@ def cases(f: Path) -> list[tuple[list[str], str]]:
         (["show-scene", p(S), "--out", p("x.xyz")], "name a .png file"),
         (["show-scene", p(S), "--out", p(CAM)], "name a .png file"),
         (["show-scene", p(S), "--out", p("depth_0.png")], "a 16-bit depth image"),
+        (["show-scene", p(S), "--out", p("photo.png")], "cfplan did not draw"),
         ([*plan, "--out", p(S)], "also the --scenes input"),
         ([*plan, "--out", p(L)], "is a 'cfplan.labels' file"),
         ([*plan, "--out", out_dir(f), "--gains", p("other_labels.h5")], "not found"),
@@ -363,7 +367,7 @@ def cases(f: Path) -> list[tuple[list[str], str]]:
     ]  # fmt: skip
 
 
-N_CASES = 125  # the length of cases(): one test each
+N_CASES = 126  # the length of cases(): one test each
 
 
 def test_every_case_has_its_test(files):

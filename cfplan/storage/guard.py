@@ -17,7 +17,7 @@ FOLDER = "folder"
 GAINS_YAML = "cfplan.gains"
 MODEL = "cfplan.model"
 PORTABLE_MODEL = "cfplan.model.portable"
-PNG = "a PNG picture"
+PNG = "a cfplan picture"
 NAME_MAX = 255  # bytes in one file name on Linux, macOS and Windows file systems
 
 
@@ -33,7 +33,7 @@ def file_kind(path: Path) -> str:
         bit_depth, colour_type = head[24], head[25]
         if bit_depth == 16 and colour_type == 0:
             return "a 16-bit depth image"
-        return PNG
+        return PNG if _made_by_cfplan(path) else "a PNG picture that cfplan did not draw"
     try:
         if h5py.is_hdf5(path):
             with h5py.File(path, "r") as f:
@@ -58,6 +58,18 @@ def file_kind(path: Path) -> str:
     if isinstance(data, dict) and "base_T_camera" in data:
         return "a camera file"
     return "a file of another kind"
+
+
+def _made_by_cfplan(png: Path) -> bool:
+    """True for a PNG whose Software tag cfplan wrote (viz.plots): pictures cfplan may
+    replace, unlike a photo of the user's under the same name."""
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        with Image.open(png) as im:
+            return str(im.info.get("Software", "")).startswith("cfplan")
+    except (UnidentifiedImageError, OSError, SyntaxError, ValueError):
+        return False
 
 
 def _check_name(out: Path) -> None:

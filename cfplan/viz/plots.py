@@ -124,6 +124,10 @@ def plot_evaluation(out, arrays: dict, family: np.ndarray, examples: list) -> No
     plt.close(fig)
 
 
+PICTURE_SOFTWARE = "cfplan"  # the PNG tag storage.guard reads: a picture cfplan may replace
+
+
 def _save(fig, path, dpi: int) -> None:
     """Write the figure as PNG beside `path` and rename it there (never a half picture)."""
-    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format="png"))
+    meta = {"Software": PICTURE_SOFTWARE}
+    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format="png", metadata=meta))

@@ -13,3 +13,5 @@ def test_show_scene_draws_every_family(smoke_cfg, tmp_path, family):
     generate_scenes(replace_section(smoke_cfg, "scenes", family=family), 1, 3, scenes)
     png = show_scene(scenes, 0, tmp_path / f"{family}.png")
     assert png.read_bytes()[:4] == b"\x89PNG" and png.stat().st_size > 10_000
+    if family == "paper":  # its own picture it redraws (a user's photo it refuses)
+        assert show_scene(scenes, 0, png) == png
