@@ -83,7 +83,6 @@ def _hostile_files(d: Path) -> None:
     """Files whose contents are wrong: NaN, wrong shapes, binary bytes, foreign pickles;
     and inputs placed where an output folder would write."""
     import torch
-
     from PIL import Image
 
     (d / "binary.yaml").write_bytes(bytes(range(256)) * 4)

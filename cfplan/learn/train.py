@@ -210,8 +210,7 @@ def _diverged(out: Path, resume: Path, epoch: int, started_fresh: bool) -> None:
         resume.unlink(missing_ok=True)
         out.unlink(missing_ok=True)
     raise CfplanError(
-        f"training diverged at epoch {epoch + 1} (the loss is not finite); lower train.lr "
-        "and rerun"
+        f"training diverged at epoch {epoch + 1} (the loss is not finite); lower train.lr and rerun"
     )
 
 

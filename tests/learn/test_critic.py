@@ -23,15 +23,23 @@ SMALL = [
 
 def test_the_net_learns_which_gains_succeed_for_which_task():
     """Success iff gain 0 exceeds the task's first coordinate: the critic must read the
-    gains against the context, and its score must choose succeeding gains."""
+    gains against the context, and its score must choose succeeding gains.
+
+    The margins hold on any floating-point path: over seeds 0-7 x 1 and 2 threads x
+    ATEN_CPU_CAPABILITY default and avx2 (32 runs) the accuracy lay in 0.956-0.976 with
+    the cosine-decayed rate below; without the decay, 0.785-0.968 (a seeded run that lands
+    elsewhere on another CPU). The task spread (2) keeps any rule blind to the task at
+    <= 0.65 (0.609-0.649 on these batches), so passing needs the context."""
     torch.manual_seed(0)
     rng = np.random.default_rng(0)
     net = CriticNet(load_config(None, SMALL).train.network)
-    opt = torch.optim.Adam(net.parameters(), lr=3e-3)
+    steps = 200
+    opt = torch.optim.Adam(net.parameters(), lr=1e-2)
+    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=steps)
 
     def batch(n=16, e=16):
         task = np.zeros((n, 6))
-        task[:, 0] = rng.normal(0, 1, n)
+        task[:, 0] = rng.normal(0, 2, n)
         gains = rng.normal(0, 1, (n, e, 36))
         ok = gains[..., 0] > task[:, :1]
         cost = np.where(ok, 0.5 + 0.1 * np.abs(gains[..., 1]), 5.0)
@@ -39,22 +47,24 @@ def test_the_net_learns_which_gains_succeed_for_which_task():
         as_t = lambda a: torch.tensor(a, dtype=torch.float32)  # noqa: E731
         return as_t(pts), as_t(task), as_t(gains), as_t(ok), as_t(np.log(cost))
 
-    for _ in range(150):
+    for _ in range(steps):
         pts, task, gains, ok, cost = batch()
         loss = critic_loss(net(pts, task, gains), ok, cost)
         opt.zero_grad()
         loss.backward()
         opt.step()
+        sched.step()
     net.eval()
     pts, task, gains, ok, _ = batch(64)
     with torch.no_grad():
         out = net(pts, task, gains)
     accuracy = ((out[..., 0] > 0) == (ok > 0.5)).float().mean().item()
-    assert accuracy > 0.85, accuracy
-    # the chosen gains succeed far more often than chance
+    blind = ((gains[..., 0] > 0) == (ok > 0.5)).float().mean().item()  # the task-blind rule
+    assert accuracy > 0.85 and accuracy > blind + 0.15, (accuracy, blind)
+    # the chosen gains succeed wherever any of the scene's candidates does (nearly)
     best = torch.from_numpy(choice_score(out.numpy()).argmax(axis=1))
-    chance = ok.mean().item()
-    assert ok[torch.arange(64), best].mean().item() > max(0.8, chance + 0.2)
+    reachable = ok.any(dim=1).float().mean().item()
+    assert ok[torch.arange(64), best].mean().item() >= reachable - 0.05
 
 
 @pytest.mark.slow
