@@ -10,9 +10,9 @@ from cfplan.storage.atomic import atomic_write_text, output_lock
 
 def test_a_second_writer_of_one_output_is_refused_while_the_first_holds_it(tmp_path):
     out = tmp_path / "labels.h5"
-    with output_lock(out), pytest.raises(CfplanError, match="another cfplan run is writing"):
-        with output_lock(out):
-            pass
+    refused = pytest.raises(CfplanError, match="another cfplan run is writing")
+    with output_lock(out), refused, output_lock(out):
+        pass
     with output_lock(out):  # released: the next run takes it
         pass
     assert list(tmp_path.iterdir()) == []  # the lock file goes with the run
