@@ -361,12 +361,22 @@ class CameraConfig:
     # the horizontal), looking at target moved by up to target_jitter in each axis; for a
     # workcell the shell is centred on the cell, azimuths measured from the robot's side of
     # it (shell_cell_azimuth_deg). auto: fixed for the paper family, shell for workcells.
-    placement: Literal["auto", "fixed", "shell"] = "auto"
+    placement: Literal["auto", "fixed", "shell", "shoulder"] = "auto"
     shell_distance: Range = (1.4, 2.2)  # m
     shell_azimuth_deg: Range = (-120.0, 120.0)
     shell_cell_azimuth_deg: Range = (-50.0, 50.0)
     shell_elevation_deg: Range = (15.0, 60.0)
     target_jitter: float = 0.1  # m
+    # placement shoulder: above and behind (or beside) the robot's base, looking at the
+    # goal, so that the arm at its start pose stands in the image and hides part of the
+    # cell. Azimuth: from the goal's azimuth about the base z axis (180: straight behind);
+    # distance: from the base z axis; height: above the base.
+    shoulder_azimuth_deg: Range = (135.0, 225.0)
+    shoulder_distance: Range = (0.7, 1.3)
+    shoulder_height: Range = (1.1, 1.7)
+    # placement auto: this share of the scenes of workcell families (and mixed) gets a
+    # shoulder camera instead of a shell one (0 keeps the committed datasets' scenes)
+    shoulder_share: float = 0.0
 
     def problems(self) -> Problems:
         out: Problems = []
@@ -390,6 +400,9 @@ class CameraConfig:
         _check(out, self.shell_distance[0] > 0, "shell_distance", "must be positive")
         _check(out, self.shell_elevation_deg[1] <= 89.0, "shell_elevation_deg", "must be <= 89")
         _non_negative(self, out, "target_jitter")
+        _ordered(self, out, "shoulder_azimuth_deg", low=None)
+        _ordered(self, out, "shoulder_distance", "shoulder_height")
+        _within(self, out, "shoulder_share", 0.0, 1.0)
         return out
 
 
@@ -413,6 +426,14 @@ class PerceptionConfig:
     # plan --depth refuses an image whose pixels inside the workspace are fewer than this
     # share of the image (the examples: 41 % and 44 %): a near-empty image is no empty world
     min_valid_share: float = 0.02
+    # the seen/free/unseen map (core.visibility): its cell size, and every ray_stride-th
+    # pixel cast in each direction (3: 1.5 cm between rays at 2 m with the examples' camera)
+    visibility_pitch: float = 0.04
+    ray_stride: int = 3
+    # a pixel with no return (0, NaN) or beyond max_depth: free (its ray saw nothing up to
+    # max_depth: a renderer's background, a sensor out of range) or unseen (a sensor that
+    # drops dark or shiny surfaces: set this)
+    no_return: Literal["free", "unseen"] = "free"
 
     def problems(self) -> Problems:
         out: Problems = []
@@ -426,6 +447,8 @@ class PerceptionConfig:
         _within(self, out, "voxel_radius", 0.0, 0.5)
         _within(self, out, "occlusion_depth", 0.0, 2.0)
         _within(self, out, "min_valid_share", 0.0, 1.0)
+        _within(self, out, "visibility_pitch", 0.01, 0.5)
+        _within(self, out, "ray_stride", 1, 64)
         return out
 
 
@@ -598,10 +621,20 @@ class VerifyConfig:
     # voxel: both cover the link meshes, so a body clear under either is clear.
     # false: the coarse model alone.
     fine_arm_check: bool = True
+    # refuse: a path whose arm goes deeper than unseen_tolerance (m, sphere centre) into
+    # space no ray reached is not called safe (the next candidate is tried; none: exit 1,
+    # "unverified"); free: unseen space counts as free (the behaviour before; still reported)
+    unseen: Literal["refuse", "free"] = "refuse"
+    unseen_tolerance: float = 0.05
+    # unseen: the space behind the arm's own image stays unseen; continue: the rays of the
+    # arm's pixels go on to the nearest surface seen round the arm's outline (that space
+    # counts as seen free)
+    behind_arm: Literal["unseen", "continue"] = "continue"
 
     def problems(self) -> Problems:
         out: Problems = []
         _non_negative(self, out, "give_way_time")
+        _within(self, out, "unseen_tolerance", 0.0, 1.0)
         return out
 
 
@@ -773,10 +806,33 @@ SCENE_SECTIONS = ("robot", "scenes", "camera", "perception")
 LABEL_SECTIONS = ("robot", "planner", "rollout", "cost", "label")
 
 
+# Keys added after datasets were made with these sections: left out of sections_yaml while
+# they hold their defaults, so that files made before them (data/mixed) keep matching the
+# scenes regenerated now. Each is one that does not change what gen-scenes, label or
+# label-bank produce at its default.
+LATER_KEYS = (
+    "perception.min_valid_share",
+    "perception.visibility_pitch",
+    "perception.ray_stride",
+    "perception.no_return",
+    "camera.shoulder_share",
+    "camera.shoulder_azimuth_deg",
+    "camera.shoulder_distance",
+    "camera.shoulder_height",
+)
+
+
 def sections_yaml(cfg: Config, sections: typing.Sequence[str]) -> str:
-    """Some sections of the resolved config as YAML, in the given order."""
+    """Some sections of the resolved config as YAML, in the given order (LATER_KEYS at
+    their defaults left out)."""
     plain = _to_plain(cfg)
-    return yaml.safe_dump({name: plain[name] for name in sections}, sort_keys=False)
+    defaults = _to_plain(Config())
+    chosen = {name: dict(plain[name]) for name in sections}
+    for dotted in LATER_KEYS:
+        section, key = dotted.split(".")
+        if section in chosen and chosen[section][key] == defaults[section][key]:
+            del chosen[section][key]
+    return yaml.safe_dump(chosen, sort_keys=False)
 
 
 def replace_section(cfg: Config, section: str, **changes: Any) -> Config:

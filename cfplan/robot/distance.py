@@ -127,3 +127,41 @@ def arm_clearance(q: np.ndarray, grid: VoxelGrid, horizon: float = FAR) -> float
     """The arm's clearance (m) to the obstacle spheres at q (7,), capped at horizon."""
     clear = sphere_clearances(kin.arm_spheres(q), grid.args(), horizon)
     return float(clear.min())
+
+
+@dataclass(frozen=True)
+class UnseenExposure:
+    """How far a joint path takes the arm into space the camera did not see."""
+
+    depth_max: float  # m: the deepest an arm sphere's centre lies inside unseen space
+    time: float  # s: how long some sphere centre lies deeper than the tolerance
+    t_at_max: float  # s: when the deepest point is reached
+    body_at_max: str  # the link whose sphere goes deepest ('' if none enters)
+
+    def exceeds(self, tolerance: float) -> bool:
+        return self.depth_max > tolerance
+
+
+def unseen_exposure(
+    q_path: np.ndarray, t: np.ndarray, visibility, tolerance: float
+) -> UnseenExposure:
+    """The arm's sphere model at every waypoint of q_path (T, 7), times t (T,), against a
+    core.visibility.VisibilityMap: the depth of each sphere centre inside unseen space."""
+    from cfplan.robot.sphere_table import BODIES
+
+    q_path = np.asarray(q_path, float).reshape(-1, 7)
+    n = kin.N_SPHERES
+    centres = np.empty((len(q_path) * n, 3))
+    for k, q in enumerate(q_path):
+        centres[k * n : (k + 1) * n] = kin.arm_spheres(q)[:, :3]
+    depth = visibility.unseen_depth_at(centres).reshape(len(q_path), n)
+    per_step = depth.max(axis=1)
+    k, s = np.unravel_index(int(np.argmax(depth)), depth.shape)
+    dt = np.diff(np.asarray(t, float), append=float(t[-1])) if len(t) else np.zeros(0)
+    deepest = float(depth[k, s])
+    return UnseenExposure(
+        deepest,
+        float(dt[per_step > tolerance].sum()),
+        float(t[k]) if len(t) else 0.0,
+        BODIES[int(kin.SPHERE_BODY[s])] if deepest > 0 else "",
+    )

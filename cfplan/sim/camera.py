@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,16 +41,22 @@ class Camera:
         cfg: CameraConfig,
         rng: np.random.Generator | None = None,
         view: tuple[np.ndarray, float] | None = None,
+        goal: np.ndarray | None = None,
     ) -> Camera:
         """The configured camera: at cfg.eye (placement fixed), or with placement shell a pose
         drawn from rng round cfg.target, or round view = (focus (3,), azimuth rad) if given
-        (a workcell's). Placement auto: shell round `view` if given, else fixed."""
+        (a workcell's); placement shoulder: behind the robot looking at `goal` (3,).
+        Placement auto: shell round `view` if given, else fixed."""
         fy = (cfg.height / 2.0) / np.tan(np.deg2rad(cfg.fov_deg) / 2.0)
         K = np.array(
             [[fy, 0.0, (cfg.width - 1) / 2.0], [0.0, fy, (cfg.height - 1) / 2.0], [0, 0, 1]]
         )
         if cfg.placement == "fixed" or (cfg.placement == "auto" and view is None):
             T = look_at(cfg.eye, cfg.target, cfg.up)
+        elif cfg.placement == "shoulder":
+            if rng is None or goal is None:
+                raise ValueError("a shoulder camera needs a random generator and the goal")
+            T = shoulder_pose(cfg, rng, np.asarray(goal, float))
         else:
             if rng is None:
                 raise ValueError("a camera on a shell needs a random generator")
@@ -114,6 +121,23 @@ def shell_pose(
     )
     look = target + rng.uniform(-cfg.target_jitter, cfg.target_jitter, 3)
     return look_at(target + distance * direction, look, cfg.up)
+
+
+def shoulder_pose(cfg: CameraConfig, rng: np.random.Generator, goal: np.ndarray) -> np.ndarray:
+    """base_T_camera (4, 4) above and behind the robot's base (cfg.shoulder_*), looking at
+    the goal moved by a uniform jitter of up to cfg.target_jitter per axis: the arm at its
+    start pose stands between the camera and the cell."""
+    azimuth = math.atan2(goal[1], goal[0]) + np.deg2rad(rng.uniform(*cfg.shoulder_azimuth_deg))
+    distance = rng.uniform(*cfg.shoulder_distance)
+    eye = np.array(
+        [
+            distance * math.cos(azimuth),
+            distance * math.sin(azimuth),
+            rng.uniform(*cfg.shoulder_height),
+        ]
+    )
+    look = goal + rng.uniform(-cfg.target_jitter, cfg.target_jitter, 3)
+    return look_at(eye, look, cfg.up)
 
 
 def buffer_to_metric_depth(buffer: np.ndarray, near: float, far: float) -> np.ndarray:

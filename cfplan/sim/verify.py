@@ -12,8 +12,9 @@ import numpy as np
 
 from cfplan.config import Config
 from cfplan.core.geometry import SPHERE, Primitives
+from cfplan.core.visibility import VisibilityMap
 from cfplan.robot.arm import KinematicArm
-from cfplan.robot.distance import PathCheck, VoxelGrid, check_path
+from cfplan.robot.distance import PathCheck, UnseenExposure, VoxelGrid, check_path, unseen_exposure
 from cfplan.sim.rollout import Rollout, run_rollout
 
 PICKS = ("cheapest", "first")
@@ -26,8 +27,20 @@ class Verified:
     gains: np.ndarray
     rollout: Rollout
     check: PathCheck
-    safe_success: bool  # reached (cost.success_distance) with no arm contact
+    safe_success: bool  # reached, no arm contact, and (verify.unseen refuse) seen space only
     check_seconds: float
+    exposure: UnseenExposure | None = None  # through unseen space (with a visibility map)
+    reached: bool = False  # within cost.success_distance of the goal
+
+    @property
+    def clear_of_seen(self) -> bool:
+        """Reached with no arm contact against what the camera saw."""
+        return self.reached and not (self.check.contact or self.rollout.contact)
+
+    @property
+    def unverified(self) -> bool:
+        """Clear of what was seen, but refused: it passes through unseen space."""
+        return self.clear_of_seen and not self.safe_success
 
 
 def spheres_as_primitives(voxels: np.ndarray) -> Primitives:
@@ -48,6 +61,7 @@ def verify_candidates(
     seed: int = 0,
     grid: VoxelGrid | None = None,
     pick: str = "cheapest",
+    visibility: VisibilityMap | None = None,
 ) -> tuple[int, list[Verified]]:
     """Plan with each gain vector (36,) against the voxels (N, 4), check each path densely;
     returns the index of the chosen plan and the result of every candidate tried.
@@ -59,7 +73,11 @@ def verify_candidates(
 
     A candidate with another behind it gives way to it once it stalls (verify.
     give_way_time): a rollout only ends earlier, so a candidate that succeeds plans the
-    same path either way, and the time of a stuck one goes to the next."""
+    same path either way, and the time of a stuck one goes to the next.
+
+    visibility: what the camera saw (core.visibility); each path's passage through unseen
+    space is measured, and with verify.unseen refuse a path deeper in it than
+    verify.unseen_tolerance is no safe success."""
     if pick not in PICKS:
         raise ValueError(f"pick must be one of {', '.join(PICKS)}, got {pick!r}")
     arm = KinematicArm()
@@ -74,10 +92,16 @@ def verify_candidates(
         )
         t0 = time.perf_counter()
         check = check_path(r.q, grid, fine=cfg.verify.fine_arm_check)
-        seconds = time.perf_counter() - t0
         reached = r.cost.goal_distance <= cfg.cost.success_distance
         safe = reached and not (check.contact or r.contact)
-        results.append(Verified(np.asarray(gains, float), r, check, safe, seconds))
+        exposure = None
+        if visibility is not None:
+            exposure = unseen_exposure(r.q, r.t, visibility, cfg.verify.unseen_tolerance)
+            if cfg.verify.unseen == "refuse" and exposure.exceeds(cfg.verify.unseen_tolerance):
+                safe = False
+        seconds = time.perf_counter() - t0
+        v = Verified(np.asarray(gains, float), r, check, safe, seconds, exposure, reached)
+        results.append(v)
         if safe and pick == "first":
             break
     order = sorted(range(len(results)), key=lambda i: (not results[i].safe_success, _j(results[i])))

@@ -12,6 +12,7 @@ report only once it is complete."""
 from __future__ import annotations
 
 import contextlib
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -192,13 +193,34 @@ class Verified:
     def __init__(self, propose, cfg: Config, pick: str = "cheapest"):
         self.propose, self.cfg, self.pick = propose, cfg, pick
 
-    def __call__(self, rec: SceneRecord) -> tuple[Rollout | None, float]:
+    def __call__(self, rec: SceneRecord) -> tuple[Rollout | None, float, bool]:
+        """(the plan or None, seconds, refused for unseen space)."""
         t0 = time.perf_counter()
+        visibility = scene_visibility(rec, self.cfg)
         best, tried = verify_candidates(
-            self.propose(rec), rec.voxels, rec.start_q, rec.goal, self.cfg, pick=self.pick
+            self.propose(rec),
+            rec.voxels,
+            rec.start_q,
+            rec.goal,
+            self.cfg,
+            pick=self.pick,
+            visibility=visibility,
         )
         seconds = time.perf_counter() - t0
-        return (tried[best].rollout if tried[best].safe_success else None), seconds
+        chosen = tried[best]
+        return (chosen.rollout if chosen.safe_success else None), seconds, chosen.unverified
+
+
+def scene_visibility(rec: SceneRecord, cfg: Config):
+    """What the scene's camera saw (core.visibility), the robot masked as plan --depth
+    masks it: the verified methods judge unseen space as plan --depth does."""
+    from cfplan.stages.plan_depth import robot_mask, see
+    from cfplan.storage.camera import CameraFile
+
+    height, width = rec.depth.shape
+    camera = CameraFile(width, height, rec.intrinsics, 0.001, rec.base_T_camera)
+    depth = np.asarray(rec.depth, np.float32)
+    return see(depth, robot_mask(camera, rec.start_q, depth), camera, rec.start_q, cfg)
 
 
 def _learned(predictor) -> GainSource:
@@ -252,7 +274,19 @@ def run(
         )
 
 
-def _metrics(ee, clear, arm, goal, contact, cfg: Config, wall: float, solved: bool = True):
+def _metrics(
+    ee,
+    clear,
+    arm,
+    goal,
+    contact,
+    cfg: Config,
+    wall: float,
+    solved: bool = True,
+    claimed: bool | None = None,
+    unseen_refused: bool = False,
+):
+    """claimed: whether the method's own check called the path safe (None: no such check)."""
     cost = path_cost(ee, clear, goal, contact, cfg)
     values = (
         cost.success and solved,
@@ -265,6 +299,8 @@ def _metrics(ee, clear, arm, goal, contact, cfg: Config, wall: float, solved: bo
         cost.smoothness,
         cost.J,
         wall,
+        math.nan if claimed is None else claimed and cost.contact,
+        unseen_refused,
     )
     return dict(zip(METRICS, (float(v) for v in values), strict=True))
 
@@ -284,12 +320,17 @@ def run_planned(
     would run what `plan --depth` hands it: its own joint path, re-checked densely on the
     true scene (not a new rollout there, which could part from the verified path)."""
     contact, _, _ = recheck_contact(world, r.q)
-    return _judged(world, rec, r.q, r.ee, contact, cfg, wall, True)
+    return _judged(world, rec, r.q, r.ee, contact, cfg, wall, True, claimed=True)
 
 
-def refused(world: SimWorld, rec: SceneRecord, cfg: Config, wall: float) -> MethodRun:
-    """No path handed on: the robot stays at the start (a failure, with no contact)."""
-    return run_joint_path(world, rec, np.asarray(rec.start_q, float)[None], cfg, wall, False)
+def refused(
+    world: SimWorld, rec: SceneRecord, cfg: Config, wall: float, unseen: bool = False
+) -> MethodRun:
+    """No path handed on: the robot stays at the start (a failure, with no contact).
+    unseen: refused for space the camera did not see (a path clear of what it saw)."""
+    start = np.asarray(rec.start_q, float)[None]
+    contact, _, ee = recheck_contact(world, start)
+    return _judged(world, rec, start, ee, contact, cfg, wall, False, False, unseen)
 
 
 def run_rrt(world: SimWorld, rec: SceneRecord, cfg: Config, time_limit: float) -> MethodRun:
@@ -305,11 +346,14 @@ def run_joint_path(
     return _judged(world, rec, q, ee, contact, cfg, wall, solved)
 
 
-def _judged(world, rec, q, ee, contact: bool, cfg: Config, wall: float, solved: bool):
+def _judged(
+    world, rec, q, ee, contact: bool, cfg, wall: float, solved: bool, claimed=None, unseen=False
+):
     """The metrics of a joint path q (T, 7) with its end-effector path ee (N, 3)."""
     arm = arm_clearance_along(world, q)
     clear = clearance(ee, rec.primitives)
-    return MethodRun(_metrics(ee, clear, arm, rec.goal, contact, cfg, wall, solved), ee)
+    metrics = _metrics(ee, clear, arm, rec.goal, contact, cfg, wall, solved, claimed, unseen)
+    return MethodRun(metrics, ee)
 
 
 def evaluate(
@@ -344,9 +388,9 @@ def evaluate(
                 runs = {}
                 for name, spec in gain_methods.items():
                     if isinstance(spec, Verified):
-                        planned, seconds = spec(rec)
+                        planned, seconds, unseen = spec(rec)
                         runs[name] = (
-                            refused(world, rec, cfg, seconds)
+                            refused(world, rec, cfg, seconds, unseen)
                             if planned is None
                             else run_planned(world, rec, planned, cfg, seconds)
                         )
@@ -420,7 +464,11 @@ def report_markdown(
         "robot stays at the start: a failure without contact. Medians over scenes unless "
         "marked. Clearance: end effector to the true primitives; arm clearance: every link "
         "mesh to them (PyBullet), the smallest along each path. Wall time of a verified "
-        "method: every candidate it planned and checked.",
+        "method: every candidate it planned and checked. False successes: paths the "
+        "method's own check called safe (a verified method: against what the camera saw) "
+        "that touch the true scene; '-' for methods rolled out on the true scene, which "
+        "make no such claim. Unseen refused: refused because every path clear of what was "
+        "seen passes through space the camera did not see (verify.unseen).",
         "",
     ]
     groups = family_groups(family)
@@ -511,20 +559,30 @@ def _success_matrix(arrays: dict, groups: dict[str, np.ndarray]) -> str:
     return "\n".join(lines)
 
 
+def _false_successes(values: np.ndarray) -> str:
+    """'n (share)' of the paths the method called safe that touch the true scene; '-' for a
+    method that makes no such claim."""
+    if np.all(np.isnan(values)):
+        return "-"
+    n = int(np.nansum(values))
+    return f"{n} ({n / len(values):.0%})"
+
+
 def _method_table(arrays: dict, mask: np.ndarray) -> str:
     lines = [
-        "| method | success | refused | contact | final dist [m] | path length [m] "
-        "| min clearance [m] "
+        "| method | success | refused | unseen refused | contact | false successes "
+        "| final dist [m] | path length [m] | min clearance [m] "
         "| arm clearance p50 [m] | arm clearance min [m] | smoothness | J "
         "| wall time p50 [s] | wall time p90 [s] |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| --- " * 15 + "|",
     ]
     for name, full in arrays.items():
         a = {k: v[mask] for k, v in full.items()}
         med = {k: float(np.median(v)) for k, v in a.items()}
         lines.append(
             f"| {name} | {a['success'].mean():.0%} | {a['refused'].mean():.0%} "
-            f"| {a['contact'].mean():.0%} "
+            f"| {a['unseen_refused'].mean():.0%} | {a['contact'].mean():.0%} "
+            f"| {_false_successes(a['false_success'])} "
             f"| {med['final_distance']:.3f} | {med['path_length']:.3f} "
             f"| {med['min_clearance']:.3f} | {med['arm_clearance']:.3f} "
             f"| {a['arm_clearance'].min():.3f} | {med['smoothness']:.2e} "

@@ -80,6 +80,16 @@ def _fixed_camera(cfg: Config) -> Camera | None:
     return None
 
 
+def scene_camera(cfg: Config, rng: np.random.Generator, view, goal: np.ndarray) -> Camera:
+    """A scene's own camera: placement shell or shoulder as configured; auto: a shoulder
+    camera for camera.shoulder_share of the scenes, else shell (round the workcell's view).
+    With shoulder_share 0 no extra number is drawn: earlier datasets regenerate as made."""
+    cc = cfg.camera
+    if cc.placement == "auto" and cc.shoulder_share > 0 and rng.uniform() < cc.shoulder_share:
+        cc = dataclasses.replace(cc, placement="shoulder")
+    return Camera.from_config(cc, rng, view, goal)
+
+
 def camera_rng(seed: int, index: int) -> np.random.Generator:
     """The generator of scene `index`'s camera pose (placement 'shell')."""
     return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(index, 1)))
@@ -111,7 +121,7 @@ def generate_one(
     world.set_q(scene.start_q)
     start_ee = world.ee_position()
     if camera is None:  # its own stream: the scene's draws stay as they are
-        camera = Camera.from_config(cfg.camera, camera_rng(seed, index), view)
+        camera = scene_camera(cfg, camera_rng(seed, index), view, scene.goal)
     image = camera.render(world)
     keep = image.body != world.robot
     perception = perceive(image.depth, camera.K, camera.base_T_camera, cfg.perception, rng, keep)

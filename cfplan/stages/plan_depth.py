@@ -13,10 +13,18 @@ import numpy as np
 from cfplan.config import BoxRegion, Config
 from cfplan.core.perception import dilate_cross, minimum_filter_square, perceive
 from cfplan.core.validate import finite_vector, joint_configuration
+from cfplan.core.visibility import VisibilityMap, behind_arm_depth, build_visibility
 from cfplan.errors import CfplanError
 from cfplan.robot.arm import KinematicArm, sphere_depth_range
-from cfplan.robot.distance import CHECK_STEP, FAR, PathCheck, VoxelGrid, check_path
-from cfplan.robot.kinematics import base_clearance
+from cfplan.robot.distance import (
+    CHECK_STEP,
+    FAR,
+    PathCheck,
+    UnseenExposure,
+    VoxelGrid,
+    check_path,
+)
+from cfplan.robot.kinematics import arm_spheres, base_clearance
 from cfplan.robot.panda import Q_LOWER, Q_UPPER
 from cfplan.sim.rollout import Rollout
 from cfplan.sim.verify import PICKS, verify_candidates
@@ -55,14 +63,18 @@ def robot_mask(
         start_q, camera.K, camera.base_T_camera, camera.width, camera.height
     )
     mask = dilate_cross(np.isfinite(front), ROBOT_MASK_MARGIN)
-    if depth is None:
+    if depth is None or not mask.any():
         return mask
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    box = np.s_[rows[0] : rows[-1] + 1, cols[0] : cols[-1] + 1]  # the filters' work: here
     window = 2 * ROBOT_MASK_MARGIN + 1
-    nearest = minimum_filter_square(front, window)
-    farthest = -minimum_filter_square(-back, window)
-    in_front = (depth > 0) & (depth < nearest - DEPTH_NOISE)
-    beyond = depth > farthest + DEPTH_NOISE
-    return mask & ~in_front & ~beyond
+    nearest = minimum_filter_square(front[box], window)
+    farthest = -minimum_filter_square(-back[box], window)
+    d = depth[box]
+    agrees = (d <= 0) | ((d >= nearest - DEPTH_NOISE) & (d <= farthest + DEPTH_NOISE))
+    out = np.zeros_like(mask)
+    out[box] = mask[box] & agrees
+    return out
 
 
 def check_goal(goal: np.ndarray, voxels: np.ndarray, ws: BoxRegion) -> None:
@@ -131,8 +143,10 @@ class DepthPlan:
 
     rollout: the trajectory (t, q, ee); voxels (V, 4): the perceived obstacles; check: the
     arm's sphere model along the whole path (every control step and between them, no
-    sphere moving more than 1 cm between checks) against those voxels; success: the goal
-    was reached and no arm sphere touched a voxel."""
+    sphere moving more than 1 cm between checks) against those voxels; exposure: how far
+    the arm passes through space the camera did not see; success: the goal was reached,
+    no arm sphere touched a voxel and (verify.unseen refuse) the arm kept to seen space
+    within verify.unseen_tolerance."""
 
     rollout: Rollout
     gains: np.ndarray
@@ -142,10 +156,19 @@ class DepthPlan:
     success_distance: float  # m, cost.success_distance of the config planned with
     # Every candidate verified (the returned one among them): J, reached, arm contact.
     candidates: tuple[dict, ...] = ()
+    exposure: UnseenExposure | None = None
+    unseen_tolerance: float | None = None  # None: unseen space counts as free (verify.unseen)
+    unseen_share: float = 0.0  # of the workspace's cells, no ray reached
 
     @property
     def success(self) -> bool:
-        return self.reached and not self.arm_contact
+        return self.reached and not self.arm_contact and not self.unverified
+
+    @property
+    def unverified(self) -> bool:
+        """Clear of what the camera saw, but through more unseen space than is allowed."""
+        e, tol = self.exposure, self.unseen_tolerance
+        return e is not None and tol is not None and e.exceeds(tol)
 
     @property
     def reached(self) -> bool:
@@ -185,6 +208,14 @@ class DepthPlan:
                 ),
                 "first_contact_time_s": self.first_contact_time(),
                 "first_contact_link": self.check.first_contact_body or None,
+                "unverified": self.unverified,
+                "unseen_depth_max": None if self.exposure is None else self.exposure.depth_max,
+                "unseen_time": None if self.exposure is None else self.exposure.time,
+                "unseen_deepest_link": None
+                if self.exposure is None
+                else (self.exposure.body_at_max or None),
+                "unseen_tolerance": self.unseen_tolerance,
+                "unseen_share": self.unseen_share,
                 "candidates": list(self.candidates),
                 "timings": self.timings,
             }
@@ -199,6 +230,17 @@ class DepthPlan:
             return f"unsafe: {where} touches the perceived scene{at}"
         if not self.reached:
             return "goal not reached"
+        if self.unverified:
+            e = self.exposure
+            return (
+                f"unverified: {e.body_at_max} passes {e.depth_max:.2f} m through space the "
+                f"camera did not see at t = {e.t_at_max:.1f} s"
+            )
+        if self.exposure is not None and self.exposure.depth_max > 0:
+            return (
+                "reached the goal, no arm contact with what the camera saw (the arm passes "
+                f"at most {self.exposure.depth_max:.2f} m into unseen space)"
+            )
         return "reached the goal, no arm contact"
 
 
@@ -227,7 +269,8 @@ def plan_from_depth(
     timings = {}
     world = KinematicArm()
     t0 = time.perf_counter()
-    keep = ~robot_mask(camera, start_q, depth)
+    arm_pixels = robot_mask(camera, start_q, depth)
+    keep = ~arm_pixels
     world.set_q(start_q)
     start_ee = world.ee_position()
     try:
@@ -237,6 +280,9 @@ def plan_from_depth(
     except ValueError as exc:
         raise CfplanError(f"perception failed: {exc}") from None
     timings["perception_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    visibility = see(depth, arm_pixels, camera, start_q, cfg)
+    timings["visibility_s"] = time.perf_counter() - t0
     check_coverage(seen.n_cloud, depth.size, cfg.perception.min_valid_share)
     check_goal(goal, seen.voxels, cfg.perception.workspace)
     # The voxels are the only geometry known here: the planner and the controller see
@@ -247,7 +293,9 @@ def plan_from_depth(
     k = resolve_candidates(candidates, gains_fn)
     options = candidates_of(gains_fn, seen.points, np.concatenate([start_ee, goal]), k)
     timings["gains_s"] = time.perf_counter() - t0
-    best, tried = verify_candidates(options, seen.voxels, start_q, goal, cfg, seed, grid, pick)
+    best, tried = verify_candidates(
+        options, seen.voxels, start_q, goal, cfg, seed, grid, pick, visibility
+    )
     timings["planning_s"] = sum(v.rollout.wall_time for v in tried)
     timings["check_s"] = sum(v.check_seconds for v in tried)
     chosen = tried[best]
@@ -268,6 +316,34 @@ def plan_from_depth(
         timings,
         cfg.cost.success_distance,
         table if len(options) > 1 else (),
+        chosen.exposure,
+        cfg.verify.unseen_tolerance if cfg.verify.unseen == "refuse" else None,
+        visibility.unseen_share(),
+    )
+
+
+def see(
+    depth: np.ndarray, arm_pixels: np.ndarray, camera: CameraFile, start_q, cfg: Config
+) -> VisibilityMap:
+    """The seen/free/unseen map of the image over perception.workspace, the arm at start_q
+    masked (its pixels' rays carried on behind it with verify.behind_arm continue)."""
+    pc = cfg.perception
+    behind = None
+    if cfg.verify.behind_arm == "continue":
+        behind = behind_arm_depth(depth, arm_pixels, pc.ray_stride)
+    return build_visibility(
+        depth,
+        arm_pixels,
+        camera.K,
+        camera.base_T_camera,
+        pc.workspace.lo,
+        pc.workspace.hi,
+        pc.visibility_pitch,
+        pc.max_depth,
+        pc.ray_stride,
+        behind,
+        arm_spheres(start_q),
+        pc.no_return == "free",
     )
 
 

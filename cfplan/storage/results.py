@@ -9,7 +9,8 @@ import numpy as np
 
 from cfplan.storage.records import RecordReader, RecordWriter
 
-RESULTS_KIND, RESULTS_SCHEMA = "cfplan.results", 4  # 3: each scene's family; 4: refused
+# 3: each scene's family; 4: refused; 5: false successes and unseen refusals
+RESULTS_KIND, RESULTS_SCHEMA = "cfplan.results", 5
 METRICS = (
     "success",
     "refused",  # 1: the method handed the robot no path (it stays at the start)
@@ -21,6 +22,10 @@ METRICS = (
     "smoothness",
     "J",
     "wall_time",
+    # 1: the method's own check called the path safe and it touches the true scene; NaN for
+    # methods that make no such claim (rolled out on the true scene itself)
+    "false_success",
+    "unseen_refused",  # 1: refused because every path it found passes through unseen space
 )
 
 

@@ -25,11 +25,13 @@ def test_the_net_learns_which_gains_succeed_for_which_task():
     """Success iff gain 0 exceeds the task's first coordinate: the critic must read the
     gains against the context, and its score must choose succeeding gains.
 
-    The margins hold on any floating-point path: over seeds 0-7 x 1 and 2 threads x
-    ATEN_CPU_CAPABILITY default and avx2 (32 runs) the accuracy lay in 0.956-0.976 with
-    the cosine-decayed rate below; without the decay, 0.785-0.968 (a seeded run that lands
-    elsewhere on another CPU). The task spread (2) keeps any rule blind to the task at
-    <= 0.65 (0.609-0.649 on these batches), so passing needs the context."""
+    The margins hold on other floating-point paths: with the cosine-decayed rate below,
+    over 21 runs (seeds 0-7 at 2 threads with ATEN_CPU_CAPABILITY avx2 and default, seeds
+    0-4 at 1 thread with avx2) the accuracy lay in 0.955-0.983; without the decay, in
+    0.785-0.968 over 32 such runs, and the former test (150 steps, task spread 1) in
+    0.69-0.95 (a seeded run lands elsewhere on another CPU). The task spread (2) keeps any
+    rule blind to the task at <= 0.65 (0.609-0.649 on these batches): passing needs the
+    context."""
     torch.manual_seed(0)
     rng = np.random.default_rng(0)
     net = CriticNet(load_config(None, SMALL).train.network)

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import torch
 import yaml
-from PIL import Image
+from PIL import Image, PngImagePlugin
 
 from cfplan.errors import CfplanError
 from cfplan.storage.atomic import atomic_write, atomic_write_text
@@ -21,13 +21,17 @@ def test_file_kinds(tmp_path):
     (tmp_path / "c.yaml").write_text(yaml.safe_dump({"base_T_camera": np.eye(4).tolist()}))
     Image.fromarray(np.zeros((4, 4), np.uint16)).save(tmp_path / "d.png")
     Image.fromarray(np.zeros((4, 4, 3), np.uint8)).save(tmp_path / "p.png")
+    tag = PngImagePlugin.PngInfo()
+    tag.add_text("Software", "cfplan")
+    Image.fromarray(np.zeros((4, 4, 3), np.uint8)).save(tmp_path / "c.png", pnginfo=tag)
     (tmp_path / "notes.txt").write_text("hello")
     assert file_kind(h5) == "cfplan.scenes"
     assert file_kind(tmp_path / "m.pt") == MODEL
     assert file_kind(tmp_path / "g.yaml") == GAINS_YAML
     assert file_kind(tmp_path / "c.yaml") == "a camera file"
     assert file_kind(tmp_path / "d.png") == "a 16-bit depth image"
-    assert file_kind(tmp_path / "p.png") == PNG
+    assert file_kind(tmp_path / "p.png") == "a PNG picture that cfplan did not draw"
+    assert file_kind(tmp_path / "c.png") == PNG
     assert file_kind(tmp_path) == FOLDER
     assert file_kind(tmp_path / "notes.txt") == "a file of another kind"
 
