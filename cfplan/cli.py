@@ -268,6 +268,25 @@ def evaluate_cmd(
     typer.echo(f"wrote {out}/report.md, {out}/results.h5, success.png, cost.png, examples.png")
 
 
+@app.command("check-trajectory")
+def check_trajectory(
+    trajectory: Annotated[Path, typer.Argument(help="A trajectory.csv (plan writes one).")],
+) -> None:
+    """Check a trajectory as a Panda would: datasheet position, velocity, acceleration and
+    jerk limits by finite differences of its positions, at rest before and after; exit 1
+    with the joint and the ratio when it breaks one."""
+    from cfplan.stages import check_trajectory as stage
+
+    c = stage.run(trajectory)
+    worst = ", ".join(f"{k} {c.ratios[i].max():.2f}" for i, k in enumerate(stage.KINDS))
+    if not c.ok:
+        typer.echo(f"not executable: {c.problem}")
+        raise typer.Exit(EXIT_FAILED)
+    typer.echo(
+        f"within the datasheet limits: {c.duration:.3f} s at {c.rate:g} Hz; worst ratio {worst}"
+    )
+
+
 @app.command("plan")
 def plan(
     out: Annotated[Path, typer.Option("--out", help="Output folder.")],
@@ -297,6 +316,14 @@ def plan(
         int, typer.Option("--seed", help="Seed of the random agents.", min=0, max=MAX_SEED)
     ] = 0,
     gif: Annotated[bool, typer.Option("--gif", help="Also write an animation.")] = False,
+    rate: Annotated[
+        float | None,
+        typer.Option(
+            "--rate",
+            help="Samples per second of trajectory.csv (1000 for libfranka) [default: the "
+            "planner's own, 1 / rollout.control_dt].",
+        ),
+    ] = None,
     picture: Annotated[
         bool, typer.Option("--picture/--no-picture", help="Write trajectory.png (--depth).")
     ] = True,
@@ -343,6 +370,7 @@ def plan(
             picture,
             candidates,
             "first" if pick is None else pick,
+            rate,
         )
         t = p.timings
         png = ", trajectory.png" if picture else ""
@@ -350,6 +378,8 @@ def plan(
             f"{p.verdict()}: final distance {p.rollout.cost.goal_distance:.3f} m, arm clearance "
             f"{p.check.clearance_min:.3f} m; perception {t['perception_s']:.2f} s, gains "
             f"{t['gains_s']:.3f} s, planning {t['planning_s']:.2f} s, check {t['check_s']:.3f} s;"
+            f" {p.trajectory.duration:.2f} s at {p.trajectory.rate:g} Hz within "
+            f"{p.trajectory.worst_ratio:.2f} x the datasheet limits;"
             f" wrote {out}/trajectory.csv, summary.json{png}"
         )
         if not p.success:
@@ -359,14 +389,20 @@ def plan(
 
     if model is not None:
         raise CfplanError("plan --scenes takes --gains, not --model")
-    r = stage.run(scenes, index, gains or "default", cfg, out, seed, gif)
-    verdict = "success" if r.cost.success else ("contact" if r.contact else "goal not reached")
+    p = stage.run(scenes, index, gains or "default", cfg, out, seed, gif, rate)
+    r = p.rollout
+    verdict = "success" if p.success else ("contact" if r.contact else "goal not reached")
+    if r.cost.success and p.retimed_contact:
+        verdict = "contact: the re-timed path touches the scene"
+    if r.cost.success and p.not_executable:
+        verdict = f"not executable: {p.not_executable}"
     typer.echo(
         f"{verdict}: final distance {r.cost.goal_distance:.3f} m, J = {r.cost.J:.3f}, "
-        f"{r.t[-1]:.2f} s simulated in {r.wall_time:.2f} s; wrote {out}/trajectory.csv, "
-        "summary.json, trajectory.png"
+        f"{r.t[-1]:.2f} s simulated in {r.wall_time:.2f} s; re-timed {p.trajectory.duration:.2f}"
+        f" s at {p.trajectory.rate:g} Hz; wrote {out}/trajectory.csv, summary.json, "
+        "trajectory.png"
     )
-    if not r.cost.success:
+    if not p.success:
         raise typer.Exit(EXIT_FAILED)
 
 

@@ -332,6 +332,9 @@ class RobotConfig:
     the centre of the scenes' random starts)."""
 
     home_q: tuple[float, ...] = (0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785)
+    # every returned path is re-timed within the datasheet's velocity, acceleration and jerk
+    # limits times this factor (robot.timing); the robot itself stops at 1.0
+    limit_scale: float = 0.8
 
     def problems(self) -> Problems:
         from cfplan.robot.panda import Q_LOWER, Q_UPPER
@@ -341,6 +344,7 @@ class RobotConfig:
             return [("home_q", f"must hold 7 joint angles, got {len(self.home_q)}")]
         inside = all(lo <= q <= hi for q, lo, hi in zip(self.home_q, Q_LOWER, Q_UPPER, strict=True))
         _check(out, inside, "home_q", "must lie within the Panda's joint limits")
+        _check(out, 0 < self.limit_scale <= 1, "limit_scale", "must lie in (0, 1]")
         return out
 
 
@@ -425,7 +429,7 @@ class PerceptionConfig:
     occlusion_depth: float = 0.0  # m of assumed-occupied space behind each seen voxel
     # plan --depth refuses an image whose pixels inside the workspace are fewer than this
     # share of the image (the examples: 41 % and 44 %): a near-empty image is no empty world
-    min_valid_share: float = 0.02
+    min_valid_share: float = 0.01
     # the seen/free/unseen map (core.visibility): its cell size, and every ray_stride-th
     # pixel cast in each direction (3: 1.5 cm between rays at 2 m with the examples' camera)
     visibility_pitch: float = 0.04
@@ -623,9 +627,11 @@ class VerifyConfig:
     fine_arm_check: bool = True
     # refuse: a path whose arm goes deeper than unseen_tolerance (m, sphere centre) into
     # space no ray reached is not called safe (the next candidate is tried; none: exit 1,
-    # "unverified"); free: unseen space counts as free (the behaviour before; still reported)
+    # "unverified"); free: unseen space counts as free (the behaviour before; still reported).
+    # The defaults (0.10 m, behind_arm continue) were chosen on 100 over-the-shoulder scenes
+    # (docs/studies/unseen.md, scripts/study_unseen.py).
     unseen: Literal["refuse", "free"] = "refuse"
-    unseen_tolerance: float = 0.05
+    unseen_tolerance: float = 0.10
     # unseen: the space behind the arm's own image stays unseen; continue: the rays of the
     # arm's pixels go on to the nearest surface seen round the arm's outline (that space
     # counts as seen free)
@@ -811,6 +817,7 @@ LABEL_SECTIONS = ("robot", "planner", "rollout", "cost", "label")
 # scenes regenerated now. Each is one that does not change what gen-scenes, label or
 # label-bank produce at its default.
 LATER_KEYS = (
+    "robot.limit_scale",
     "perception.min_valid_share",
     "perception.visibility_pitch",
     "perception.ray_stride",

@@ -25,7 +25,8 @@ from cfplan.robot.distance import (
     check_path,
 )
 from cfplan.robot.kinematics import arm_spheres, base_clearance
-from cfplan.robot.panda import Q_LOWER, Q_UPPER
+from cfplan.robot.panda import COMMAND_RATE, Q_LOWER, Q_UPPER
+from cfplan.robot.timing import JointLimits, Trajectory, ee_path, limit_problem, retime
 from cfplan.sim.rollout import Rollout
 from cfplan.sim.verify import PICKS, verify_candidates
 from cfplan.storage.camera import CameraFile, checked_depth, read_camera, read_depth
@@ -159,10 +160,18 @@ class DepthPlan:
     exposure: UnseenExposure | None = None
     unseen_tolerance: float | None = None  # None: unseen space counts as free (verify.unseen)
     unseen_share: float = 0.0  # of the workspace's cells, no ray reached
+    # what the robot is sent: the path re-timed (robot.timing), checked again as re-timed
+    trajectory: Trajectory | None = None
+    retimed_check: PathCheck | None = None
+    not_executable: str = ""  # why the robot could not run it ('' if it can)
 
     @property
     def success(self) -> bool:
-        return self.reached and not self.arm_contact and not self.unverified
+        return self.reached and not self.arm_contact and not self.unverified and self.executable
+
+    @property
+    def executable(self) -> bool:
+        return self.trajectory is not None and not self.not_executable
 
     @property
     def unverified(self) -> bool:
@@ -178,7 +187,8 @@ class DepthPlan:
 
     @property
     def arm_contact(self) -> bool:
-        return self.check.contact or self.rollout.contact
+        again = self.retimed_check is not None and self.retimed_check.contact
+        return self.check.contact or self.rollout.contact or again
 
     def first_contact_time(self) -> float | None:
         c = self.check
@@ -208,6 +218,15 @@ class DepthPlan:
                 ),
                 "first_contact_time_s": self.first_contact_time(),
                 "first_contact_link": self.check.first_contact_body or None,
+                "executable": self.executable,
+                "not_executable": self.not_executable or None,
+                "trajectory": None if self.trajectory is None else self.trajectory.summary(),
+                "trajectory_note": (
+                    "trajectory.csv: the verified path re-timed rest to rest within the "
+                    "datasheet's velocity, acceleration and jerk limits x robot.limit_scale "
+                    "(robot.timing); limit ratios from finite differences at 1 kHz against "
+                    "the datasheet's limits (the robot stops above 1)"
+                ),
                 "unverified": self.unverified,
                 "unseen_depth_max": None if self.exposure is None else self.exposure.depth_max,
                 "unseen_time": None if self.exposure is None else self.exposure.time,
@@ -230,6 +249,8 @@ class DepthPlan:
             return f"unsafe: {where} touches the perceived scene{at}"
         if not self.reached:
             return "goal not reached"
+        if not self.executable:
+            return f"not executable: {self.not_executable}"
         if self.unverified:
             e = self.exposure
             return (
@@ -254,9 +275,13 @@ def plan_from_depth(
     seed: int = 0,
     candidates: int | None = None,
     pick: str = "first",
+    rate: float | None = None,
 ) -> DepthPlan:
-    """Plan from one depth image (H, W) metres. gains_fn(points (2500, 3), task (6,)) ->
-    gains (36,); with candidates K > 1 and a source that proposes several
+    """Plan from one depth image (H, W) metres; the chosen path is re-timed within the
+    datasheet limits x robot.limit_scale and sampled at `rate` Hz (None: the planner's
+    own, 1 / rollout.control_dt), and checked again as re-timed.
+    gains_fn(points (2500, 3), task (6,)) -> gains (36,); with candidates K > 1 and a
+    source that proposes several
     (`candidates_of`), up to K gain vectors are planned and checked, and the chosen one
     (pick: the cheapest safe success, or the first safe one in the model's order; see
     sim.verify) is returned, else the cheapest plan. candidates None: DEFAULT_CANDIDATES
@@ -266,6 +291,7 @@ def plan_from_depth(
     start_q = joint_configuration(start_q, Q_LOWER, Q_UPPER)
     depth = checked_depth(depth, camera)
     check_choices(seed, candidates, pick)
+    rate = check_rate(rate, cfg)
     timings = {}
     world = KinematicArm()
     t0 = time.perf_counter()
@@ -319,7 +345,32 @@ def plan_from_depth(
         chosen.exposure,
         cfg.verify.unseen_tolerance if cfg.verify.unseen == "refuse" else None,
         visibility.unseen_share(),
+        *executable(chosen.rollout, grid, cfg, rate, timings),
     )
+
+
+def executable(
+    rollout: Rollout, grid: VoxelGrid, cfg: Config, rate: float, timings: dict
+) -> tuple[Trajectory, PathCheck, str]:
+    """The path re-timed for the robot (robot.timing), its whole-arm check as re-timed
+    (the spline between the waypoints is checked too), and why the robot could not run it
+    ('' if it can: within the datasheet's position, velocity, acceleration and jerk
+    limits)."""
+    t0 = time.perf_counter()
+    trajectory = retime(rollout.q, rollout.t, JointLimits.datasheet(cfg.robot.limit_scale), rate)
+    timings["timing_s"] = time.perf_counter() - t0
+    step = max(1, int(trajectory.rate / 100))  # every 10 ms; check_path densifies between
+    recheck = check_path(np.vstack([trajectory.q[::step], trajectory.q[-1:]]), grid)
+    return trajectory, recheck, limit_problem(trajectory)
+
+
+def check_rate(rate, cfg: Config) -> float:
+    """The output rate in Hz: as given (1..COMMAND_RATE), else the planner's own."""
+    if rate is None:
+        return 1.0 / cfg.rollout.control_dt
+    if isinstance(rate, bool) or not isinstance(rate, int | float) or not 1 <= rate <= COMMAND_RATE:
+        raise CfplanError(f"--rate must lie in 1..{COMMAND_RATE:g} Hz, got {rate!r}")
+    return float(rate)
 
 
 def see(
@@ -376,12 +427,14 @@ def run(
     picture: bool = True,
     candidates: int | None = None,
     pick: str = "first",
+    rate: float | None = None,
 ) -> DepthPlan:
     """The `plan --depth` command: read and check the inputs, plan, write trajectory.csv,
     summary.json and (with picture) trajectory.png into the folder `out`. Without model
     and gains, the shipped model plans (SHIPPED_MODEL)."""
     goal = finite_vector(goal, 3, "--goal")
     check_choices(seed, candidates, pick)
+    check_rate(rate, cfg)
     if candidates is not None and candidates > 1 and model is None and gains is not None:
         raise CfplanError("--candidates needs a model (fixed gains propose one vector)")
     q0 = cfg.robot.home_q if start_q is None else start_q
@@ -393,18 +446,17 @@ def run(
     image = read_depth(depth_path, cam)
     model = default_model(model, gains)
     gains_fn = _gains_source(model, gains, cfg)
-    plan = plan_from_depth(image, cam, goal, q0, gains_fn, cfg, seed, candidates, pick)
+    plan = plan_from_depth(image, cam, goal, q0, gains_fn, cfg, seed, candidates, pick, rate)
     out = prepare_out(out)
     summary = plan.summary() | provenance(plan.gains, cfg)
     summary.update({"source": "depth image", "depth": str(depth_path), "seed": seed})
     summary["gains_source"] = str(model) if model is not None else (gains or "default")
-    r = plan.rollout
-    write_run(out, r.t, r.q, r.ee, summary)
+    write_run(out, plan.trajectory, ee_path(plan.trajectory.q), summary)
     if picture:
         from cfplan.viz.raster import write_trajectory_picture
 
         title = f"from depth: {plan.verdict()}"
-        write_trajectory_picture(out / "trajectory.png", r, plan.voxels, goal, title)
+        write_trajectory_picture(out / "trajectory.png", plan.rollout, plan.voxels, goal, title)
     return plan
 
 
@@ -488,6 +540,7 @@ class DepthPlanner:
         seed: int = 0,
         candidates: int | None = None,
         pick: str = "first",
+        rate: float | None = None,
     ) -> DepthPlan:
         """Plan to goal (3,) from start_q (7,; robot.home_q if None) in the scene the depth
         image (H, W) metres shows; with a model and candidates K > 1, up to K verified gain
@@ -495,7 +548,7 @@ class DepthPlanner:
         None: DEFAULT_CANDIDATES with a model, 1 with fixed gains."""
         q0 = self.cfg.robot.home_q if start_q is None else start_q
         return plan_from_depth(
-            depth, camera, goal, q0, self.gains_fn, self.cfg, seed, candidates, pick
+            depth, camera, goal, q0, self.gains_fn, self.cfg, seed, candidates, pick, rate
         )
 
     def close(self) -> None:

@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from cfplan.config import Config
+from cfplan.robot.timing import JointLimits, Trajectory, ee_path, limit_problem, retime
 from cfplan.sim.camera import Camera
-from cfplan.sim.check import arm_clearance_along, fine_checked
+from cfplan.sim.check import arm_clearance_along, fine_checked, recheck_contact
 from cfplan.sim.rollout import Rollout, run_rollout
 from cfplan.sim.world import SimWorld
+from cfplan.stages.plan_depth import check_rate
 from cfplan.storage.atomic import atomic_write
 from cfplan.storage.gains import load_gains
 from cfplan.storage.guard import FOLDER, check_output
@@ -27,10 +30,13 @@ def run(
     out: str | Path,
     seed: int = 0,
     gif: bool = False,
-) -> Rollout:
+    rate: float | None = None,
+) -> ScenePlan:
     """Roll out the gains named by `gains` ('default', a gains YAML or a labels file of
-    these scenes) on scene `index` and write trajectory.csv, summary.json and
-    trajectory.png (and trajectory.gif) into the folder `out`."""
+    these scenes) on scene `index`, re-time it for the robot (sampled at `rate` Hz, None:
+    the planner's own) and write trajectory.csv, summary.json and trajectory.png (and
+    trajectory.gif) into the folder `out`."""
+    rate = check_rate(rate, cfg)
     inputs = {"--scenes": Path(scenes), "--gains": None if gains == "default" else Path(gains)}
     check_output(Path(out), FOLDER, inputs, RUN_FILES)
     with ScenesFile(scenes) as f:
@@ -48,17 +54,46 @@ def run(
         )
         result = fine_checked(world, result, rec.goal, cfg)  # success: no contact anywhere
         arm = arm_clearance_along(world, result.q)
+        limits = JointLimits.datasheet(cfg.robot.limit_scale)
+        trajectory = retime(result.q, result.t, limits, rate)
+        step = max(1, int(rate / 100))  # every 10 ms: recheck_contact densifies between
+        again, _, _ = recheck_contact(world, np.vstack([trajectory.q[::step], trajectory.q[-1:]]))
         if gif:
             atomic_write(out / "trajectory.gif", lambda tmp: write_gif(world, camera, result, tmp))
     summary = result.summary() | provenance(gains, cfg)
     summary.update({"scenes": str(scenes), "index": index, "seed": seed})
     summary["arm_clearance_min"] = arm  # every link mesh to the true primitives (PyBullet)
-    write_run(out, result.t, result.q, result.ee, summary)
-    verdict = "success" if result.cost.success else "failure"
+    plan = ScenePlan(result, trajectory, limit_problem(trajectory), again)
+    summary.update(plan.summary())
+    write_run(out, trajectory, ee_path(trajectory.q), summary)
+    verdict = "success" if plan.success else "failure"
     write_trajectory_picture(
         out / "trajectory.png", result, rec.voxels, rec.goal, f"scene {index}: {verdict}"
     )
-    return result
+    return plan
+
+
+@dataclass(frozen=True)
+class ScenePlan:
+    """A rollout on a stored scene and what the robot is sent: its path re-timed."""
+
+    rollout: Rollout
+    trajectory: Trajectory
+    not_executable: str  # '' if the robot can run it
+    retimed_contact: bool  # the re-timed path touches the true scene
+
+    @property
+    def success(self) -> bool:
+        return self.rollout.cost.success and not self.not_executable and not self.retimed_contact
+
+    def summary(self) -> dict:
+        return {
+            "success": self.success,
+            "executable": not self.not_executable,
+            "not_executable": self.not_executable or None,
+            "retimed_contact": self.retimed_contact,
+            "trajectory": self.trajectory.summary(),
+        }
 
 
 def write_gif(world: SimWorld, camera: Camera, r: Rollout, path: Path, frames: int = 40) -> None:

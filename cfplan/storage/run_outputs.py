@@ -17,7 +17,14 @@ from cfplan.storage.atomic import atomic_write, atomic_write_text
 from cfplan.storage.records import code_version
 
 RUN_FILES = ("trajectory.csv", "summary.json", "trajectory.png", "trajectory.gif")
-TRAJECTORY_COLUMNS = ["t"] + [f"q{i}" for i in range(1, 8)] + ["x", "y", "z"]
+JOINTS = range(1, 8)
+TRAJECTORY_COLUMNS = (
+    ["t"]
+    + [f"q{i}" for i in JOINTS]
+    + [f"dq{i}" for i in JOINTS]
+    + [f"ddq{i}" for i in JOINTS]
+    + ["x", "y", "z"]
+)
 
 
 def prepare_out(out: str | Path) -> Path:
@@ -49,21 +56,39 @@ def output_folder(out: str | Path) -> Iterator[Path]:
         raise
 
 
-def write_trajectory_csv(path: Path, t: np.ndarray, q: np.ndarray, ee: np.ndarray) -> None:
-    """t (T,), q (T, 7), ee (T, 3) per control step as fixed-point text (byte-stable)."""
-    table = np.column_stack([t, q, ee])
+def write_trajectory_csv(path: Path, trajectory, ee: np.ndarray) -> None:
+    """A timed trajectory (robot.timing.Trajectory: t (N,), q, qd, qdd (N, 7)) and the end
+    effector's path ee (N, 3) as fixed-point text (byte-stable), one row per sample: what
+    a robot program sends at trajectory.rate."""
+    tr = trajectory
+    table = np.column_stack([tr.t, tr.q, tr.qd, tr.qdd, ee])
 
     def write(tmp: Path) -> None:
         np.savetxt(
-            tmp, table, fmt="%.6f", delimiter=",", header=",".join(TRAJECTORY_COLUMNS), comments=""
+            tmp, table, fmt="%.9f", delimiter=",", header=",".join(TRAJECTORY_COLUMNS), comments=""
         )
 
     atomic_write(path, write)
 
 
-def write_run(out: Path, t: np.ndarray, q: np.ndarray, ee: np.ndarray, summary: dict) -> None:
+def read_trajectory_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """(t (N,), q (N, 7)) of a trajectory.csv; CfplanError naming what is wrong."""
+    try:
+        with open(path) as f:
+            header = f.readline().strip().split(",")
+        table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise CfplanError(f"cannot read trajectory {path}: {exc}") from None
+    if header[:8] != TRAJECTORY_COLUMNS[:8] or table.shape[1] < 8 or len(table) < 1:
+        raise CfplanError(f"{path} is not a trajectory.csv (columns t, q1..q7 first)")
+    if not np.isfinite(table[:, :8]).all():
+        raise CfplanError(f"{path} holds values that are not finite numbers")
+    return table[:, 0], table[:, 1:8]
+
+
+def write_run(out: Path, trajectory, ee: np.ndarray, summary: dict) -> None:
     """trajectory.csv and summary.json in the folder `out`."""
-    write_trajectory_csv(out / "trajectory.csv", t, q, ee)
+    write_trajectory_csv(out / "trajectory.csv", trajectory, ee)
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
 
 
