@@ -178,7 +178,7 @@ def _on_samples(per: np.ndarray, n: int) -> np.ndarray:
     """A difference series (longer than n by the rest padding) mapped onto the n samples."""
     pad = (len(per) - n) // 2
     out = per[pad : pad + n].copy()
-    out[0] = max(out[0], per[:pad + 1].max())
+    out[0] = max(out[0], per[: pad + 1].max())
     out[-1] = max(out[-1], per[pad + n - 1 :].max())
     return out
 

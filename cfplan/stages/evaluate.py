@@ -27,6 +27,8 @@ from cfplan.core.geometry import clearance
 from cfplan.core.stats import paired_bootstrap
 from cfplan.errors import CfplanError
 from cfplan.planner.gains import default_gains
+from cfplan.robot.panda import COMMAND_RATE
+from cfplan.robot.timing import JointLimits, limit_problem, retime
 from cfplan.sim.check import arm_clearance_along, judged_rollout, recheck_contact
 from cfplan.sim.rollout import Rollout, path_cost, run_rollout
 from cfplan.sim.verify import PICKS, verify_candidates
@@ -302,7 +304,7 @@ def _metrics(
         math.nan if claimed is None else claimed and cost.contact,
         unseen_refused,
     )
-    return dict(zip(METRICS, (float(v) for v in values), strict=True))
+    return dict(zip(METRICS[: len(values)], (float(v) for v in values), strict=True))
 
 
 def run_gains(world: SimWorld, rec: SceneRecord, gains: np.ndarray, cfg: Config) -> MethodRun:
@@ -310,7 +312,8 @@ def run_gains(world: SimWorld, rec: SceneRecord, gains: np.ndarray, cfg: Config)
     contact), densely re-checked."""
     r = judged_rollout(world, rec, gains, cfg)
     arm = arm_clearance_along(world, r.q)
-    return MethodRun(_metrics(r.ee, r.clearance, arm, rec.goal, r.contact, cfg, r.wall_time), r.ee)
+    metrics = _metrics(r.ee, r.clearance, arm, rec.goal, r.contact, cfg, r.wall_time)
+    return MethodRun(metrics | _timed(r.q, r.t, cfg), r.ee)
 
 
 def run_planned(
@@ -353,7 +356,29 @@ def _judged(
     arm = arm_clearance_along(world, q)
     clear = clearance(ee, rec.primitives)
     metrics = _metrics(ee, clear, arm, rec.goal, contact, cfg, wall, solved, claimed, unseen)
-    return MethodRun(metrics, ee)
+    return MethodRun(metrics | _timed(q, None, cfg), ee)
+
+
+RRT_STEP = 0.02  # rad: a sampled path's straight segments, densified before the spline
+
+
+def _timed(q: np.ndarray, t: np.ndarray | None, cfg: Config) -> dict[str, float]:
+    """within_limits and duration of the joint path q (T, 7) re-timed as plan --depth
+    re-times it; t None: a path of straight segments (RRT-Connect's), densified so that
+    the spline through it keeps to them."""
+    if t is None:
+        q = _densified(np.asarray(q, float), RRT_STEP)
+        t = np.arange(len(q), dtype=float)
+    trajectory = retime(q, t, JointLimits.datasheet(cfg.robot.limit_scale), COMMAND_RATE)
+    return {"within_limits": float(not limit_problem(trajectory)), "duration": trajectory.duration}
+
+
+def _densified(q: np.ndarray, step: float) -> np.ndarray:
+    out = [q[:1]]
+    for a, b in zip(q[:-1], q[1:], strict=True):
+        n = max(1, int(np.ceil(np.abs(b - a).max() / step)))
+        out.append(a + np.linspace(0, 1, n + 1)[1:, None] * (b - a))
+    return np.vstack(out)
 
 
 def evaluate(
@@ -468,7 +493,10 @@ def report_markdown(
         "method's own check called safe (a verified method: against what the camera saw) "
         "that touch the true scene; '-' for methods rolled out on the true scene, which "
         "make no such claim. Unseen refused: refused because every path clear of what was "
-        "seen passes through space the camera did not see (verify.unseen).",
+        "seen passes through space the camera did not see (verify.unseen). Within limits: "
+        "the method's joint path re-timed for the robot (robot.timing, the datasheet's "
+        "limits x robot.limit_scale) passes the 1 kHz finite-difference test; duration: its "
+        "time rest to rest.",
         "",
     ]
     groups = family_groups(family)
@@ -573,8 +601,8 @@ def _method_table(arrays: dict, mask: np.ndarray) -> str:
         "| method | success | refused | unseen refused | contact | false successes "
         "| final dist [m] | path length [m] | min clearance [m] "
         "| arm clearance p50 [m] | arm clearance min [m] | smoothness | J "
-        "| wall time p50 [s] | wall time p90 [s] |",
-        "| --- " * 15 + "|",
+        "| wall time p50 [s] | wall time p90 [s] | within limits | duration p50 [s] |",
+        "| --- " * 17 + "|",
     ]
     for name, full in arrays.items():
         a = {k: v[mask] for k, v in full.items()}
@@ -587,6 +615,7 @@ def _method_table(arrays: dict, mask: np.ndarray) -> str:
             f"| {med['min_clearance']:.3f} | {med['arm_clearance']:.3f} "
             f"| {a['arm_clearance'].min():.3f} | {med['smoothness']:.2e} "
             f"| {med['J']:.3f} | {med['wall_time']:.3f} "
-            f"| {np.percentile(a['wall_time'], 90):.3f} |"
+            f"| {np.percentile(a['wall_time'], 90):.3f} "
+            f"| {a['within_limits'].mean():.0%} | {med['duration']:.2f} |"
         )
     return "\n".join(lines)

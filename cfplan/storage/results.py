@@ -26,6 +26,10 @@ METRICS = (
     # methods that make no such claim (rolled out on the true scene itself)
     "false_success",
     "unseen_refused",  # 1: refused because every path it found passes through unseen space
+    # the path re-timed for the robot (robot.timing, robot.limit_scale): 1 if within every
+    # datasheet limit at 1 kHz, and its duration (s); a refused method's stays at rest
+    "within_limits",
+    "duration",
 )
 
 

@@ -33,7 +33,17 @@ def test_a_verified_method_without_a_safe_candidate_refuses(tmp_path, smoke_scen
     safe = default["success"] == 1
     assert safe.any() and np.all(second["refused"][safe] == 0)
     np.testing.assert_array_equal(second["success"][safe], default["success"][safe])
-    assert "| refused |" in (tmp_path / "out" / "report.md").read_text()
+    report = (tmp_path / "out" / "report.md").read_text()
+    assert "| refused |" in report and "| false successes |" in report
+    # a claim of safety is judged: a verified path that touches the true scene is a false
+    # success; the default gains, rolled out on the true scene, claim nothing
+    assert np.isnan(default["false_success"]).all()
+    claimed = second["refused"] == 0
+    np.testing.assert_array_equal(second["false_success"][claimed], second["contact"][claimed])
+    assert not never["false_success"].any()
+    # every path handed on is re-timed within the limits; one that stays has no duration
+    assert np.all(default["within_limits"] == 1) and np.all(default["duration"] > 0)
+    assert np.all(never["duration"] == 0)
 
 
 def test_a_verified_method_is_judged_on_the_path_it_verified(tmp_path, smoke_scenes, smoke_cfg):
