@@ -13,6 +13,8 @@ jerk limit: a lower bound); a percentile table of each, one core.
 from __future__ import annotations
 
 import argparse
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -52,6 +54,33 @@ def toppra_optimum(q: np.ndarray, t: np.ndarray, limits: JointLimits) -> float:
     return algo.TOPPRA(cons, path, gridpoints=grid).compute_trajectory(0, 0).duration
 
 
+def ruckig_through_waypoints(q: np.ndarray, t: np.ndarray, limits: JointLimits) -> float:
+    """Ruckig (jerk-limited, what the closed loop can use each control period) keeping the
+    checked geometry: its open-source version plans to one target at a time, so the path's
+    straight joint segments are each driven rest to rest, phase-synchronised."""
+    from ruckig import InputParameter, Ruckig, Synchronization, Trajectory
+
+    _, points = _moving_waypoints(q, t)
+    otg, inp = Ruckig(7), InputParameter(7)
+    inp.max_velocity = limits.velocity.tolist()
+    inp.max_acceleration = limits.acceleration.tolist()
+    inp.max_jerk = limits.jerk.tolist()
+    inp.synchronization = Synchronization.Phase
+    total = 0.0
+    for a, b in zip(points[:-1], points[1:], strict=True):
+        inp.current_position, inp.target_position = a.tolist(), b.tolist()
+        out = Trajectory(7)
+        otg.calculate(inp, out)
+        total += out.duration
+    return total
+
+
+def import_seconds(module: str) -> float:
+    code = f"import time; t = time.perf_counter(); import {module}; print(time.perf_counter() - t)"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    return float(done.stdout)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--scenes", type=Path, default=None)
@@ -68,6 +97,7 @@ def main() -> None:
             generate_scenes(cfg, args.n, args.seed, scenes)
         rows = {k: [] for k in ("planner worst ratio", "re-timed worst ratio", "timing [ms]")}
         rows |= {"duration [s]": [], "optimum [s]": [], "duration / optimum": []}
+        rows |= {"ruckig, rest per waypoint [s]": []}
         limits = JointLimits.datasheet(args.scale)
         arm, gains = KinematicArm(), default_gains(cfg.planner)
         with ScenesFile(scenes) as sf:
@@ -87,11 +117,16 @@ def main() -> None:
                 rows["duration [s]"].append(tr.duration)
                 rows["optimum [s]"].append(best)
                 rows["duration / optimum"].append(tr.duration / best)
+                rows["ruckig, rest per waypoint [s]"].append(
+                    ruckig_through_waypoints(r.q, r.t, limits)
+                )
     print(f"{len(rows['duration [s]'])} paths of {scenes}; limits x {args.scale}")
     print(percentile_table(rows, "value"))
     over = sum(r > 1.0 for r in rows["planner worst ratio"])
     print(f"planner's own paths over a datasheet limit (50 Hz, from rest): {over}")
     print(f"re-timed over: {sum(r > 1.0 for r in rows['re-timed worst ratio'])}")
+    for module in ("cfplan.robot.timing", "toppra", "ruckig"):
+        print(f"import {module}: {import_seconds(module):.2f} s (a fresh process)")
 
 
 if __name__ == "__main__":

@@ -97,7 +97,9 @@ def test_plan_writes_outputs_and_is_byte_identical(tmp_path, smoke_scenes):
     a, b = ((o / "trajectory.csv").read_bytes() for o in outs)
     assert a == b
     header = a.splitlines()[0].decode()
-    assert header == "t,q1,q2,q3,q4,q5,q6,q7,x,y,z"
+    assert header == ",".join(
+        ["t", *(f"{p}{i}" for p in ("q", "dq", "ddq") for i in range(1, 8))] + ["x", "y", "z"]
+    )
     import json
 
     summary = json.loads((outs[0] / "summary.json").read_text())

@@ -146,9 +146,13 @@ def post_in_the_forearms_sweep(tmp_path: Path) -> tuple[Path, Path, list[str]]:
     return depth, cam, task
 
 
+# the synthetic image shows the post and nothing else (0.3 % of its pixels)
+ONLY_THE_POST = ["--set", "perception.min_valid_share=0"]
+
+
 def test_plan_depth_exits_1_when_the_arm_would_touch_what_it_sees(tmp_path):
     depth, cam, task = post_in_the_forearms_sweep(tmp_path)
-    point_only = ["--gains", "default"]
+    point_only = ["--gains", "default", *ONLY_THE_POST]
     point_only += ["--set", "planner.arm_aware=false", "--set", "rollout.arm_avoidance=false"]
     out = tmp_path / "point"
     proc = run_cli(
@@ -171,6 +175,7 @@ def test_plan_depth_exits_1_when_the_arm_would_touch_what_it_sees(tmp_path):
         *task,
         "--gains",
         "default",
+        *ONLY_THE_POST,
         "--out",
         str(safe),
     )
