@@ -39,6 +39,7 @@ bench: setup
 	$(PY) scripts/bench_plan.py
 	$(PY) scripts/bench_label.py
 	$(PY) scripts/bench_arm.py
+	$(PY) scripts/bench_timing.py
 
 CF := $(VENV)/bin/cfplan
 SMOKE := --config configs/smoke.yaml

@@ -460,7 +460,7 @@ class PerceptionConfig:
 class GainsConfig:
     """Default gains, one per agent (order: HAD, goal, obstacle, goal-obstacle, velocity,
     random, random). Chosen by hand on the unit-test scenes and generated smoke scenes for
-    the force scales in cfplan/planner/field.py; README "Gains" says how."""
+    the force scales in cfplan/planner/field.py; docs/planner.md "Gains" says how."""
 
     k_p: tuple[float, ...] = (4.0,) * 7
     k_v: tuple[float, ...] = (4.0,) * 7
@@ -502,7 +502,7 @@ class PlannerConfig:
     distance_floor: float = 1e-3
     # The circular field, repulsion and the arm-aware clearance wish fade out within this
     # distance of the goal. 0.3 (was 0.2): 73 % -> 81 % success on the 180 scenes of
-    # scripts/bench_families.py, contacts 4 -> 4 (README).
+    # scripts/bench_families.py, contacts 4 -> 4 (docs/benchmarks.md).
     approach_distance: float = 0.3
     dt: float = 0.01  # real agent integration step
     tick: float = 0.1  # planning period (paper: 10 Hz)
@@ -646,7 +646,7 @@ class VerifyConfig:
 
 @dataclass(frozen=True)
 class LabelConfig:
-    """HEBO labelling of the 36 gains per scene (bounds: README "Labelling")."""
+    """HEBO labelling of the 36 gains per scene (bounds: docs/labelling.md)."""
 
     evals: int = 56  # rollouts per scene (paper: 56)
     batch: int = 8  # candidates per ask/tell round; the first round holds the default gains
@@ -665,11 +665,11 @@ class LabelConfig:
     gp_optimizer: Literal["adam", "lbfgs", "psgld"] = "adam"  # HEBO's psgld diverges in 36-d
     # Generations of HEBO's evolutionary search of the acquisition (population 100). HEBO
     # 0.3.6 runs 100; 30 took HEBO's share of labelling from 39 % to 21 % with an equal or
-    # lower J on the 10 scenes of scripts/bench_label.py (README).
+    # lower J on the 10 scenes of scripts/bench_label.py (docs/labelling.md).
     acq_generations: int = 30
     # How that search runs: "arrays" (pymoo's NSGA-II on arrays, the same operators) or
     # "dicts" (HEBO's own, on pymoo's mixed-variable individuals: 70 % of the search in
-    # Python bookkeeping). README "Labelling" has both measured.
+    # Python bookkeeping). docs/labelling.md has both measured.
     acq_search: Literal["arrays", "dicts"] = "arrays"
     # The searcher is told min(J, fit_cap): the contact penalty (+10) would otherwise swamp
     # the GP's view of the small differences between successes. 0 = tell the raw J.
@@ -691,7 +691,7 @@ class LabelConfig:
 
 @dataclass(frozen=True)
 class NetworkConfig:
-    """PointNet++ architecture: the light single-scale variant by default (README)."""
+    """PointNet++ architecture: the light single-scale variant by default (docs/training.md)."""
 
     sa1_points: int = 256
     sa1_radii: tuple[float, ...] = (0.1,)  # one radius: single scale; several: multi-scale
@@ -739,7 +739,7 @@ class TrainConfig:
     # bank's outcomes on every training scene, `cfplan label-bank`, choosing among that
     # bank; --labels is then the outcomes file). robust by default: the four tie on
     # validation with 200 scenes, robust trains longest before stopping and scored best on
-    # the test scenes (README, "Studies").
+    # the test scenes (docs/studies/learning.md).
     target: Literal["argmin", "robust", "leader", "critic", "choice"] = "robust"
     robust_k: int = 5
     rotate_z: bool = True  # augmentation: rotate scene and task about the base z axis

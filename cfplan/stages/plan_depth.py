@@ -40,7 +40,8 @@ MAX_SEED = 2**63 - 1
 # K when a model plans and none is given: tried in the model's order until one is safe
 # (pick "first"), so a plan costs one rollout while the first is safe. On the 200 test
 # scenes the shipped model's 8 (its prediction, then its portfolio bank) succeed on 95 %
-# against 86 % for its prediction alone (README, Studies, "The final check's fine arm model").
+# against 86 % for its prediction alone (docs/studies/learning.md, "The final check's fine
+# arm model").
 DEFAULT_CANDIDATES = 8
 # m: measured this much nearer than the arm's nearest sphere front, or farther than its
 # farthest sphere back, a pixel is no arm (depth noise of a structured-light sensor at 2 m)
