@@ -76,7 +76,11 @@ def ruckig_through_waypoints(q: np.ndarray, t: np.ndarray, limits: JointLimits) 
 
 
 def import_seconds(module: str) -> float:
-    code = f"import time; t = time.perf_counter(); import {module}; print(time.perf_counter() - t)"
+    """What importing `module` adds to a process that has plan --depth's modules loaded."""
+    code = (
+        "import cfplan.stages.plan_depth, time; t = time.perf_counter(); "
+        f"import {module}; print(time.perf_counter() - t)"
+    )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     return float(done.stdout)
 
@@ -125,8 +129,8 @@ def main() -> None:
     over = sum(r > 1.0 for r in rows["planner worst ratio"])
     print(f"planner's own paths over a datasheet limit (50 Hz, from rest): {over}")
     print(f"re-timed over: {sum(r > 1.0 for r in rows['re-timed worst ratio'])}")
-    for module in ("cfplan.robot.timing", "toppra", "ruckig"):
-        print(f"import {module}: {import_seconds(module):.2f} s (a fresh process)")
+    for module in ("toppra", "ruckig"):
+        print(f"import {module} after plan --depth's modules: {import_seconds(module):.2f} s")
 
 
 if __name__ == "__main__":

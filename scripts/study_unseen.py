@@ -29,12 +29,25 @@ from cfplan.stages.plan_depth import SHIPPED_MODEL, plan_from_depth
 from cfplan.storage.camera import CameraFile
 from cfplan.storage.scenes import ScenesFile
 
-# name -> verify settings; "free" is the behaviour before this study (unseen counts as free)
+# name -> verify settings; "free": unseen space counts as free, as before this study
 MODELS = {
-    "free (before)": {"unseen": "free"},
-    "refuse, behind the arm unseen": {"unseen": "refuse", "behind_arm": "unseen"},
-    "refuse, behind the arm continues": {"unseen": "refuse", "behind_arm": "continue"},
-    "refuse 0.10 m, behind the arm continues": {
+    "free (this mask, unseen counts as free)": {"unseen": "free"},
+    "refuse 0.05 m, behind the arm unseen": {
+        "unseen": "refuse",
+        "behind_arm": "unseen",
+        "unseen_tolerance": 0.05,
+    },
+    "refuse 0.10 m, behind the arm unseen": {
+        "unseen": "refuse",
+        "behind_arm": "unseen",
+        "unseen_tolerance": 0.10,
+    },
+    "refuse 0.05 m, behind the arm continues": {
+        "unseen": "refuse",
+        "behind_arm": "continue",
+        "unseen_tolerance": 0.05,
+    },
+    "refuse 0.10 m, behind the arm continues (default)": {
         "unseen": "refuse",
         "behind_arm": "continue",
         "unseen_tolerance": 0.10,
