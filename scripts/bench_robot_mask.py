@@ -22,9 +22,9 @@ import numpy as np
 
 from cfplan.core.perception import minimum_filter_square
 from cfplan.robot.arm import sphere_silhouette
+from cfplan.robot.camera_view import DEPTH_NOISE, ROBOT_MASK_MARGIN, robot_mask
 from cfplan.sim.camera import Camera
 from cfplan.sim.world import SimWorld
-from cfplan.stages.plan_depth import DEPTH_NOISE, ROBOT_MASK_MARGIN, robot_mask
 from cfplan.storage.camera import CameraFile
 from cfplan.storage.scenes import ScenesFile
 

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from cfplan.errors import CfplanError
 from cfplan.robot.kinematics import ee_position
 from cfplan.robot.panda import (
     COMMAND_RATE,
@@ -390,3 +391,13 @@ def limit_problem(trajectory: Trajectory) -> str:
         j = int(np.argmax(trajectory.ratios.max(axis=0)))
         return f"joint {j + 1} needs {trajectory.ratios[:, j].max():.2f} x its datasheet limit"
     return ""
+
+
+def output_rate(rate, control_dt: float) -> float:
+    """The rate (Hz) a trajectory is sampled at: as given (1..COMMAND_RATE), else the
+    planner's own (1 / control_dt); CfplanError otherwise."""
+    if rate is None:
+        return 1.0 / control_dt
+    if isinstance(rate, bool) or not isinstance(rate, int | float) or not 1 <= rate <= COMMAND_RATE:
+        raise CfplanError(f"--rate must lie in 1..{COMMAND_RATE:g} Hz, got {rate!r}")
+    return float(rate)

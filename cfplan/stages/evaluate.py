@@ -216,7 +216,7 @@ class Verified:
 def scene_visibility(rec: SceneRecord, cfg: Config):
     """What the scene's camera saw (core.visibility), the robot masked as plan --depth
     masks it: the verified methods judge unseen space as plan --depth does."""
-    from cfplan.stages.plan_depth import robot_mask, see
+    from cfplan.robot.camera_view import robot_mask, see
     from cfplan.storage.camera import CameraFile
 
     height, width = rec.depth.shape

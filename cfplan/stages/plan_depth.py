@@ -11,11 +11,11 @@ from pathlib import Path
 import numpy as np
 
 from cfplan.config import BoxRegion, Config
-from cfplan.core.perception import dilate_cross, minimum_filter_square, perceive
+from cfplan.core.perception import perceive
 from cfplan.core.validate import finite_vector, joint_configuration
-from cfplan.core.visibility import VisibilityMap, behind_arm_depth, build_visibility
 from cfplan.errors import CfplanError
-from cfplan.robot.arm import KinematicArm, sphere_depth_range
+from cfplan.robot.arm import KinematicArm
+from cfplan.robot.camera_view import robot_mask, see
 from cfplan.robot.distance import (
     CHECK_STEP,
     FAR,
@@ -24,9 +24,16 @@ from cfplan.robot.distance import (
     VoxelGrid,
     check_path,
 )
-from cfplan.robot.kinematics import arm_spheres, base_clearance
-from cfplan.robot.panda import COMMAND_RATE, Q_LOWER, Q_UPPER
-from cfplan.robot.timing import JointLimits, Trajectory, ee_path, limit_problem, retime
+from cfplan.robot.kinematics import base_clearance
+from cfplan.robot.panda import Q_LOWER, Q_UPPER
+from cfplan.robot.timing import (
+    JointLimits,
+    Trajectory,
+    ee_path,
+    limit_problem,
+    output_rate,
+    retime,
+)
 from cfplan.sim.rollout import Rollout
 from cfplan.sim.verify import PICKS, verify_candidates
 from cfplan.storage.camera import CameraFile, checked_depth, read_camera, read_depth
@@ -34,7 +41,6 @@ from cfplan.storage.gains import load_gains
 from cfplan.storage.guard import FOLDER, check_output
 from cfplan.storage.run_outputs import RUN_FILES, prepare_out, provenance, write_run
 
-ROBOT_MASK_MARGIN = 4  # pixels added round the rendered robot silhouette
 MAX_CANDIDATES = 64  # gain vectors verified per plan; each costs a rollout
 MAX_SEED = 2**63 - 1
 # K when a model plans and none is given: tried in the model's order until one is safe
@@ -43,40 +49,10 @@ MAX_SEED = 2**63 - 1
 # against 86 % for its prediction alone (docs/studies/learning.md, "The final check's fine
 # arm model").
 DEFAULT_CANDIDATES = 8
-# m: measured this much nearer than the arm's nearest sphere front, or farther than its
-# farthest sphere back, a pixel is no arm (depth noise of a structured-light sensor at 2 m)
-DEPTH_NOISE = 0.03
 GainsFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 # The model trained on the committed mixed-family dataset (models/CARD.md): what plan
 # --depth and DepthPlanner use when given neither a model nor gains.
 SHIPPED_MODEL = Path(__file__).resolve().parents[2] / "models" / "cfplan_mixed.npz"
-
-
-def robot_mask(
-    camera: CameraFile, start_q: np.ndarray, depth: np.ndarray | None = None
-) -> np.ndarray:
-    """(H, W) True where the Panda at start_q is what the image shows: pixels of the
-    silhouette of its sphere model plus a margin whose measured depth agrees with the arm,
-    i.e. lies between the nearest sphere front and the farthest sphere back round the pixel
-    (within the sensor's noise). A surface measured clearly in front of the arm (between
-    camera and robot) or clearly beyond it (seen past the arm's outline) stays in the
-    scene; a pixel with no return is masked (the arm may have absorbed it)."""
-    front, back = sphere_depth_range(
-        start_q, camera.K, camera.base_T_camera, camera.width, camera.height
-    )
-    mask = dilate_cross(np.isfinite(front), ROBOT_MASK_MARGIN)
-    if depth is None or not mask.any():
-        return mask
-    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
-    box = np.s_[rows[0] : rows[-1] + 1, cols[0] : cols[-1] + 1]  # the filters' work: here
-    window = 2 * ROBOT_MASK_MARGIN + 1
-    nearest = minimum_filter_square(front[box], window)
-    farthest = -minimum_filter_square(-back[box], window)
-    d = depth[box]
-    agrees = (d <= 0) | ((d >= nearest - DEPTH_NOISE) & (d <= farthest + DEPTH_NOISE))
-    out = np.zeros_like(mask)
-    out[box] = mask[box] & agrees
-    return out
 
 
 def check_goal(goal: np.ndarray, voxels: np.ndarray, ws: BoxRegion) -> None:
@@ -292,7 +268,7 @@ def plan_from_depth(
     start_q = joint_configuration(start_q, Q_LOWER, Q_UPPER)
     depth = checked_depth(depth, camera)
     check_choices(seed, candidates, pick)
-    rate = check_rate(rate, cfg)
+    rate = output_rate(rate, cfg.rollout.control_dt)
     timings = {}
     world = KinematicArm()
     t0 = time.perf_counter()
@@ -365,40 +341,6 @@ def executable(
     return trajectory, recheck, limit_problem(trajectory)
 
 
-def check_rate(rate, cfg: Config) -> float:
-    """The output rate in Hz: as given (1..COMMAND_RATE), else the planner's own."""
-    if rate is None:
-        return 1.0 / cfg.rollout.control_dt
-    if isinstance(rate, bool) or not isinstance(rate, int | float) or not 1 <= rate <= COMMAND_RATE:
-        raise CfplanError(f"--rate must lie in 1..{COMMAND_RATE:g} Hz, got {rate!r}")
-    return float(rate)
-
-
-def see(
-    depth: np.ndarray, arm_pixels: np.ndarray, camera: CameraFile, start_q, cfg: Config
-) -> VisibilityMap:
-    """The seen/free/unseen map of the image over perception.workspace, the arm at start_q
-    masked (its pixels' rays carried on behind it with verify.behind_arm continue)."""
-    pc = cfg.perception
-    behind = None
-    if cfg.verify.behind_arm == "continue":
-        behind = behind_arm_depth(depth, arm_pixels, pc.ray_stride)
-    return build_visibility(
-        depth,
-        arm_pixels,
-        camera.K,
-        camera.base_T_camera,
-        pc.workspace.lo,
-        pc.workspace.hi,
-        pc.visibility_pitch,
-        pc.max_depth,
-        pc.ray_stride,
-        behind,
-        arm_spheres(start_q),
-        pc.no_return == "free",
-    )
-
-
 def resolve_candidates(candidates: int | None, gains_fn) -> int:
     """The K to plan with: as given, else DEFAULT_CANDIDATES for a source that proposes
     candidates (a model) and 1 for fixed gains."""
@@ -435,7 +377,7 @@ def run(
     and gains, the shipped model plans (SHIPPED_MODEL)."""
     goal = finite_vector(goal, 3, "--goal")
     check_choices(seed, candidates, pick)
-    check_rate(rate, cfg)
+    output_rate(rate, cfg.rollout.control_dt)
     if candidates is not None and candidates > 1 and model is None and gains is not None:
         raise CfplanError("--candidates needs a model (fixed gains propose one vector)")
     q0 = cfg.robot.home_q if start_q is None else start_q

@@ -8,12 +8,18 @@ from pathlib import Path
 import numpy as np
 
 from cfplan.config import Config
-from cfplan.robot.timing import JointLimits, Trajectory, ee_path, limit_problem, retime
+from cfplan.robot.timing import (
+    JointLimits,
+    Trajectory,
+    ee_path,
+    limit_problem,
+    output_rate,
+    retime,
+)
 from cfplan.sim.camera import Camera
 from cfplan.sim.check import arm_clearance_along, fine_checked, recheck_contact
 from cfplan.sim.rollout import Rollout, run_rollout
 from cfplan.sim.world import SimWorld
-from cfplan.stages.plan_depth import check_rate
 from cfplan.storage.atomic import atomic_write
 from cfplan.storage.gains import load_gains
 from cfplan.storage.guard import FOLDER, check_output
@@ -36,7 +42,7 @@ def run(
     these scenes) on scene `index`, re-time it for the robot (sampled at `rate` Hz, None:
     the planner's own) and write trajectory.csv, summary.json and trajectory.png (and
     trajectory.gif) into the folder `out`."""
-    rate = check_rate(rate, cfg)
+    rate = output_rate(rate, cfg.rollout.control_dt)
     inputs = {"--scenes": Path(scenes), "--gains": None if gains == "default" else Path(gains)}
     check_output(Path(out), FOLDER, inputs, RUN_FILES)
     with ScenesFile(scenes) as f:
