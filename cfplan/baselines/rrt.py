@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cfplan.robot.panda import PLAN_Q_LOWER, PLAN_Q_UPPER
 from cfplan.sim.world import SimWorld, arm_in_contact
 
 
@@ -67,8 +68,8 @@ def plan_rrt_connect(
     space = ob.RealVectorStateSpace(7)
     bounds = ob.RealVectorBounds(7)
     for i in range(7):
-        bounds.setLow(i, float(world.q_lower[i]))
-        bounds.setHigh(i, float(world.q_upper[i]))
+        bounds.setLow(i, float(PLAN_Q_LOWER[i]))  # the datasheet's, a margin inside
+        bounds.setHigh(i, float(PLAN_Q_UPPER[i]))
     space.setBounds(bounds)
     ss = og.SimpleSetup(space)
 

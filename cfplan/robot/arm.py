@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from cfplan.robot import kinematics as kin
-from cfplan.robot.panda import Q_LOWER, Q_UPPER
+from cfplan.robot.panda import PLAN_Q_LOWER, PLAN_Q_UPPER
 
 
 class KinematicArm:
@@ -21,8 +21,8 @@ class KinematicArm:
     obstacles, so in_contact() is False: the whole-arm check against what was perceived is
     the caller's (robot.distance.check_path)."""
 
-    q_lower = Q_LOWER
-    q_upper = Q_UPPER
+    q_lower = PLAN_Q_LOWER
+    q_upper = PLAN_Q_UPPER
     holds_obstacles = False  # nothing to test contacts against
 
     def __init__(self) -> None:

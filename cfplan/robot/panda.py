@@ -21,6 +21,12 @@ MAX_VELOCITY = np.array([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61])  # rad/s
 MAX_ACCELERATION = np.array([15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0])  # rad/s^2
 MAX_JERK = np.array([7500.0, 3750.0, 5000.0, 6250.0, 7500.0, 10000.0, 10000.0])  # rad/s^3
 COMMAND_RATE = 1000.0  # Hz: the rate at which the robot takes joint commands
+# The range the controller keeps each joint in (and RRT-Connect samples): the datasheet's,
+# JOINT_MARGIN inside, so that a re-timed path, which follows a spline through the
+# controller's waypoints, stays within what the robot accepts.
+JOINT_MARGIN = 0.02  # rad
+PLAN_Q_LOWER = DATASHEET_Q_LOWER + JOINT_MARGIN
+PLAN_Q_UPPER = DATASHEET_Q_UPPER - JOINT_MARGIN
 
 
 def origin_transform(xyz, rpy) -> np.ndarray:

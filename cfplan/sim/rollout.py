@@ -18,7 +18,7 @@ from cfplan.planner.field import approach_fade
 from cfplan.planner.pmaf import PMAF
 from cfplan.robot import kinematics as kin
 from cfplan.robot.distance import VoxelGrid
-from cfplan.robot.panda import Q_LOWER, Q_UPPER
+from cfplan.robot.panda import PLAN_Q_LOWER, PLAN_Q_UPPER
 
 if TYPE_CHECKING:  # the rollout drives either: pybullet is imported only by a SimWorld's user
     from cfplan.robot.arm import KinematicArm
@@ -107,7 +107,7 @@ def _vec(x: np.ndarray) -> np.ndarray:
 
 NO_VOXELS = VoxelGrid.build(np.zeros((0, 4)))
 NO_PRIMITIVES = kin.primitive_args(Primitives.empty())
-LIMITS = (Q_LOWER, Q_UPPER)
+LIMITS = (PLAN_Q_LOWER, PLAN_Q_UPPER)  # the controller keeps the joints within these
 ARM = (kin.JOINT_ORIGINS, kin.LINK7_TO_HAND, kin.COARSE_MODEL, kin.EE_IN_HAND)
 
 
@@ -186,8 +186,8 @@ class ArmAwareCost:
             self.step_time,
             self.rc.ik_damping,
             self.max_dq,
-            Q_LOWER,
-            Q_UPPER,
+            PLAN_Q_LOWER,
+            PLAN_Q_UPPER,
             kin.JOINT_ORIGINS,
             kin.LINK7_TO_HAND,
             kin.SPHERE_BODY,

@@ -25,7 +25,7 @@ from cfplan.robot.distance import (
     check_path,
 )
 from cfplan.robot.kinematics import base_clearance
-from cfplan.robot.panda import Q_LOWER, Q_UPPER
+from cfplan.robot.panda import PLAN_Q_LOWER, PLAN_Q_UPPER
 from cfplan.robot.timing import (
     JointLimits,
     Trajectory,
@@ -265,7 +265,7 @@ def plan_from_depth(
     for a model, 1 for fixed gains. No simulator: the arm is the numba
     model (robot.arm.KinematicArm), the voxels the only geometry. Writes nothing."""
     goal = finite_vector(goal, 3, "--goal")
-    start_q = joint_configuration(start_q, Q_LOWER, Q_UPPER)
+    start_q = joint_configuration(start_q, PLAN_Q_LOWER, PLAN_Q_UPPER)
     depth = checked_depth(depth, camera)
     check_choices(seed, candidates, pick)
     rate = output_rate(rate, cfg.rollout.control_dt)
@@ -381,7 +381,7 @@ def run(
     if candidates is not None and candidates > 1 and model is None and gains is not None:
         raise CfplanError("--candidates needs a model (fixed gains propose one vector)")
     q0 = cfg.robot.home_q if start_q is None else start_q
-    q0 = joint_configuration(q0, Q_LOWER, Q_UPPER)
+    q0 = joint_configuration(q0, PLAN_Q_LOWER, PLAN_Q_UPPER)
     inputs = {"--depth": depth_path, "--camera": camera_path, "--model": model}
     inputs["--gains"] = None if gains in (None, "default") else Path(gains)
     check_output(out, FOLDER, inputs, RUN_FILES)
