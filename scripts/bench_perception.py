@@ -57,6 +57,41 @@ def main() -> None:
     print(percentile_table(stages, "ms", 1e3))
     median = np.median(stages["perceive (total)"]) * 1e3
     print(f"median perceive: {median:.1f} ms (target <= 10 ms)")
+    example_map(cfg, args.repeats)
+
+
+def example_map(cfg, repeats: int) -> None:
+    """The robot mask and the seen/free/unseen map (robot.camera_view) on the shipped
+    example image, as plan --depth builds them, at ray strides 2 and 3 (the default)."""
+    import dataclasses
+    from pathlib import Path
+
+    import yaml
+
+    from cfplan.robot.camera_view import robot_mask, see
+    from cfplan.storage.camera import read_camera, read_depth
+
+    examples = Path(__file__).resolve().parent.parent / "data" / "examples"
+    camera = read_camera(examples / "camera_0.yaml")
+    depth = read_depth(examples / "depth_0.png", camera)
+    q = np.asarray(yaml.safe_load((examples / "task_0.yaml").read_text())["start_q"], float)
+    rows: dict[str, list[float]] = {"robot mask": []}
+    arm = robot_mask(camera, q, depth)
+    for stride in (2, 3):
+        pc = dataclasses.replace(cfg.perception, ray_stride=stride)
+        c = dataclasses.replace(cfg, perception=pc)
+        see(depth, arm, camera, q, c)  # compile
+        rows[f"seen/unseen map, stride {stride}"] = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            vis = see(depth, arm, camera, q, c)
+            rows[f"seen/unseen map, stride {stride}"].append(time.perf_counter() - t0)
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        robot_mask(camera, q, depth)
+        rows["robot mask"].append(time.perf_counter() - t0)
+    print(f"on data/examples/depth_0.png: {vis.unseen_share():.0%} of the workspace unseen")
+    print(percentile_table(rows, "ms", 1e3))
 
 
 if __name__ == "__main__":
