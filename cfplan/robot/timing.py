@@ -163,10 +163,7 @@ def _excess(q: np.ndarray, dt: float, limits: JointLimits) -> np.ndarray:
     """(N,) per sample of q (N, 7): the factor by which time must stretch there for every
     limit to hold (velocity ratio, the square root of the acceleration's, the cube root of
     the jerk's; at least 1), finite differences at rest around."""
-    held = np.vstack([q[:1], q[:1], q[:1], q, q[-1:], q[-1:], q[-1:]])
-    v = np.diff(held, axis=0) / dt
-    a = np.diff(v, axis=0) / dt
-    j = np.diff(a, axis=0) / dt
+    v, a, j = _differences(q, dt)
     need = np.ones(len(q))
     for values, limit, root in ((v, limits.velocity, 1), (a, limits.acceleration, 2)):
         per = (np.abs(values) / limit).max(axis=1) ** (1.0 / root)
@@ -184,11 +181,17 @@ def _on_samples(per: np.ndarray, n: int) -> np.ndarray:
     return out
 
 
-def _ratios(q: np.ndarray, dt: float, limits: JointLimits) -> np.ndarray:
-    held = np.vstack([q[:1], q[:1], q[:1], q, q[-1:], q[-1:], q[-1:]])  # at rest around
+def _differences(q: np.ndarray, dt: float):
+    """Velocity, acceleration and jerk of positions q (N, 7) by finite differences every dt,
+    with the robot at rest for three samples before and after (as it holds still there)."""
+    held = np.vstack([q[:1], q[:1], q[:1], q, q[-1:], q[-1:], q[-1:]])
     v = np.diff(held, axis=0) / dt
     a = np.diff(v, axis=0) / dt
-    j = np.diff(a, axis=0) / dt
+    return v, a, np.diff(a, axis=0) / dt
+
+
+def _ratios(q: np.ndarray, dt: float, limits: JointLimits) -> np.ndarray:
+    v, a, j = _differences(q, dt)
     return np.stack(
         [
             np.abs(v).max(axis=0) / limits.velocity,

@@ -27,6 +27,7 @@ from cfplan.core.geometry import clearance
 from cfplan.core.stats import paired_bootstrap
 from cfplan.errors import CfplanError
 from cfplan.planner.gains import default_gains
+from cfplan.robot.camera_view import robot_mask, see
 from cfplan.robot.panda import COMMAND_RATE
 from cfplan.robot.timing import JointLimits, limit_problem, retime
 from cfplan.sim.check import arm_clearance_along, judged_rollout, recheck_contact
@@ -34,6 +35,7 @@ from cfplan.sim.rollout import Rollout, path_cost, run_rollout
 from cfplan.sim.verify import PICKS, verify_candidates
 from cfplan.sim.world import SimWorld
 from cfplan.storage.atomic import atomic_write_text
+from cfplan.storage.camera import CameraFile
 from cfplan.storage.gains import load_gains
 from cfplan.storage.guard import FOLDER, check_output
 from cfplan.storage.labels import LabelsFile
@@ -216,9 +218,6 @@ class Verified:
 def scene_visibility(rec: SceneRecord, cfg: Config):
     """What the scene's camera saw (core.visibility), the robot masked as plan --depth
     masks it: the verified methods judge unseen space as plan --depth does."""
-    from cfplan.robot.camera_view import robot_mask, see
-    from cfplan.storage.camera import CameraFile
-
     height, width = rec.depth.shape
     camera = CameraFile(width, height, rec.intrinsics, 0.001, rec.base_T_camera)
     depth = np.asarray(rec.depth, np.float32)

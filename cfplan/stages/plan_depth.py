@@ -322,11 +322,11 @@ def plan_from_depth(
         chosen.exposure,
         cfg.verify.unseen_tolerance if cfg.verify.unseen == "refuse" else None,
         visibility.unseen_share(),
-        *executable(chosen.rollout, grid, cfg, rate, timings),
+        *retimed_for_robot(chosen.rollout, grid, cfg, rate, timings),
     )
 
 
-def executable(
+def retimed_for_robot(
     rollout: Rollout, grid: VoxelGrid, cfg: Config, rate: float, timings: dict
 ) -> tuple[Trajectory, PathCheck, str]:
     """The path re-timed for the robot (robot.timing), its whole-arm check as re-timed
