@@ -9,7 +9,6 @@ DEMO := data/demo
 setup: $(STAMP)
 
 $(STAMP): requirements.txt requirements-dev.txt pyproject.toml
-	bash scripts/ensure_system_libs.sh
 	$(PYTHON) -m venv $(VENV)
 	# pip 23 backtracks for >10 min over hebo's pins; pip 26 resolves the set in <1 min.
 	$(PY) -m pip install -q --upgrade "pip>=26"
@@ -43,7 +42,7 @@ bench: setup
 
 CF := $(VENV)/bin/cfplan
 SMOKE := --config configs/smoke.yaml
-EX := data/examples
+EX := cfplan/assets/examples
 
 demo: setup
 	mkdir -p $(DEMO)

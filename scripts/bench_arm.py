@@ -26,7 +26,9 @@ import numpy as np  # noqa: E402
 from cfplan.config import load_config  # noqa: E402
 from cfplan.planner.gains import default_gains  # noqa: E402
 from cfplan.robot import kinematics as kin  # noqa: E402
+from cfplan.robot.clearance import sphere_clearances  # noqa: E402
 from cfplan.robot.distance import VoxelGrid, check_path  # noqa: E402
+from cfplan.robot.tracking import damper_rows  # noqa: E402
 from cfplan.sim.rollout import run_rollout  # noqa: E402
 from cfplan.sim.world import SimWorld  # noqa: E402
 from cfplan.stages.gen_scenes import run as generate_scenes  # noqa: E402
@@ -41,7 +43,7 @@ def clearance_loop(qs, grid, horizon, joint_origins, link7_to_hand, body, local,
     for i in range(qs.shape[0]):
         F = kin.body_frames(qs[i], joint_origins, link7_to_hand)
         arm = kin.spheres_in_world(F, body, local, radius)
-        clear = kin.sphere_clearances(arm, grid, horizon)
+        clear = sphere_clearances(arm, grid, horizon)
         total += clear.min()
     return total
 
@@ -52,7 +54,7 @@ def damper_loop(
 ):
     total = 0.0
     for i in range(qs.shape[0]):
-        _, _, _, clear = kin.damper_rows(
+        _, _, _, clear = damper_rows(
             qs[i], grid, influence, stop, speed, joint_origins, link7_to_hand, body, local, radius
         )
         total += clear

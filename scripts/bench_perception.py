@@ -14,6 +14,7 @@ pin_one_core()
 
 import numpy as np  # noqa: E402
 
+from cfplan.api import EXAMPLES  # noqa: E402
 from cfplan.config import load_config  # noqa: E402
 from cfplan.core.perception import cell_centroids, depth_to_points, perceive, sample_points  # noqa: E402
 from cfplan.sim.camera import Camera  # noqa: E402
@@ -64,14 +65,13 @@ def example_map(cfg, repeats: int) -> None:
     """The robot mask and the seen/free/unseen map (robot.camera_view) on the shipped
     example image, as plan --depth builds them, at ray strides 2 and 3 (the default)."""
     import dataclasses
-    from pathlib import Path
 
     import yaml
 
     from cfplan.robot.camera_view import robot_mask, see
     from cfplan.storage.camera import read_camera, read_depth
 
-    examples = Path(__file__).resolve().parent.parent / "data" / "examples"
+    examples = EXAMPLES
     camera = read_camera(examples / "camera_0.yaml")
     depth = read_depth(examples / "depth_0.png", camera)
     q = np.asarray(yaml.safe_load((examples / "task_0.yaml").read_text())["start_q"], float)
@@ -90,7 +90,7 @@ def example_map(cfg, repeats: int) -> None:
         t0 = time.perf_counter()
         robot_mask(camera, q, depth)
         rows["robot mask"].append(time.perf_counter() - t0)
-    print(f"on data/examples/depth_0.png: {vis.unseen_share():.0%} of the workspace unseen")
+    print(f"on the shipped depth_0.png: {vis.unseen_share():.0%} of the workspace unseen")
     print(percentile_table(rows, "ms", 1e3))
 
 

@@ -5,7 +5,7 @@ whole process, with and without the picture.
     python scripts/bench_plan.py [--model model.pt|shipped] [--repeats 5] [--candidates K]
         [--pick cheapest|first]
 
-Without --model: the config's default gains; `--model shipped`: models/cfplan_mixed.npz
+Without --model: the config's default gains; `--model shipped`: cfplan/assets/cfplan_mixed.npz
 (the portable export: no torch).
 """
 
@@ -21,12 +21,14 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from cfplan.api import (
+    EXAMPLES,  # noqa: E402
+    SHIPPED_MODEL,
+    plan_from_depth,
+)
 from cfplan.config import load_config
 from cfplan.planner.gains import default_gains
-from cfplan.stages.plan_depth import SHIPPED_MODEL, plan_from_depth
 from cfplan.storage.camera import read_camera, read_depth
-
-EXAMPLES = Path(__file__).resolve().parent.parent / "data" / "examples"
 
 
 def main() -> None:
@@ -44,7 +46,7 @@ def main() -> None:
     task = yaml.safe_load((EXAMPLES / "task_0.yaml").read_text())
     goal, q0 = np.array(task["goal"]), np.array(task["start_q"])
     if args.model:
-        from cfplan.learn.predictor import load_model
+        from cfplan.learn.models import load_model
 
         gains_fn = load_model(args.model)
     else:
@@ -95,7 +97,7 @@ def main() -> None:
             if done.returncode not in (0, 1):  # 1: planned, but not a safe success
                 raise SystemExit(done.stderr)
     print(
-        f"plan --depth on data/examples/depth_0.png ({'learned' if args.model else 'default'} "
+        f"plan --depth on the shipped depth_0.png ({'learned' if args.model else 'default'} "
         f"gains, {args.candidates} candidate(s), pick {args.pick}: {np.median(tried):.0f} "
         "planned)"
     )

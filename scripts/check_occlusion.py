@@ -25,16 +25,16 @@ from pathlib import Path
 
 import numpy as np
 
+from cfplan.api import SHIPPED_MODEL
 from cfplan.config import load_config, replace_section
 from cfplan.core.perception import cell_centroids, depth_to_points, fill_behind
-from cfplan.learn.predictor import load_model
+from cfplan.learn.models import load_model
 from cfplan.planner.gains import default_gains
 from cfplan.robot.camera_view import robot_mask
 from cfplan.robot.distance import VoxelGrid, check_path
 from cfplan.sim.check import recheck_contact
 from cfplan.sim.verify import verify_candidates
 from cfplan.sim.world import SimWorld
-from cfplan.stages.plan_depth import SHIPPED_MODEL
 from cfplan.storage.camera import CameraFile
 from cfplan.storage.scenes import ScenesFile
 

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from cfplan.config import load_config
-from cfplan.learn.predictor import load_model
+from cfplan.learn.models import load_model
 from cfplan.learn.report import GROUP_ORDER, format_metrics
 from cfplan.planner.gains import default_gains
 from cfplan.stages.evaluate import evaluate

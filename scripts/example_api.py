@@ -9,14 +9,12 @@ from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 
 import numpy as np
 import yaml
 
 import cfplan
-
-EXAMPLES = Path(__file__).resolve().parent.parent / "data" / "examples"
+from cfplan.api import EXAMPLES  # noqa: E402
 
 
 def main() -> None:

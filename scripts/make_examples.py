@@ -1,4 +1,4 @@
-"""Make data/examples/: depth images rendered from generated scenes (default config), with
+"""Make cfplan/assets/examples/: depth images rendered from generated scenes (default config), with
 their camera files and tasks, for `cfplan plan --depth`.
 
     python scripts/make_examples.py [--seed 3] [--count 2]
@@ -11,11 +11,11 @@ camera_K.yaml and task_K.yaml (goal, start_q, the scene it came from).
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 import numpy as np
 import yaml
 
+from cfplan.api import EXAMPLES
 from cfplan.config import load_config
 from cfplan.planner.gains import default_gains
 from cfplan.sim.camera import Camera
@@ -24,7 +24,7 @@ from cfplan.sim.world import SimWorld
 from cfplan.stages.gen_scenes import generate_one
 from cfplan.storage.camera import write_camera, write_depth_png
 
-OUT = Path(__file__).resolve().parent.parent / "data" / "examples"
+OUT = EXAMPLES  # inside the package: shipped as package data
 
 
 def main() -> None:
@@ -65,7 +65,7 @@ def main() -> None:
                     "made_from": f"cfplan gen-scenes --seed {args.seed}, scene {k}",
                 }
                 (OUT / f"task_{k}.yaml").write_text(yaml.safe_dump(task, sort_keys=False))
-                print(f"scene {k}: goal {np.round(s.goal, 3).tolist()} -> data/examples/")
+                print(f"scene {k}: goal {np.round(s.goal, 3).tolist()} -> cfplan/assets/examples/")
                 written += 1
             k += 1
 

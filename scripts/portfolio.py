@@ -30,8 +30,8 @@ import torch
 
 from cfplan.config import load_config
 from cfplan.learn.checkpoint import read_checkpoint
+from cfplan.learn.models import load_model
 from cfplan.learn.portfolio import coverage_curve, greedy_portfolio
-from cfplan.learn.predictor import load_model
 from cfplan.planner.gains import default_gains
 from cfplan.sim.verify import verify_candidates
 from cfplan.storage.atomic import atomic_write

@@ -10,7 +10,7 @@ import re
 import sys
 from pathlib import Path
 
-from cfplan.stages.evaluate import report_markdown
+from cfplan.evaluation.report import report_markdown
 from cfplan.storage.atomic import atomic_write_text
 from cfplan.storage.results import read_families, read_results
 

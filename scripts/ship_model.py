@@ -1,5 +1,5 @@
 """Ship a trained checkpoint as the model `plan --depth` and `DepthPlanner` use by default:
-copy it to models/cfplan_mixed.pt, export it to models/cfplan_mixed.npz (the portable model
+copy it to models/cfplan_mixed.pt, export it to cfplan/assets/cfplan_mixed.npz (the portable model
 that plans without torch: `cfplan export-model`) and write models/CARD.md (data, config,
 code version, validation metrics, test figures and the commands that made them).
 

@@ -20,12 +20,12 @@ import argparse
 import time
 from pathlib import Path
 
+from cfplan.api import SHIPPED_MODEL, plan_from_depth
 from cfplan.config import load_config, replace_section
 from cfplan.errors import CfplanError
-from cfplan.learn.predictor import load_model
+from cfplan.learn.models import load_model
 from cfplan.sim.check import recheck_contact
 from cfplan.sim.world import SimWorld
-from cfplan.stages.plan_depth import SHIPPED_MODEL, plan_from_depth
 from cfplan.storage.camera import CameraFile
 from cfplan.storage.scenes import ScenesFile
 

@@ -6,7 +6,7 @@ import yaml
 import cfplan
 from tests.conftest import ROOT
 
-EXAMPLES = ROOT / "data" / "examples"
+EXAMPLES = ROOT / "cfplan" / "assets" / "examples"
 
 
 def test_the_facade_names_resolve():
@@ -43,7 +43,7 @@ def test_planning_from_depth_loads_no_simulator_torch_or_matplotlib():
     import sys
 
     code = (
-        "import sys; import cfplan.stages.plan_depth, cfplan.cli; "
+        "import sys; import cfplan.api, cfplan.cli; "
         "print(sorted(m for m in ('pybullet', 'torch', 'matplotlib', 'scipy.ndimage') "
         "if m in sys.modules))"
     )

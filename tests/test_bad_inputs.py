@@ -24,7 +24,7 @@ from cfplan.storage.gains import save_gains_yaml
 from cfplan.storage.records import SCENES_KIND, SCENES_SCHEMA, RecordWriter
 from tests.conftest import ROOT, SMOKE
 
-EXAMPLES = ROOT / "data" / "examples"
+EXAMPLES = ROOT / "cfplan" / "assets" / "examples"
 FAST = ["--config", str(SMOKE), "--set", "label.optimizer=random"]
 
 

@@ -9,8 +9,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numba
 import numpy as np
+
+from cfplan.core.jit import kernel
 
 BOX, SPHERE, CYLINDER = 0, 1, 2
 
@@ -136,7 +137,7 @@ def clearance(points: np.ndarray, prims: Primitives) -> np.ndarray:
     return signed_distance(points, prims).min(axis=1)
 
 
-@numba.njit(cache=True)
+@kernel
 def _sphere_clearance(points: np.ndarray, centres: np.ndarray, radii: np.ndarray) -> np.ndarray:
     """min over spheres of |point - centre| - radius, (N,), summed in signed_distance's order."""
     out = np.empty(points.shape[0])

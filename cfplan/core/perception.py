@@ -10,10 +10,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
 from cfplan.config import PerceptionConfig
+from cfplan.core.jit import kernel
 
 
 @dataclass(frozen=True)
@@ -112,7 +112,7 @@ def sample_points(points: np.ndarray, n: int, rng: np.random.Generator) -> np.nd
 FPS_CELL = 0.05  # m: the spatial index of farthest_point_indices
 
 
-@numba.njit(cache=True)
+@kernel
 def farthest_point_indices(points: np.ndarray, n: int, start: int) -> np.ndarray:
     """Indices (n,) of a farthest-point sample of points (M, 3), starting at `start`; ties
     go to the lowest index. Exact, but fast: the distances to the sample only shrink for
@@ -201,7 +201,7 @@ def farthest_point_indices(points: np.ndarray, n: int, start: int) -> np.ndarray
     return chosen
 
 
-@numba.njit(cache=True)
+@kernel
 def _backproject(depth, keep, K, T, max_depth, lo, hi):
     h, w = depth.shape
     out = np.empty((h * w, 3))
@@ -223,7 +223,7 @@ def _backproject(depth, keep, K, T, max_depth, lo, hi):
     return out[:n].copy()
 
 
-@numba.njit(cache=True)
+@kernel
 def _cell_centroids(points, lo, pitch, dims, min_count):
     slot = np.full(dims[0] * dims[1] * dims[2], -1, np.int64)
     sums = np.zeros((points.shape[0], 3))

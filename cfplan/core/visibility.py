@@ -16,8 +16,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
+
+from cfplan.core.jit import kernel
 
 UNSEEN, FREE, OCCUPIED = np.uint8(0), np.uint8(1), np.uint8(2)
 
@@ -86,7 +87,7 @@ def build_visibility(
     return VisibilityMap(state, _distance_to_seen(state, float(pitch)), lo, float(pitch))
 
 
-@numba.njit(cache=True)
+@kernel
 def _cast(depth, arm, behind_arm, K, T, lo, pitch, max_depth, stride, no_return_free, state):
     """March each sampled pixel's ray through the box in steps of 0.9 cell (neighbouring
     rays, a quarter cell apart, cover what one step skips): free up to its end, occupied at
@@ -142,7 +143,7 @@ def _cast(depth, arm, behind_arm, K, T, lo, pitch, max_depth, stride, no_return_
                     state[i, j, m] = 2
 
 
-@numba.njit(cache=True)
+@kernel
 def _free_spheres(state, lo, pitch, spheres):
     nx, ny, nz = state.shape
     for s in range(spheres.shape[0]):
@@ -160,7 +161,7 @@ def _free_spheres(state, lo, pitch, spheres):
                         state[i, j, m] = 1
 
 
-@numba.njit(cache=True)
+@kernel
 def _distance_to_seen(state, pitch):
     """Euclidean distance (m) from each cell centre to the nearest seen cell's centre:
     Felzenszwalb and Huttenlocher's separable transform, one 1-D pass per axis."""
@@ -199,7 +200,7 @@ def _distance_to_seen(state, pitch):
     return out
 
 
-@numba.njit(cache=True)
+@kernel
 def _edt_1d(f, n, d, v, z):
     """d[q] = min_p (q - p)^2 + f[p] over p < n: the lower envelope of parabolas."""
     k = 0
@@ -220,7 +221,7 @@ def _edt_1d(f, n, d, v, z):
         d[q] = (q - v[k]) ** 2 + f[v[k]]
 
 
-@numba.njit(cache=True)
+@kernel
 def _depth_at(dist, lo, pitch, points):
     nx, ny, nz = dist.shape
     out = np.zeros(points.shape[0])
@@ -246,7 +247,7 @@ def behind_arm_depth(depth: np.ndarray, arm: np.ndarray, stride: int) -> np.ndar
     return out
 
 
-@numba.njit(cache=True)
+@kernel
 def _fill_inwards(depth, arm):
     """Breadth-first from the valid non-arm pixels into the arm's: each arm pixel takes the
     depth of the nearest source in 4-neighbour steps (where two fronts meet, the nearer

@@ -16,6 +16,7 @@ from cfplan.config import Config, config_to_yaml
 from cfplan.core.validate import has_shape
 from cfplan.errors import StoreError
 from cfplan.learn.pointnet import PointNet2Regressor
+from cfplan.learn.portable import PORTABLE_KIND, PORTABLE_SCHEMA
 from cfplan.learn.predictor import Predictor
 from cfplan.learn.targets import GainNormaliser
 from cfplan.planner.gains import N_GAINS
@@ -165,8 +166,6 @@ def export_portable(predictor: GainPredictor, path: str | Path, source: str = ""
     """Write the predictor as a portable model (learn.portable: numpy, no torch), atomically:
     each Conv/Linear layer with the batch norm after it folded in, the normaliser, the bank
     (and a critic's pool), the config. source: where the weights came from, for the record."""
-    from cfplan.learn.portable import PORTABLE_KIND, PORTABLE_SCHEMA
-
     net = getattr(predictor.model, "net", predictor.model)  # the critic wraps the regressor
     arrays: dict[str, np.ndarray] = {}
     for block in ("sa1", "sa2", "sa3"):
@@ -218,13 +217,3 @@ def _fold(arrays: dict[str, np.ndarray], prefix: str, layers: torch.nn.Sequentia
         count += 1
 
 
-def load_checkpoint(path: str | Path, device: str = "cpu") -> GainPredictor:
-    """The torch checkpoint's gains source: a GainPredictor (regression targets) or a
-    learn.critic.CriticPredictor (the critic target); learn.predictor.load_model reads
-    portable exports too."""
-    state = read_checkpoint(path)
-    if state.get("model_type") == "critic":
-        from cfplan.learn.critic import CriticPredictor
-
-        return CriticPredictor(state, device)
-    return GainPredictor(state, device)

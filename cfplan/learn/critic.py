@@ -22,6 +22,7 @@ from cfplan.learn.checkpoint import GainPredictor, one_thread, read_checkpoint, 
 from cfplan.learn.dataset import augment, split
 from cfplan.learn.pointnet import PointNet2Regressor
 from cfplan.learn.predictor import CriticChoice, centred
+from cfplan.learn.report import TrainReport
 from cfplan.learn.targets import GainNormaliser, gain_bank
 from cfplan.planner.gains import N_GAINS, default_gains
 from cfplan.storage.labels import LabelsFile
@@ -176,8 +177,6 @@ def fit_critic(
 ):
     """train_critic on loaded evaluations; bank: the vectors to choose among (None: the
     successful training labels); source names where the evaluations came from."""
-    from cfplan.learn.train import TrainReport  # train dispatches here: imported late
-
     tc = cfg.train
     if len(data) < 2:
         raise CfplanError(f"need at least 2 labelled scenes to train, found {len(data)}")

@@ -13,10 +13,10 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numba
 import numpy as np
 
 from cfplan.config import Config
+from cfplan.core.jit import kernel
 from cfplan.errors import StoreError
 from cfplan.learn.predictor import CriticChoice, Predictor
 from cfplan.learn.targets import GainNormaliser
@@ -26,7 +26,7 @@ PORTABLE_KIND = "cfplan.model.portable"
 PORTABLE_SCHEMA = 1
 
 
-@numba.njit(cache=True)
+@kernel
 def farthest_point_sample(xyz: np.ndarray, n: int) -> np.ndarray:
     """Indices (n,) of a farthest-point sample of xyz (N, 3) float32, starting at the point
     farthest from the centroid: learn.pointnet.farthest_point_sample, in float32 as there."""
@@ -58,13 +58,13 @@ def farthest_point_sample(xyz: np.ndarray, n: int) -> np.ndarray:
     return idx
 
 
-@numba.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _d2(xyz, i, cx, cy, cz):
     dx, dy, dz = xyz[i, 0] - cx, xyz[i, 1] - cy, xyz[i, 2] - cz
     return dx * dx + dy * dy + dz * dz
 
 
-@numba.njit(cache=True)
+@kernel
 def ball_query(xyz: np.ndarray, centres: np.ndarray, radius: float, k: int) -> np.ndarray:
     """Indices (S, k) of the k nearest points of xyz (N, 3) within radius of each centre
     (S, 3); slots without a neighbour repeat the nearest point (learn.pointnet.ball_query:
@@ -105,7 +105,7 @@ def mlp(x: np.ndarray, layers: list[tuple[np.ndarray, np.ndarray]], last_relu: b
     return h.reshape(*lead, h.shape[-1])
 
 
-@numba.njit(cache=True, fastmath=True)
+@kernel(fastmath=True)
 def dense(x: np.ndarray, w: np.ndarray, b: np.ndarray, relu: bool) -> np.ndarray:
     """x (M, C_in) @ w (C_in, C_out) + b, ReLU'd if relu, float32 on one thread: numpy's
     matmul would use BLAS threads, which a busy second core slows down (as torch's did)."""

@@ -108,14 +108,3 @@ def is_portable(path: str | Path) -> bool:
     return zipfile.is_zipfile(path) and PORTABLE_META in zipfile.ZipFile(path).namelist()
 
 
-def load_model(path: str | Path, device: str = "cpu") -> Predictor:
-    """The model file's gains source: a portable export (numpy, no torch) or a torch
-    checkpoint (a regressor's GainPredictor or the critic's CriticPredictor)."""
-    path = Path(path)
-    if path.is_file() and is_portable(path):
-        from cfplan.learn.portable import read_portable
-
-        return read_portable(path)
-    from cfplan.learn.checkpoint import load_checkpoint
-
-    return load_checkpoint(path, device)

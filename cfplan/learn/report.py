@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
-GROUP_ORDER = ("all", "k_p", "k_v", "k_cf", "k_manip", "k_r", "r_d")
+from dataclasses import dataclass, field
+
+from cfplan.constants import GAIN_GROUPS
+
+GROUP_ORDER = ("all", *GAIN_GROUPS, "r_d")
 
 
 def format_metrics(metrics: dict) -> str:
@@ -41,3 +45,15 @@ def format_metrics(metrics: dict) -> str:
         )
     )
     return "\n".join(lines)
+
+
+@dataclass
+class TrainReport:
+    epochs_run: int
+    best_epoch: int
+    best_val: float
+    train_loss: list[float] = field(default_factory=list)
+    val_loss: list[float] = field(default_factory=list)
+    metrics: dict = field(default_factory=dict)
+    seconds_per_epoch: float = 0.0
+    is_main: bool = True  # rank 0 (the only rank that writes and reports under torchrun)

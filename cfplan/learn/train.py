@@ -6,7 +6,6 @@ from __future__ import annotations
 import math
 import os
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -17,25 +16,15 @@ from tqdm import tqdm
 from cfplan.config import Config, replace_section
 from cfplan.errors import CfplanError
 from cfplan.learn.checkpoint import read_checkpoint, save_checkpoint
+from cfplan.learn.critic import train_critic
 from cfplan.learn.dataset import GainDataset, augment, load_dataset, split
 from cfplan.learn.pointnet import PointNet2Regressor
 from cfplan.learn.predictor import centred
+from cfplan.learn.report import TrainReport
 from cfplan.learn.targets import GainNormaliser, gain_bank
 from cfplan.planner import gains as G  # noqa: N812
 from cfplan.planner.gains import default_gains
 from cfplan.storage.records import stored_config
-
-
-@dataclass
-class TrainReport:
-    epochs_run: int
-    best_epoch: int
-    best_val: float
-    train_loss: list[float] = field(default_factory=list)
-    val_loss: list[float] = field(default_factory=list)
-    metrics: dict = field(default_factory=dict)
-    seconds_per_epoch: float = 0.0
-    is_main: bool = True  # rank 0 (the only rank that writes and reports under torchrun)
 
 
 def last_path(out: Path) -> Path:
@@ -71,8 +60,6 @@ def train_model(
         if existing.exists():
             _check_same_settings(existing, cfg)
     if tc.target in ("critic", "choice"):
-        from cfplan.learn.critic import train_critic
-
         return train_critic(scenes, labels, out, cfg, dev, progress)
     data = load_dataset(scenes, labels, tc.successful_only, tc.target, tc.robust_k, shares)
     if len(data) < 2:

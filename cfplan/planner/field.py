@@ -25,15 +25,14 @@ from __future__ import annotations
 import math
 from collections import namedtuple
 
-import numba
 import numpy as np
 
-from cfplan.planner.obstacles import cells_within
+from cfplan.core.grid import cells_within
+from cfplan.core.jit import kernel
 
 # Heuristic ids. The paper's 7 agents use, in order: HAD, goal, obstacle, goal-obstacle,
 # velocity, random, random.
 HAD, GOAL, OBSTACLE, GOAL_OBSTACLE, VELOCITY, RANDOM = 0, 1, 2, 3, 4, 5
-HEURISTIC_NAMES = ("had", "goal", "obstacle", "goal_obstacle", "velocity", "random")
 DEFAULT_HEURISTICS = (HAD, GOAL, OBSTACLE, GOAL_OBSTACLE, VELOCITY, RANDOM, RANDOM)
 
 # Layout of the `params` array shared by the kernels.
@@ -62,12 +61,12 @@ Horizon = namedtuple("Horizon", ["n_steps", "dt"])
 Scoring = namedtuple("Scoring", ["ws_lo", "ws_hi", "weights"])
 
 
-@numba.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _norm(a):  # a: a (3,) array or a 3-tuple (numba compiles one kernel for each)
     return math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
 
 
-@numba.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _dot(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
@@ -75,18 +74,18 @@ def _dot(a, b):
 # The axis choice on 3-tuples: it runs once per sphere an agent meets in each look-ahead,
 # and the array form allocated a dozen small arrays per call. The same operations in the
 # same order as the vector formulas they stand for, so the results are bit for bit those.
-@numba.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _tcross(a, b):
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
-@numba.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _tscale(a, s):
     """a / s."""
     return (a[0] / s, a[1] / s, a[2] / s)
 
 
-@numba.njit(cache=True)
+@kernel
 def _perpendicular(u):
     """A unit vector perpendicular to unit u (3-tuple), chosen deterministically."""
     ref = (0.0, 0.0, 1.0) if abs(u[2]) < 0.9 else (1.0, 0.0, 0.0)
@@ -94,14 +93,14 @@ def _perpendicular(u):
     return _tscale(p, _norm(p))
 
 
-@numba.njit(cache=True)
+@kernel
 def any_perpendicular(u):
     """A unit vector perpendicular to unit u, chosen deterministically (ties broken by axis)."""
     p = _perpendicular((u[0], u[1], u[2]))
     return np.array([p[0], p[1], p[2]])
 
 
-@numba.njit(cache=True)
+@kernel
 def _project_perpendicular(a, u):
     dot = _dot(a, u)
     p = (a[0] - dot * u[0], a[1] - dot * u[1], a[2] - dot * u[2])
@@ -111,21 +110,21 @@ def _project_perpendicular(a, u):
     return _tscale(p, n)
 
 
-@numba.njit(cache=True)
+@kernel
 def project_perpendicular(a, u):
     """unit(a - (a.u) u): the part of a normal to unit u; any perpendicular if a is along u."""
     p = _project_perpendicular((a[0], a[1], a[2]), (u[0], u[1], u[2]))
     return np.array([p[0], p[1], p[2]])
 
 
-@numba.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _axis_from_current(c, u):
     """The rotation axis whose current at direction u is c (c = u x axis for c normal to u)."""
     axis = _tcross(c, u)
     return _tscale(axis, max(_norm(axis), _EPS))
 
 
-@numba.njit(cache=True)
+@kernel
 def _obstacle_direction(u, q, goal_dir):
     """Tangent pointing away from the nearest other obstacle (q: vector to it), normal to u;
     falls back to the goal direction without a neighbour."""
@@ -139,7 +138,7 @@ def _obstacle_direction(u, q, goal_dir):
     return _tscale(t, n)
 
 
-@numba.njit(cache=True)
+@kernel
 def axis_for(heuristic, x, goal, u, topo, rand_vec):
     """new_axis on 3-tuples x, goal, u, rand_vec and the topology row topo (6,)."""
     q = (topo[0], topo[1], topo[2])
@@ -174,7 +173,7 @@ def axis_for(heuristic, x, goal, u, topo, rand_vec):
     return _tscale(axis, n)
 
 
-@numba.njit(cache=True)
+@kernel
 def new_axis(heuristic, x, v, goal, u, topo, rand_vec):
     """Rotation axis (3,) an axis-based heuristic assigns to an obstacle on first meeting.
 
@@ -193,7 +192,7 @@ def new_axis(heuristic, x, v, goal, u, topo, rand_vec):
     return np.array([a[0], a[1], a[2]])
 
 
-@numba.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _current(ux, uy, uz, has_axis, a0, a1, a2, p0, p1, p2):
     """The one current-vector formula, on scalars (the steering loop allocates nothing):
     unit(u x axis) with an axis, else unit(p - (p . u) u) for the preferred direction p;
@@ -210,7 +209,7 @@ def _current(ux, uy, uz, has_axis, a0, a1, a2, p0, p1, p2):
     return cx / cn, cy / cn, cz / cn
 
 
-@numba.njit(cache=True)
+@kernel
 def current_vector(heuristic, x, v, goal, u, axis, has_axis):
     """Unit current vector (3,) normal to u. With an axis (frozen on first meeting, or
     inherited from the real agent) it is unit(u x axis); the goal and velocity heuristics
@@ -227,12 +226,12 @@ def current_vector(heuristic, x, v, goal, u, axis, has_axis):
     return np.array([cx, cy, cz])
 
 
-@numba.njit(cache=True)
+@kernel
 def is_axis_based(heuristic):
     return heuristic in (HAD, OBSTACLE, GOAL_OBSTACLE, RANDOM)
 
 
-@numba.njit(cache=True)
+@kernel
 def attractor(g0, g1, g2, v, k_p, k_v, v_max):
     """Velocity-limited attractor k_v (v_des - v) (3,), v_des = (k_p/k_v)(goal - x) with
     goal - x = (g0, g1, g2), |v_des| <= v_max."""
@@ -247,7 +246,7 @@ def attractor(g0, g1, g2, v, k_p, k_v, v_max):
     return acc
 
 
-@numba.njit(cache=True)
+@kernel
 def repulsion_law(d, r_d):
     """Khatib's APF magnitude (1/d - 1/r_d) / d^2 for d < r_d, else 0."""
     if d >= r_d:
@@ -255,7 +254,7 @@ def repulsion_law(d, r_d):
     return (1.0 / d - 1.0 / r_d) / (d * d)
 
 
-@numba.njit(cache=True)
+@kernel
 def approach_fade(dist_goal, approach):
     """Weight in [0, 1] of the obstacle terms at dist_goal from the goal: 1 beyond the
     approach distance, 0 within a quarter of it, a smooth square ramp between."""
@@ -267,7 +266,7 @@ def approach_fade(dist_goal, approach):
 CULL_MARGIN = 1e-6  # m: far above the rounding of grid cells and distances
 
 
-@numba.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _box_gap(c, lo, size):
     """Squared distance from coordinate c to the interval [lo, lo + size]."""
     if c < lo:
@@ -277,7 +276,7 @@ def _box_gap(c, lo, size):
     return 0.0
 
 
-@numba.njit(cache=True)
+@kernel
 def steering(x, v, goal, agent, memory, obstacles, params):
     """Acceleration (3,) of one agent and its clearance to the nearest sphere (capped at r_d).
 
@@ -405,7 +404,7 @@ def steering(x, v, goal, agent, memory, obstacles, params):
     return acc, clearance
 
 
-@numba.njit(cache=True)
+@kernel
 def integrate(x, v, acc, dt, v_max):
     """Semi-implicit Euler with a speed limit: returns new (x, v)."""
     v_new = v + dt * acc
@@ -420,7 +419,7 @@ C_PATH, C_GOAL, C_CLEARANCE, C_WORKSPACE, C_CONTACT = 0, 1, 2, 3, 4
 N_COST = 5
 
 
-@numba.njit(cache=True)
+@kernel
 def predict_agents(x0, v0, goal, agents, memories, obstacles, horizon, params, scoring):
     """Cost (A,) and predicted path (A, n_steps + 1, 3) of each agent.
 
@@ -485,7 +484,7 @@ def predict_agents(x0, v0, goal, agents, memories, obstacles, horizon, params, s
     return costs, paths
 
 
-@numba.njit(cache=True)
+@kernel
 def advance_real_agent(x, v, goal, agent, memory, obstacles, horizon, params):
     """Move the real agent horizon.n_steps with one agent's heuristic and gains (Agent),
     freezing the axes of newly met spheres into its memory (Memory, freeze set). Returns

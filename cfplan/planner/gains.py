@@ -8,9 +8,9 @@ from __future__ import annotations
 import numpy as np
 
 from cfplan.config import PlannerConfig
+from cfplan.constants import GAIN_GROUPS, N_AGENTS
 
-N_AGENTS = 7
-GROUPS = ("k_p", "k_v", "k_cf", "k_manip", "k_r")
+GROUPS = GAIN_GROUPS
 N_GAINS = len(GROUPS) * N_AGENTS + 1  # 36
 R_D = N_GAINS - 1
 

@@ -13,9 +13,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from cfplan.config import PlannerConfig
+from cfplan.constants import HEURISTIC_NAMES
 from cfplan.planner import gains as G  # noqa: N812
 from cfplan.planner.field import (
-    HEURISTIC_NAMES,
     N_COST,
     N_PARAMS,
     P_AGENT_RADIUS,

@@ -10,9 +10,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cfplan.planner.obstacles import grid_of
+from cfplan.core.grid import grid_of
 from cfplan.robot import kinematics as kin
-from cfplan.robot.kinematics import FAR, path_check, sphere_clearances
+from cfplan.robot.clearance import FAR, cell_floors, path_check, sphere_clearances
 
 CHECK_STEP = 0.01  # m: no sphere moves farther than this between two checks of a path
 
@@ -42,7 +42,7 @@ class VoxelGrid:
         start, order, lo, dims = grid_of(centres, cell_size)
         rmax = float(radii.max()) if len(radii) else 0.0
         box = cell_boxes(centres, radii, start, order)
-        floor = kin.cell_floors(box, lo, dims, float(cell_size))
+        floor = cell_floors(box, lo, dims, float(cell_size))
         return VoxelGrid(centres, radii, start, order, lo, dims, float(cell_size), rmax, floor)
 
     def args(self) -> tuple:

@@ -24,9 +24,9 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
+from cfplan.core.jit import kernel
 from cfplan.errors import CfplanError
 from cfplan.robot.kinematics import ee_position
 from cfplan.robot.panda import (
@@ -245,7 +245,7 @@ def _spline_second_derivatives(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return _natural_moments(np.ascontiguousarray(x), np.ascontiguousarray(y))
 
 
-@numba.njit(cache=True)
+@kernel
 def _natural_moments(x, y):
     n, d = y.shape
     h = np.diff(x)
@@ -301,7 +301,7 @@ def _fastest_profile(grid, d1, d2, vmax, amax, slower=None) -> np.ndarray:
     )
 
 
-@numba.njit(cache=True)
+@kernel
 def _accel_bounds(x, d1, d2, amax):
     """(lowest, highest) path acceleration at speed^2 x where every joint's
     |d1 u + d2 x| <= amax."""
@@ -315,7 +315,7 @@ def _accel_bounds(x, d1, d2, amax):
     return lo, hi
 
 
-@numba.njit(cache=True)
+@kernel
 def _speed_cap(d1, d2, vmax, amax):
     """The largest x at which the velocity limits hold and some path acceleration keeps
     every joint within its acceleration limit (bisection: the feasible set is [0, cap])."""
@@ -339,7 +339,7 @@ def _speed_cap(d1, d2, vmax, amax):
     return low
 
 
-@numba.njit(cache=True)
+@kernel
 def _topp(grid, d1, d2, vmax, amax, slower):
     n = grid.shape[0]
     cap = np.empty(n)

@@ -17,8 +17,10 @@ from cfplan.core.geometry import Primitives, clearance
 from cfplan.planner.field import approach_fade
 from cfplan.planner.pmaf import PMAF
 from cfplan.robot import kinematics as kin
+from cfplan.robot.clearance import CONTACT_SCREEN, primitive_args
 from cfplan.robot.distance import VoxelGrid
 from cfplan.robot.panda import PLAN_Q_LOWER, PLAN_Q_UPPER
+from cfplan.robot.tracking import follow_paths, track_targets, tracking_step
 
 if TYPE_CHECKING:  # the rollout drives either: pybullet is imported only by a SimWorld's user
     from cfplan.robot.arm import KinematicArm
@@ -90,7 +92,7 @@ class Controller:
     def step(self, q: np.ndarray, target: np.ndarray, q_rest: np.ndarray) -> np.ndarray:
         """The joint angles (7,) one control period after q (7,), tracking target (3,)."""
         args = (self.grid, self.avoid, self.dt, self.gains, LIMITS, ARM)
-        return kin.tracking_step(_vec(q), _vec(target), _vec(q_rest), *args)
+        return tracking_step(_vec(q), _vec(target), _vec(q_rest), *args)
 
     def track(
         self, q: np.ndarray, targets: np.ndarray, q_rest: np.ndarray, truth: tuple
@@ -98,7 +100,7 @@ class Controller:
         """One step per target (n, 3) from q (7,): joint angles (n, 7), end-effector points
         (n, 3) and the arm spheres' distance to the primitives `truth` (n,) after each."""
         args = (self.grid, self.avoid, self.dt, self.gains, LIMITS, ARM, truth)
-        return kin.track_targets(_vec(q), np.ascontiguousarray(targets, float), _vec(q_rest), *args)
+        return track_targets(_vec(q), np.ascontiguousarray(targets, float), _vec(q_rest), *args)
 
 
 def _vec(x: np.ndarray) -> np.ndarray:
@@ -106,7 +108,7 @@ def _vec(x: np.ndarray) -> np.ndarray:
 
 
 NO_VOXELS = VoxelGrid.build(np.zeros((0, 4)))
-NO_PRIMITIVES = kin.primitive_args(Primitives.empty())
+NO_PRIMITIVES = primitive_args(Primitives.empty())
 LIMITS = (PLAN_Q_LOWER, PLAN_Q_UPPER)  # the controller keeps the joints within these
 ARM = (kin.JOINT_ORIGINS, kin.LINK7_TO_HAND, kin.COARSE_MODEL, kin.EE_IN_HAND)
 
@@ -176,7 +178,7 @@ class ArmAwareCost:
     def _extra(self, q: np.ndarray, paths: np.ndarray, fade: np.ndarray) -> np.ndarray:
         """The arm's cost (P,) of following paths (P, S + 1, 3) from q (7,)."""
         pc = self.pc
-        clear, error = kin.follow_paths(
+        clear, error = follow_paths(
             q,
             np.ascontiguousarray(paths),
             pc.arm_stride,
@@ -232,7 +234,7 @@ def run_rollout(
     obstacles (the truth the arm is checked against); `spheres` (N, 4) are what the
     planner sees (voxels). The arm moves in the numba model (robot.kinematics, PyBullet's
     frames to 1e-6 m); a world that holds obstacles is asked about contact at every control
-    step where the arm's spheres come within kin.CONTACT_SCREEN of one, and is left at the
+    step where the arm's spheres come within CONTACT_SCREEN of one, and is left at the
     final joint angles. Deterministic in (scene, gains, seed, cfg)."""
     pc, rc = cfg.planner, cfg.rollout
     wall0 = time.perf_counter()
@@ -264,7 +266,7 @@ def run_rollout(
             ees.append(ee)
             agents.append(target.copy())
             leaders.append(tick.leader)
-            if near[i] <= kin.CONTACT_SCREEN:  # the same screen as world.contact_at
+            if near[i] <= CONTACT_SCREEN:  # the same screen as world.contact_at
                 world.set_q(q)
                 if world.in_contact():
                     contact = True

@@ -10,7 +10,11 @@ from __future__ import annotations
 import numpy as np
 
 from cfplan.core.geometry import BOX, CYLINDER, SPHERE, Primitives
-from cfplan.robot import kinematics as kin
+from cfplan.robot.clearance import (
+    CONTACT_SCREEN,
+    primitive_args,
+    primitive_clearance,
+)
 from cfplan.sim import quiet_c_output
 
 with quiet_c_output():  # PyBullet prints its build time on import
@@ -108,12 +112,12 @@ class SimWorld:
 
     @property
     def primitive_args(self) -> tuple:
-        """The obstacle bodies' primitives as kin.arm_primitive_clearance takes them."""
+        """The obstacle bodies' primitives as arm_primitive_clearance takes them."""
         if self._truth is None:
             prims = Primitives.empty()
             for body in self.obstacles:
                 prims = prims.concat(self._primitive_of[body])
-            self._truth = kin.primitive_args(prims)
+            self._truth = primitive_args(prims)
         return self._truth
 
     # ----------------------------------------------------------------- the arm
@@ -191,9 +195,9 @@ class SimWorld:
 
     def contact_at(self, q: np.ndarray) -> bool:
         """in_contact() with the arm at q (7,), asked of PyBullet only where the arm's sphere
-        model comes within kin.CONTACT_SCREEN of an obstacle (the spheres cover the link
+        model comes within CONTACT_SCREEN of an obstacle (the spheres cover the link
         meshes, so farther off nothing touches); the arm is left at q only when asked."""
-        if kin.primitive_clearance(q, self.primitive_args) > kin.CONTACT_SCREEN:
+        if primitive_clearance(q, self.primitive_args) > CONTACT_SCREEN:
             return False
         self.set_q(q)
         return arm_in_contact(self)

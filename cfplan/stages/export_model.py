@@ -16,7 +16,8 @@ def run(model: Path, out: Path) -> float:
     """Export `model` to `out` and return the largest |difference| of the log-gains the two
     predict on a check cloud; CfplanError (nothing written) if they disagree."""
     check_output(out, PORTABLE_MODEL, {"--model": model})
-    from cfplan.learn.checkpoint import export_portable, load_checkpoint
+    from cfplan.learn.checkpoint import export_portable
+    from cfplan.learn.models import load_checkpoint
     from cfplan.learn.portable import read_portable
     from cfplan.storage.atomic import atomic_target
 

@@ -58,7 +58,7 @@ def run(
     progress: bool = False,
 ) -> BankSummary:
     check_output(out, OUTCOMES_KIND, {"--scenes": scenes, "--model": model})
-    from cfplan.learn.predictor import load_model
+    from cfplan.learn.models import load_model
 
     bank = np.asarray(load_model(model).bank, float)
     if not len(bank):

@@ -8,7 +8,8 @@ from pathlib import Path
 
 from cfplan.config import Config
 from cfplan.errors import CfplanError
-from cfplan.learn.train import TrainReport, last_path, train_model
+from cfplan.learn.report import TrainReport
+from cfplan.learn.train import last_path, train_model
 from cfplan.storage.atomic import output_lock
 from cfplan.storage.guard import MODEL, check_output, file_kind
 from cfplan.storage.outcomes import OUTCOMES_KIND

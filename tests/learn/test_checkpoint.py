@@ -6,7 +6,7 @@ import torch
 
 from cfplan.errors import StoreError
 from cfplan.learn.checkpoint import read_checkpoint
-from cfplan.learn.predictor import load_model
+from cfplan.learn.models import load_model
 from tests.conftest import ROOT
 
 

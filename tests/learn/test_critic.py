@@ -6,7 +6,8 @@ import torch
 
 from cfplan.config import load_config
 from cfplan.learn.critic import CriticNet, critic_loss, load_evaluations
-from cfplan.learn.predictor import choice_score, load_model
+from cfplan.learn.models import load_model
+from cfplan.learn.predictor import choice_score
 from cfplan.learn.train import train_model
 from cfplan.planner.gains import default_gains
 from tests.conftest import SMOKE

@@ -9,6 +9,7 @@ from cfplan.errors import StoreError
 from cfplan.learn import pointnet
 from cfplan.learn.checkpoint import MODEL_KIND, MODEL_SCHEMA, GainPredictor, export_portable
 from cfplan.learn.critic import CriticNet, CriticPredictor
+from cfplan.learn.models import load_model
 from cfplan.learn.portable import (
     PortableCritic,
     PortablePredictor,
@@ -16,7 +17,6 @@ from cfplan.learn.portable import (
     farthest_point_sample,
     read_portable,
 )
-from cfplan.learn.predictor import load_model
 from cfplan.learn.targets import GainNormaliser
 from cfplan.planner.gains import default_gains
 from cfplan.storage.guard import PORTABLE_MODEL, file_kind
@@ -153,8 +153,8 @@ def test_export_model_writes_a_portable_file_and_keeps_its_input(regressor, tmp_
 def test_planning_with_the_shipped_model_imports_no_torch():
     code = (
         "import sys, numpy as np\n"
-        "from cfplan.stages.plan_depth import DepthPlanner, SHIPPED_MODEL\n"
-        "from cfplan.learn.predictor import load_model\n"
+        "from cfplan.api import DepthPlanner, SHIPPED_MODEL\n"
+        "from cfplan.learn.models import load_model\n"
         "m = load_model(SHIPPED_MODEL)\n"
         "g = m.predict(np.random.default_rng(0).uniform(0, 1, (2500, 3)), np.full(6, 0.4))\n"
         "assert g.shape == (36,) and np.all(np.isfinite(g))\n"

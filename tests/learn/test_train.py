@@ -11,7 +11,7 @@ from cfplan.errors import CfplanError, StoreError
 from cfplan.label.run import label_scenes
 from cfplan.learn.checkpoint import MODEL_KIND, read_checkpoint
 from cfplan.learn.dataset import load_dataset
-from cfplan.learn.predictor import load_model
+from cfplan.learn.models import load_model
 from cfplan.learn.train import last_path, train_model
 from cfplan.stages.gen_scenes import run as generate_scenes
 from cfplan.storage.records import LABELS_KIND, LABELS_SCHEMA, RecordWriter

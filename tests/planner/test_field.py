@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from cfplan.config import load_config
+from cfplan.constants import HEURISTIC_NAMES
 from cfplan.planner.field import (
     GOAL,
-    HEURISTIC_NAMES,
     Agent,
     Memory,
     current_vector,

@@ -13,7 +13,7 @@ Q = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785])
 
 
 def _setup():
-    camera = read_camera(ROOT / "data" / "examples" / "camera_0.yaml")
+    camera = read_camera(ROOT / "cfplan" / "assets" / "examples" / "camera_0.yaml")
     front, back = sphere_depth_range(Q, camera.K, camera.base_T_camera, 640, 480)
     return camera, front, back
 

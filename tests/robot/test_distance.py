@@ -3,6 +3,7 @@
 import numpy as np
 
 from cfplan.robot import kinematics as kin
+from cfplan.robot.clearance import FAR, sphere_clearances, surface_normals
 from cfplan.robot.distance import CHECK_STEP, JOINT_REACH, VoxelGrid, arm_clearance, check_path
 
 Q = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785])
@@ -43,7 +44,7 @@ def test_cell_floors_bound_the_distance_to_every_sphere_from_anywhere_in_the_cel
 
 def brute_force_normals(arm, voxels, horizon, tau):
     """Per arm sphere: min(horizon, clearance) and the exp(-(d - d_min) / tau)-weighted mean
-    direction from the voxels within horizon (kin.surface_normals' definition)."""
+    direction from the voxels within horizon (surface_normals' definition)."""
     gap = arm[:, None, :3] - voxels[None, :, :3]
     dc = np.linalg.norm(gap, axis=2)
     d = dc - arm[:, None, 3] - voxels[None, :, 3]
@@ -70,9 +71,9 @@ def test_culled_clearances_and_normals_equal_brute_force_at_short_range():
         voxels = np.column_stack([base[:, :3] + direction * reach[:, None], np.full(1200, 0.02)])
         grid = VoxelGrid.build(voxels).args()
         want_clear, want_normals = brute_force_normals(arm, voxels, horizon, 0.01)
-        got = kin.sphere_clearances(arm, grid, horizon)
+        got = sphere_clearances(arm, grid, horizon)
         assert np.abs(got - want_clear).max() < 1e-12
-        got_clear, got_normals = kin.surface_normals(arm, grid, horizon, 0.01)
+        got_clear, got_normals = surface_normals(arm, grid, horizon, 0.01)
         assert np.abs(got_clear - want_clear).max() < 1e-12
         assert np.abs(got_normals - want_normals).max() < 1e-9
 
@@ -111,7 +112,7 @@ def test_no_sphere_moves_more_than_the_step_between_checks():
 def per_body_clearance(q, voxels, model):
     arm = model_spheres(q, model)
     d = np.linalg.norm(arm[:, None, :3] - voxels[None, :, :3], axis=2)
-    clear = np.minimum((d - arm[:, None, 3] - voxels[None, :, 3]).min(axis=1), kin.FAR)
+    clear = np.minimum((d - arm[:, None, 3] - voxels[None, :, 3]).min(axis=1), FAR)
     return np.array([clear[model[0] == b].min() for b in range(kin.N_BODIES)])
 
 

@@ -5,7 +5,9 @@ import numpy as np
 import pytest
 
 from cfplan.robot import kinematics as kin
+from cfplan.robot.clearance import arm_primitive_clearance, primitive_args
 from cfplan.robot.panda import Q_LOWER, Q_UPPER
+from cfplan.robot.tracking import constrained_step
 from cfplan.sim.world import SimWorld
 
 PYBULLET_LINK_OF_BODY = {b: b - 1 for b in range(1, 8)} | {kin.HAND: 8}
@@ -82,7 +84,7 @@ def test_constrained_step_ignores_a_row_no_joint_can_change():
     A = np.zeros((2, 7))
     A[1, 0] = 1.0  # ... but row 1 wants dq_0 >= 0
     bound = np.array([0.5, 0.0])  # row 0 (all zeros) cannot be met by any step
-    dq = kin.constrained_step(H, g, A, bound, np.array([True, True]), 0.01)
+    dq = constrained_step(H, g, A, bound, np.array([True, True]), 0.01)
     assert np.all(np.isfinite(dq))
     assert dq[0] >= -1e-9
 
@@ -107,6 +109,6 @@ def test_arm_to_primitive_clearance_equals_the_numpy_signed_distance():
     for q in random_configurations(10, seed=4):
         arm = kin.arm_spheres(q)
         expected = (signed_distance(arm[:, :3], prims) - arm[:, 3:]).min()
-        got = kin.arm_primitive_clearance(arm, kin.primitive_args(prims))
+        got = arm_primitive_clearance(arm, primitive_args(prims))
         np.testing.assert_allclose(got, expected, atol=1e-12)
-    assert kin.arm_primitive_clearance(arm, kin.primitive_args(Primitives.empty())) == np.inf
+    assert arm_primitive_clearance(arm, primitive_args(Primitives.empty())) == np.inf

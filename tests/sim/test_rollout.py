@@ -15,6 +15,7 @@ from cfplan.planner.manipulability import (
 )
 from cfplan.planner.pmaf import PMAF
 from cfplan.robot import kinematics as kin
+from cfplan.robot.clearance import CONTACT_SCREEN, arm_primitive_clearance, primitive_args
 from cfplan.robot.distance import VoxelGrid
 from cfplan.sim.rollout import ARM, MANIP_PROBE, ArmAwareCost, Controller, run_rollout
 from cfplan.sim.world import SimWorld
@@ -64,24 +65,24 @@ def test_manipulability_force_is_off_far_from_singularities():
 
 def test_the_sphere_model_screen_misses_no_mesh_contact(world):
     """The rollout asks PyBullet about contact only where the arm's spheres come within
-    kin.CONTACT_SCREEN of a primitive: every configuration PyBullet calls touching, and every
+    CONTACT_SCREEN of a primitive: every configuration PyBullet calls touching, and every
     one its meshes come within the screen, must be inside it (the spheres cover the
     meshes)."""
     slab = make_primitive(BOX, (0.45, 0.0, 0.35), (0.02, 0.3, 0.3))
     world.set_obstacles(slab)
-    truth = kin.primitive_args(slab)
+    truth = primitive_args(slab)
     rng = np.random.default_rng(5)
     touching = 0
     for _ in range(300):
         q = Q_READY + rng.normal(0.0, 0.35, 7)
         world.set_q(q)
-        spheres = kin.arm_primitive_clearance(kin.arm_spheres(q), truth)
+        spheres = arm_primitive_clearance(kin.arm_spheres(q), truth)
         mesh = world.arm_min_distance(0.1)
         if 0.0 <= mesh < 0.1:  # clear of the slab: the spheres are nearer than the meshes
             assert spheres <= mesh + 1e-9
         if world.in_contact():
             touching += 1
-            assert spheres <= kin.CONTACT_SCREEN
+            assert spheres <= CONTACT_SCREEN
         assert world.contact_at(q) == world.in_contact()
     assert touching >= 10  # the sample reaches the slab
 

@@ -3,9 +3,10 @@
 import numpy as np
 import pytest
 
+from cfplan.evaluation.methods import Verified
 from cfplan.planner.gains import default_gains, group_slice
 from cfplan.sim.verify import verify_candidates
-from cfplan.stages.evaluate import Verified, evaluate
+from cfplan.stages.evaluate import evaluate
 from cfplan.storage.results import read_results
 from cfplan.storage.scenes import ScenesFile
 from tests.conftest import SMOKE, run_cli
@@ -258,7 +259,7 @@ def method(success: list[int]) -> dict[str, np.ndarray]:
 
 
 def test_the_report_sets_learned_against_each_baseline():
-    from cfplan.stages.evaluate import report_markdown
+    from cfplan.evaluation.report import report_markdown
 
     arrays = {
         "default": method([0, 0, 0, 1, 1, 1]),
@@ -278,7 +279,7 @@ def test_the_report_sets_learned_against_each_baseline():
 
 
 def test_the_report_sets_the_oracle_against_the_same_baselines():
-    from cfplan.stages.evaluate import ORACLE, report_markdown
+    from cfplan.evaluation.report import ORACLE, report_markdown
 
     arrays = {"best fixed": method([1, 0, 0, 1]), ORACLE: method([1, 1, 0, 1])}
     text = report_markdown(arrays, np.array(["bin"] * 4), "")
@@ -290,7 +291,7 @@ def test_the_report_sets_the_oracle_against_the_same_baselines():
 
 
 def test_the_report_sets_verified_methods_against_the_fixed_baselines():
-    from cfplan.stages.evaluate import report_markdown
+    from cfplan.evaluation.report import report_markdown
 
     arrays = {
         "default": method([0, 0, 0, 0]),

@@ -6,12 +6,12 @@ import pytest
 
 from cfplan.config import load_config
 from cfplan.errors import CfplanError
+from cfplan.evaluation.judge import run_gains
 from cfplan.learn.critic import load_outcomes
-from cfplan.learn.predictor import load_model
+from cfplan.learn.models import load_model
 from cfplan.learn.train import train_model
 from cfplan.sim.world import SimWorld
 from cfplan.stages import label_bank, train
-from cfplan.stages.evaluate import run_gains
 from cfplan.storage.outcomes import OutcomesFile
 from cfplan.storage.scenes import ScenesFile
 from tests.conftest import ROOT, SMOKE
@@ -19,7 +19,7 @@ from tests.learn.test_critic import SMALL
 
 pytestmark = pytest.mark.slow  # 32 rollouts in the fixture alone
 
-SHIPPED = ROOT / "models" / "cfplan_mixed.npz"
+SHIPPED = ROOT / "cfplan" / "assets" / "cfplan_mixed.npz"
 
 
 @pytest.fixture(scope="module")

@@ -14,7 +14,7 @@ from tests.conftest import ROOT, run_cli
 
 pytestmark = pytest.mark.slow  # subprocesses, HEBO or Dask: make test-all
 
-EXAMPLES = ROOT / "data" / "examples"
+EXAMPLES = ROOT / "cfplan" / "assets" / "examples"
 
 
 def task(k: int) -> dict:
@@ -186,7 +186,7 @@ def test_plan_depth_exits_1_when_the_arm_would_touch_what_it_sees(tmp_path):
 
 
 def test_without_model_or_gains_the_shipped_model_plans(tmp_path):
-    from cfplan.stages.plan_depth import SHIPPED_MODEL
+    from cfplan.api import SHIPPED_MODEL
 
     out = tmp_path / "shipped"
     proc = run_cli(*depth_args(0), "--candidates", "8", "--pick", "first", "--out", str(out))

@@ -5,11 +5,11 @@ import numpy as np
 import yaml
 
 import cfplan
+from cfplan.api import fixed_gains, plan_from_depth
 from cfplan.config import load_config
-from cfplan.stages.plan_depth import fixed_gains, plan_from_depth
 from tests.conftest import ROOT, run_cli
 
-EXAMPLES = ROOT / "data" / "examples"
+EXAMPLES = ROOT / "cfplan" / "assets" / "examples"
 
 
 def _blinded():
