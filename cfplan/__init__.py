@@ -25,7 +25,7 @@ _EXPORTS = {
     "load_config": "cfplan.config",
     "replace_section": "cfplan.config",
     "default_gains": "cfplan.planner.gains",
-    "perceive": "cfplan.core.perception",
+    "perceive": "cfplan.perception.depth",
     "read_camera": "cfplan.storage.camera",
     "read_depth": "cfplan.storage.camera",
     "write_camera": "cfplan.storage.camera",

@@ -20,11 +20,11 @@ import numpy as np
 
 from cfplan.config import BoxRegion, Config
 from cfplan.constants import DEFAULT_CANDIDATES, MAX_CANDIDATES
-from cfplan.core.perception import perceive
 from cfplan.core.validate import finite_vector, joint_configuration
 from cfplan.errors import CfplanError
+from cfplan.perception.depth import perceive
+from cfplan.perception.robot_mask import robot_mask, see
 from cfplan.robot.arm import KinematicArm
-from cfplan.robot.camera_view import robot_mask, see
 from cfplan.robot.distance import (
     CHECK_STEP,
     FAR,

@@ -15,9 +15,9 @@ from _bench import percentile_table, pin_one_core
 pin_one_core()
 
 from cfplan.config import load_config  # noqa: E402
+from cfplan.scenes.generate import generate_one  # noqa: E402
 from cfplan.sim.camera import Camera  # noqa: E402
 from cfplan.sim.world import SimWorld  # noqa: E402
-from cfplan.stages.gen_scenes import generate_one  # noqa: E402
 from cfplan.stages.gen_scenes import run as generate_scenes  # noqa: E402
 
 

@@ -16,10 +16,10 @@ import numpy as np  # noqa: E402
 
 from cfplan.api import EXAMPLES  # noqa: E402
 from cfplan.config import load_config  # noqa: E402
-from cfplan.core.perception import cell_centroids, depth_to_points, perceive, sample_points  # noqa: E402
+from cfplan.perception.depth import cell_centroids, depth_to_points, perceive, sample_points  # noqa: E402
+from cfplan.scenes.generate import generate_one  # noqa: E402
 from cfplan.sim.camera import Camera  # noqa: E402
 from cfplan.sim.world import SimWorld  # noqa: E402
-from cfplan.stages.gen_scenes import generate_one  # noqa: E402
 
 
 def main() -> None:
@@ -62,13 +62,13 @@ def main() -> None:
 
 
 def example_map(cfg, repeats: int) -> None:
-    """The robot mask and the seen/free/unseen map (robot.camera_view) on the shipped
+    """The robot mask and the seen/free/unseen map (perception.robot_mask) on the shipped
     example image, as plan --depth builds them, at ray strides 2 and 3 (the default)."""
     import dataclasses
 
     import yaml
 
-    from cfplan.robot.camera_view import robot_mask, see
+    from cfplan.perception.robot_mask import robot_mask, see
     from cfplan.storage.camera import read_camera, read_depth
 
     examples = EXAMPLES

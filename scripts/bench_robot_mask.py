@@ -20,9 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from cfplan.core.perception import minimum_filter_square
+from cfplan.perception.depth import minimum_filter_square
+from cfplan.perception.robot_mask import DEPTH_NOISE, ROBOT_MASK_MARGIN, robot_mask
 from cfplan.robot.arm import sphere_silhouette
-from cfplan.robot.camera_view import DEPTH_NOISE, ROBOT_MASK_MARGIN, robot_mask
 from cfplan.sim.camera import Camera
 from cfplan.sim.world import SimWorld
 from cfplan.storage.camera import CameraFile

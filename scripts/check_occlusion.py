@@ -27,10 +27,10 @@ import numpy as np
 
 from cfplan.api import SHIPPED_MODEL
 from cfplan.config import load_config, replace_section
-from cfplan.core.perception import cell_centroids, depth_to_points, fill_behind
 from cfplan.learn.models import load_model
+from cfplan.perception.depth import cell_centroids, depth_to_points, fill_behind
+from cfplan.perception.robot_mask import robot_mask
 from cfplan.planner.gains import default_gains
-from cfplan.robot.camera_view import robot_mask
 from cfplan.robot.distance import VoxelGrid, check_path
 from cfplan.sim.check import recheck_contact
 from cfplan.sim.verify import verify_candidates

@@ -18,10 +18,10 @@ import yaml
 from cfplan.api import EXAMPLES
 from cfplan.config import load_config
 from cfplan.planner.gains import default_gains
+from cfplan.scenes.generate import generate_one
 from cfplan.sim.camera import Camera
 from cfplan.sim.rollout import run_rollout
 from cfplan.sim.world import SimWorld
-from cfplan.stages.gen_scenes import generate_one
 from cfplan.storage.camera import write_camera, write_depth_png
 
 OUT = EXAMPLES  # inside the package: shipped as package data

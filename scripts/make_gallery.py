@@ -21,10 +21,10 @@ import pybullet  # noqa: E402
 
 from cfplan.config import FAMILIES, load_config  # noqa: E402
 from cfplan.core.geometry import clearance  # noqa: E402
-from cfplan.core.scenes import straight_line_blocked  # noqa: E402
+from cfplan.scenes.generate import fixed_camera, generate_one  # noqa: E402
+from cfplan.scenes.sampling import straight_line_blocked  # noqa: E402
 from cfplan.sim.camera import Camera  # noqa: E402
 from cfplan.sim.world import SimWorld  # noqa: E402
-from cfplan.stages.gen_scenes import _fixed_camera, generate_one  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -38,7 +38,7 @@ def main() -> None:
     with SimWorld() as world:
         for ax, family in zip(axes.flat, FAMILIES, strict=True):
             cfg = load_config(None, [f"scenes.family={family}"])
-            made = generate_one(world, _fixed_camera(cfg), cfg, args.seed, 0)
+            made = generate_one(world, fixed_camera(cfg), cfg, args.seed, 0)
             scene, camera = made.scene, made.camera
             world.set_obstacles(scene.primitives)
             world.set_q(scene.start_q)

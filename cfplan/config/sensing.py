@@ -125,7 +125,7 @@ class PerceptionConfig:
     # plan --depth refuses an image whose pixels inside the workspace are fewer than this
     # share of the image (the examples: 41 % and 44 %): a near-empty image is no empty world
     min_valid_share: float = 0.01
-    # the seen/free/unseen map (core.visibility): its cell size, and every ray_stride-th
+    # the seen/free/unseen map (perception.visibility): its cell size, and every ray_stride-th
     # pixel cast in each direction (3: 1.5 cm between rays at 2 m with the examples' camera)
     visibility_pitch: float = 0.04
     ray_stride: int = 3

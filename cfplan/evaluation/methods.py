@@ -15,8 +15,8 @@ from cfplan.config import Config
 from cfplan.constants import DEFAULT_CANDIDATES
 from cfplan.errors import CfplanError
 from cfplan.evaluation.report import ORACLE
+from cfplan.perception.robot_mask import robot_mask, see
 from cfplan.planner.gains import default_gains
-from cfplan.robot.camera_view import robot_mask, see
 from cfplan.sim.rollout import Rollout
 from cfplan.sim.verify import verify_candidates
 from cfplan.storage.camera import CameraFile
@@ -191,7 +191,7 @@ class Verified:
 
 
 def scene_visibility(rec: SceneRecord, cfg: Config):
-    """What the scene's camera saw (core.visibility), the robot masked as plan --depth
+    """What the scene's camera saw (perception.visibility), the robot masked as plan --depth
     masks it: the verified methods judge unseen space as plan --depth does."""
     height, width = rec.depth.shape
     camera = CameraFile(width, height, rec.intrinsics, 0.001, rec.base_T_camera)

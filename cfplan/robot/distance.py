@@ -146,7 +146,7 @@ def unseen_exposure(
     q_path: np.ndarray, t: np.ndarray, visibility, tolerance: float
 ) -> UnseenExposure:
     """The arm's sphere model at every waypoint of q_path (T, 7), times t (T,), against a
-    core.visibility.VisibilityMap: the depth of each sphere centre inside unseen space."""
+    perception.visibility.VisibilityMap: the depth of each sphere centre inside unseen space."""
     from cfplan.robot.sphere_table import BODIES
 
     q_path = np.asarray(q_path, float).reshape(-1, 7)

@@ -12,7 +12,7 @@ import numpy as np
 
 from cfplan.config import Config
 from cfplan.core.geometry import SPHERE, Primitives
-from cfplan.core.visibility import VisibilityMap
+from cfplan.perception.visibility import VisibilityMap
 from cfplan.robot.arm import KinematicArm
 from cfplan.robot.distance import PathCheck, UnseenExposure, VoxelGrid, check_path, unseen_exposure
 from cfplan.sim.rollout import Rollout, run_rollout
@@ -75,7 +75,7 @@ def verify_candidates(
     give_way_time): a rollout only ends earlier, so a candidate that succeeds plans the
     same path either way, and the time of a stuck one goes to the next.
 
-    visibility: what the camera saw (core.visibility); each path's passage through unseen
+    visibility: what the camera saw (perception.visibility); each path's passage through unseen
     space is measured, and with verify.unseen refuse a path deeper in it than
     verify.unseen_tolerance is no safe success."""
     if pick not in PICKS:

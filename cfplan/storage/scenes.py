@@ -11,11 +11,11 @@ import numpy as np
 
 from cfplan.config import Config
 from cfplan.core.geometry import BOX, CYLINDER, SPHERE, Primitives, clearance
-from cfplan.core.perception import Perception
-from cfplan.core.scenes import Scene, straight_line_blocked
 from cfplan.core.validate import has_shape
 from cfplan.errors import CfplanError, StoreError
+from cfplan.perception.depth import Perception
 from cfplan.robot.panda import Q_LOWER, Q_UPPER
+from cfplan.scenes.sampling import Scene, straight_line_blocked
 from cfplan.storage.records import SCENES_KIND, SCENES_SCHEMA, RecordReader, stored_config
 
 

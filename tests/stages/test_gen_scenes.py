@@ -4,7 +4,7 @@ import pytest
 
 from cfplan.config import replace_section
 from cfplan.core.geometry import clearance
-from cfplan.core.scenes import straight_line_blocked
+from cfplan.scenes.sampling import straight_line_blocked
 from cfplan.sim.world import SimWorld
 from cfplan.stages.gen_scenes import run as generate_scenes
 from cfplan.storage.scenes import ScenesFile

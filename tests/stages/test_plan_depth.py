@@ -106,7 +106,7 @@ def test_bad_camera_goal_and_model(tmp_path):
 
 
 def _a_voxel_centre(tmp_path) -> list[float]:
-    from cfplan.core.perception import perceive
+    from cfplan.perception.depth import perceive
     from cfplan.storage.camera import read_camera, read_depth
 
     cam = read_camera(EXAMPLES / "camera_0.yaml")

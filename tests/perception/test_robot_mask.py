@@ -4,8 +4,8 @@ outline stay in the scene."""
 
 import numpy as np
 
+from cfplan.perception.robot_mask import DEPTH_NOISE, ROBOT_MASK_MARGIN, robot_mask
 from cfplan.robot.arm import sphere_depth_range
-from cfplan.robot.camera_view import DEPTH_NOISE, ROBOT_MASK_MARGIN, robot_mask
 from cfplan.storage.camera import read_camera
 from tests.conftest import ROOT
 

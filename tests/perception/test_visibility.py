@@ -4,7 +4,7 @@ unseen what lies behind surfaces and behind the arm."""
 import numpy as np
 
 from cfplan.core.geometry import look_at
-from cfplan.core.visibility import (
+from cfplan.perception.visibility import (
     FREE,
     OCCUPIED,
     UNSEEN,

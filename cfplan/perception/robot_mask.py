@@ -1,5 +1,5 @@
 """The robot in the camera's view: which pixels show the arm itself, and what the camera saw
-of the workspace round it (core.visibility with the arm masked). camera: anything with K
+of the workspace round it (perception.visibility with the arm masked). camera: anything with K
 (3, 3), base_T_camera (4, 4), width and height (storage.camera.CameraFile, sim.camera.Camera).
 Pure numpy/numba; no I/O."""
 
@@ -8,8 +8,8 @@ from __future__ import annotations
 import numpy as np
 
 from cfplan.config import Config
-from cfplan.core.perception import dilate_cross, minimum_filter_square
-from cfplan.core.visibility import VisibilityMap, behind_arm_depth, build_visibility
+from cfplan.perception.depth import dilate_cross, minimum_filter_square
+from cfplan.perception.visibility import VisibilityMap, behind_arm_depth, build_visibility
 from cfplan.robot.arm import sphere_depth_range
 from cfplan.robot.kinematics import arm_spheres
 

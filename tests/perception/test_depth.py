@@ -3,7 +3,7 @@ import pytest
 
 from cfplan.config import PerceptionConfig, load_config
 from cfplan.core.geometry import BOX, look_at, make_primitive, signed_distance
-from cfplan.core.perception import (
+from cfplan.perception.depth import (
     cell_centroids,
     depth_to_points,
     farthest_point_indices,
@@ -98,7 +98,7 @@ def test_empty_image_is_an_error():
 def test_fill_behind_extends_voxels_away_from_the_camera():
     from dataclasses import replace
 
-    from cfplan.core.perception import fill_behind
+    from cfplan.perception.depth import fill_behind
 
     cfg = replace(load_config().perception, occlusion_depth=0.08, voxel_pitch=0.04)
     camera = np.array([2.0, 0.0, 0.5])
@@ -121,7 +121,7 @@ def reference_farthest_points(points: np.ndarray, n: int, start: int) -> np.ndar
 
 @pytest.mark.parametrize("lattice", [False, True])
 def test_fast_farthest_point_sampling_equals_the_book(lattice):
-    from cfplan.core.perception import farthest_point_indices
+    from cfplan.perception.depth import farthest_point_indices
 
     rng = np.random.default_rng(3)
     for _ in range(5):
@@ -139,7 +139,7 @@ def test_image_filters_equal_scipys():
     import in plan --depth, give scipy.ndimage's answers (borders included)."""
     from scipy.ndimage import binary_dilation, minimum_filter
 
-    from cfplan.core.perception import dilate_cross, minimum_filter_square
+    from cfplan.perception.depth import dilate_cross, minimum_filter_square
 
     rng = np.random.default_rng(0)
     mask = rng.random((37, 53)) < 0.02

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from cfplan.config import FAMILIES, load_config
-from cfplan.core import families
 from cfplan.core.geometry import BOX, clearance
+from cfplan.scenes import families
 
 CFG = load_config(None).scenes
 CELLS = [f for f in FAMILIES if f != "paper"]
