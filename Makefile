@@ -18,7 +18,7 @@ $(STAMP): requirements.txt requirements-dev.txt pyproject.toml
 	touch $(STAMP)
 
 test: setup
-	$(VENV)/bin/ruff check cfplan tests scripts
+	$(VENV)/bin/ruff check cfplan tests scripts examples
 	$(VENV)/bin/pytest -q -m "not slow"
 
 test-slow: setup
@@ -28,17 +28,10 @@ test-all: setup
 	$(VENV)/bin/pytest -q
 
 lint: setup
-	$(VENV)/bin/ruff check cfplan tests scripts
+	$(VENV)/bin/ruff check cfplan tests scripts examples
 
 bench: setup
-	$(PY) scripts/bench_perception.py
-	$(PY) scripts/bench_gen_scenes.py
-	$(PY) scripts/bench_rollout.py
-	$(PY) scripts/bench_train.py
-	$(PY) scripts/bench_plan.py
-	$(PY) scripts/bench_label.py
-	$(PY) scripts/bench_arm.py
-	$(PY) scripts/bench_timing.py
+	$(PY) scripts/benchmarks/run_all.py
 
 CF := $(VENV)/bin/cfplan
 SMOKE := --config configs/smoke.yaml

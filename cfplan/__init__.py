@@ -9,7 +9,7 @@ them. They load on first use, so `import cfplan` stays light.
     plan = planner.plan(cfplan.read_depth("depth.png", camera), camera, goal, start_q)
     plan.success, plan.rollout.q, plan.check.clearance_min, plan.timings
 
-(scripts/example_api.py runs this on the shipped example.)
+(examples/plan_from_depth.py runs this on the shipped example.)
 """
 
 from __future__ import annotations

@@ -268,6 +268,35 @@ def evaluate_cmd(
     typer.echo(f"wrote {out}/report.md, {out}/results.h5, success.png, cost.png, examples.png")
 
 
+@app.command("report")
+def report(
+    folder: Annotated[Path, typer.Argument(help="An evaluate --out folder (with results.h5).")],
+) -> None:
+    """Write an evaluate folder's report.md again from its results.h5 with this version's
+    tables, keeping the command that made the results."""
+    from cfplan.stages import report as stage
+
+    typer.echo(f"wrote {stage.run(folder)}")
+
+
+@app.command("bank-fixed")
+def bank_fixed(
+    scenes: Annotated[Path, typer.Option(help="Training scenes file.")],
+    outcomes: Annotated[Path, typer.Option(help="label-bank outcomes of those scenes.")],
+    out: Annotated[Path, typer.Option(help="Output folder: best_bank.yaml, family/F.yaml.")],
+) -> None:
+    """The fixed baselines of a bank: its vector that succeeded on the most training scenes
+    (for evaluate --fixed) and the best per family (for --fixed-family)."""
+    from cfplan.stages import bank_fixed as stage
+
+    choice = stage.run(scenes, outcomes, out)
+    v, share = choice.overall
+    typer.echo(f"{choice.n_scenes} scenes; best overall: vector {v} ({share:.0%})")
+    for name, (k, fam_share) in choice.per_family.items():
+        typer.echo(f"{name}: vector {k} ({fam_share:.0%})")
+    typer.echo(f"wrote {out}/best_bank.yaml and {out}/family/")
+
+
 @app.command("check-trajectory")
 def check_trajectory(
     trajectory: Annotated[Path, typer.Argument(help="A trajectory.csv (plan writes one).")],

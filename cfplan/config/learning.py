@@ -40,7 +40,7 @@ class LabelConfig:
     gp_optimizer: Literal["adam", "lbfgs", "psgld"] = "adam"  # HEBO's psgld diverges in 36-d
     # Generations of HEBO's evolutionary search of the acquisition (population 100). HEBO
     # 0.3.6 runs 100; 30 took HEBO's share of labelling from 39 % to 21 % with an equal or
-    # lower J on the 10 scenes of scripts/bench_label.py (docs/labelling.md).
+    # lower J on the 10 scenes of scripts/benchmarks/bench_label.py (docs/labelling.md).
     acq_generations: int = 30
     # How that search runs: "arrays" (pymoo's NSGA-II on arrays, the same operators) or
     # "dicts" (HEBO's own, on pymoo's mixed-variable individuals: 70 % of the search in

@@ -63,7 +63,7 @@ class PlannerConfig:
     distance_floor: float = 1e-3
     # The circular field, repulsion and the arm-aware clearance wish fade out within this
     # distance of the goal. 0.3 (was 0.2): 73 % -> 81 % success on the 180 scenes of
-    # scripts/bench_families.py, contacts 4 -> 4 (docs/benchmarks.md).
+    # scripts/benchmarks/bench_families.py, contacts 4 -> 4 (docs/benchmarks.md).
     approach_distance: float = 0.3
     dt: float = 0.01  # real agent integration step
     tick: float = 0.1  # planning period (paper: 10 Hz)
@@ -190,7 +190,7 @@ class VerifyConfig:
     # space no ray reached is not called safe (the next candidate is tried; none: exit 1,
     # "unverified"); free: unseen space counts as free (the behaviour before; still reported).
     # The defaults (0.10 m, behind_arm continue) were chosen on 100 over-the-shoulder scenes
-    # (docs/studies/unseen.md, scripts/study_unseen.py).
+    # (docs/studies/unseen.md, scripts/studies/study_unseen.py).
     unseen: Literal["refuse", "free"] = "refuse"
     unseen_tolerance: float = 0.10
     # unseen: the space behind the arm's own image stays unseen; continue: the rays of the

@@ -117,7 +117,7 @@ class PerceptionConfig:
     n_points: int = 2500
     voxel_pitch: float = 0.04
     # 2 cm: with the shipped model's 8 candidates 94.0 % of the mixed test scenes end safe on
-    # the true scene against 88.5 % with 3 cm spheres (scripts/check_occlusion.py): 3 cm
+    # the true scene against 88.5 % with 3 cm spheres (scripts/studies/check_occlusion.py): 3 cm
     # spheres swell a surface by 3 cm and shut the arm out of cubbies and shelves.
     voxel_radius: float = 0.02
     min_points_per_voxel: int = 3

@@ -153,7 +153,7 @@ class GainPredictor(Predictor):
 def one_thread():
     """Run torch on one intra-op thread, then restore the count: a plan-time forward pass
     is small, and with a busy second core two threads made it 20x slower (438 ms against
-    21.5 ms, scripts/bench_plan.py beside a labelling worker)."""
+    21.5 ms, scripts/benchmarks/bench_plan.py beside a labelling worker)."""
     before = torch.get_num_threads()
     torch.set_num_threads(1)
     try:

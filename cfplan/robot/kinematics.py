@@ -55,7 +55,7 @@ def sphere_model(table: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]
 
 SPHERE_TABLE = SPHERES
 # The planner's model (every kernel above the final check), and the final check's second
-# opinion: 4 x the spheres, which stand off the hand by less (scripts/fit_spheres.py --fine).
+# opinion: 4 x the spheres, which stand off the hand by less (scripts/tools/fit_spheres.py --fine).
 COARSE_MODEL = sphere_model(SPHERES)
 FINE_MODEL = sphere_model(FINE_SPHERES)
 SPHERE_BODY, SPHERE_LOCAL, SPHERE_RADIUS = COARSE_MODEL

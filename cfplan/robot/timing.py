@@ -15,7 +15,7 @@ measures them, by finite differences of the commanded positions at 1 kHz.
    whole profile is slowed down uniformly and checked again.
 
 Why not the toppra package (its TOPP-RA): importing it takes 1.5 s (matplotlib.pyplot and
-scipy.interpolate), most of a plan --depth process; scripts/bench_timing.py measures this
+scipy.interpolate), most of a plan --depth process; scripts/benchmarks/bench_timing.py measures this
 module against toppra's optimum. Pure numpy/numba; no I/O.
 """
 
@@ -40,7 +40,7 @@ from cfplan.robot.panda import (
 
 MAX_STRETCHES = 12  # slow-downs tried before a profile is given up as unfit
 # of them local (only round the samples that broke a limit), then uniform; measured in
-# scripts/bench_timing.py: 2 passes, p50 within 1.12 x the optimum in 8 ms
+# scripts/benchmarks/bench_timing.py: 2 passes, p50 within 1.12 x the optimum in 8 ms
 LOCAL_PASSES = 2
 
 

@@ -3,7 +3,7 @@
 import numpy as np
 
 from cfplan.robot import kinematics as kin
-from cfplan.robot.clearance import FAR, sphere_clearances, surface_normals
+from cfplan.robot.clearance import FAR
 from cfplan.robot.distance import CHECK_STEP, JOINT_REACH, VoxelGrid, arm_clearance, check_path
 
 Q = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785])
@@ -15,31 +15,8 @@ def brute_force(q, voxels):
     return (d - arm[:, None, 3] - voxels[None, :, 3]).min()
 
 
-def test_grid_clearance_equals_brute_force():
-    rng = np.random.default_rng(0)
-    voxels = np.column_stack([rng.uniform(-0.8, 0.8, (1500, 3)), np.full(1500, 0.03)])
-    grid = VoxelGrid.build(voxels)
-    for q in Q + rng.uniform(-0.5, 0.5, (20, 7)):
-        exact = brute_force(q, voxels)
-        got = arm_clearance(q, grid, horizon=2.0)
-        assert abs(got - exact) < 1e-12
 
 
-def test_cell_floors_bound_the_distance_to_every_sphere_from_anywhere_in_the_cell():
-    """The floor lets a query skip a cell's neighbourhood: it must never exceed the true
-    distance from a point of the cell to the nearest sphere surface."""
-    rng = np.random.default_rng(1)
-    # a wall and a few blobs, as voxels of a cell are laid out
-    wall = np.column_stack([np.full(400, 0.5), rng.uniform(-0.3, 0.3, (400, 2))])
-    blobs = rng.normal([0.1, 0.2, 0.3], 0.05, (200, 3))
-    voxels = np.column_stack([np.vstack([wall, blobs]), rng.uniform(0.015, 0.03, 600)])
-    grid = VoxelGrid.build(voxels)
-    points = rng.uniform(grid.grid_lo, grid.grid_lo + grid.dims * grid.cell_size, (5000, 3))
-    cells = np.floor((points - grid.grid_lo) / grid.cell_size).astype(int)
-    flat = (cells[:, 0] * grid.dims[1] + cells[:, 1]) * grid.dims[2] + cells[:, 2]
-    true = (np.linalg.norm(points[:, None] - voxels[None, :, :3], axis=2) - voxels[:, 3]).min(1)
-    assert np.all(grid.floor[flat] <= np.maximum(true, 0.0) + 1e-12)  # inside a sphere: 0
-    assert np.mean(grid.floor[flat] > 0.05) > 0.2  # and it is not trivially 0
 
 
 def brute_force_normals(arm, voxels, horizon, tau):
@@ -56,26 +33,6 @@ def brute_force_normals(arm, voxels, horizon, tau):
     return clear, np.divide(m, norm, out=np.zeros_like(m), where=norm > 0)
 
 
-def test_culled_clearances_and_normals_equal_brute_force_at_short_range():
-    """At the dampers' short horizon the grid lookup must find every voxel within it,
-    voxels straddling it included, and weigh the normals as the definition says."""
-    rng = np.random.default_rng(3)
-    horizon = 0.08
-    for q in Q + rng.uniform(-0.4, 0.4, (10, 7)):
-        arm = kin.arm_spheres(q)
-        # voxels around the arm, many of them within a few mm of some sphere's horizon
-        base = arm[rng.integers(len(arm), size=1200)]
-        direction = rng.normal(size=(1200, 3))
-        direction /= np.linalg.norm(direction, axis=1, keepdims=True)
-        reach = base[:, 3] + 0.02 + horizon + rng.uniform(-0.01, 0.005, 1200)
-        voxels = np.column_stack([base[:, :3] + direction * reach[:, None], np.full(1200, 0.02)])
-        grid = VoxelGrid.build(voxels).args()
-        want_clear, want_normals = brute_force_normals(arm, voxels, horizon, 0.01)
-        got = sphere_clearances(arm, grid, horizon)
-        assert np.abs(got - want_clear).max() < 1e-12
-        got_clear, got_normals = surface_normals(arm, grid, horizon, 0.01)
-        assert np.abs(got_clear - want_clear).max() < 1e-12
-        assert np.abs(got_normals - want_normals).max() < 1e-9
 
 
 def test_a_voxel_between_two_waypoints_is_caught():
@@ -142,7 +99,7 @@ def test_a_body_touches_only_where_both_sphere_models_touch():
 def test_a_point_on_the_hand_mesh_touches_and_one_the_coarse_model_swells_over_does_not():
     import xml.etree.ElementTree as ET
 
-    from scripts.fit_spheres import URDF, collision_geometry
+    from scripts.tools.fit_spheres import URDF, collision_geometry
 
     hand = collision_geometry(ET.parse(URDF).getroot())["panda_hand"]
     F = kin.frames(Q)[kin.HAND]

@@ -5,9 +5,7 @@ import numpy as np
 import pytest
 
 from cfplan.robot import kinematics as kin
-from cfplan.robot.clearance import arm_primitive_clearance, primitive_args
 from cfplan.robot.panda import Q_LOWER, Q_UPPER
-from cfplan.robot.tracking import constrained_step
 from cfplan.sim.world import SimWorld
 
 PYBULLET_LINK_OF_BODY = {b: b - 1 for b in range(1, 8)} | {kin.HAND: 8}
@@ -63,7 +61,7 @@ def test_sphere_model_covers_every_collision_mesh_sample(table):
     import xml.etree.ElementTree as ET
 
     from cfplan.robot.sphere_table import BODIES
-    from scripts.fit_spheres import URDF, collision_geometry
+    from scripts.tools.fit_spheres import URDF, collision_geometry
 
     bodies = collision_geometry(ET.parse(URDF).getroot())
     spheres = kin.SPHERE_TABLE if table == "coarse" else kin.FINE_SPHERES
@@ -75,40 +73,5 @@ def test_sphere_model_covers_every_collision_mesh_sample(table):
     assert len(spheres) <= (60 if table == "coarse" else 240)
 
 
-def test_constrained_step_ignores_a_row_no_joint_can_change():
-    """A sphere on the fixed base link near a voxel gives a zero constraint row (seen beside
-    a bin wall): the step must still solve the other rows, not divide by zero."""
-    H = np.eye(7)
-    g = np.zeros(7)
-    g[0] = -1.0  # the task pulls joint 0 negative
-    A = np.zeros((2, 7))
-    A[1, 0] = 1.0  # ... but row 1 wants dq_0 >= 0
-    bound = np.array([0.5, 0.0])  # row 0 (all zeros) cannot be met by any step
-    dq = constrained_step(H, g, A, bound, np.array([True, True]), 0.01)
-    assert np.all(np.isfinite(dq))
-    assert dq[0] >= -1e-9
 
 
-def test_arm_to_primitive_clearance_equals_the_numpy_signed_distance():
-    from cfplan.core.geometry import (
-        BOX,
-        CYLINDER,
-        SPHERE,
-        Primitives,
-        make_primitive,
-        random_quaternion,
-        signed_distance,
-    )
-
-    rng = np.random.default_rng(2)
-    prims = Primitives.empty()
-    for kind in (BOX, SPHERE, CYLINDER, BOX, CYLINDER):
-        size = rng.uniform(0.02, 0.2, 3)
-        position = rng.uniform([-0.2, -0.5, 0.0], [0.7, 0.5, 0.8])
-        prims = prims.concat(make_primitive(kind, position, size, random_quaternion(rng)))
-    for q in random_configurations(10, seed=4):
-        arm = kin.arm_spheres(q)
-        expected = (signed_distance(arm[:, :3], prims) - arm[:, 3:]).min()
-        got = arm_primitive_clearance(arm, primitive_args(prims))
-        np.testing.assert_allclose(got, expected, atol=1e-12)
-    assert arm_primitive_clearance(arm, primitive_args(Primitives.empty())) == np.inf

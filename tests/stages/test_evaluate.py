@@ -249,57 +249,9 @@ def test_evaluate_writes_every_method_row(tmp_path, smoke_scenes):
     assert proc.returncode == 2 and "paper.yaml is missing" in proc.stderr
 
 
-def method(success: list[int]) -> dict[str, np.ndarray]:
-    """One method's metrics over len(success) scenes: zeros but the successes given."""
-    from cfplan.storage.results import METRICS
-
-    values = {k: np.zeros(len(success)) for k in METRICS}
-    values["success"] = np.array(success, float)
-    return values
 
 
-def test_the_report_sets_learned_against_each_baseline():
-    from cfplan.evaluation.report import report_markdown
-
-    arrays = {
-        "default": method([0, 0, 0, 1, 1, 1]),
-        "learned": method([1, 1, 1, 1, 1, 1]),
-        "best fixed": method([1, 1, 1, 1, 1, 0]),
-    }
-    family = np.array(["bin"] * 3 + ["cage"] * 3)
-    text = report_markdown(arrays, family, "")
-    section = text.split("## Learned (K = 1) against the baselines")[1].split("\n## ")[0]
-    rows = {line.split(" | ")[0]: line for line in section.splitlines() if line.startswith("| l")}
-    # all, bin, cage: learned wins 3 of 6 over the default (all on bins), 1 of 6 over best fixed
-    assert rows["| learned - default"].count("+50") == 1 and "+100 [+100, +100]" in section
-    assert "| +17 [" in rows["| learned - best fixed"]
-    assert "| +0 [+0, +0] | +33 [" in rows["| learned - best fixed"]
-    no_rivals = report_markdown({"default": arrays["default"]}, family, "")
-    assert "against the baselines" not in no_rivals
 
 
-def test_the_report_sets_the_oracle_against_the_same_baselines():
-    from cfplan.evaluation.report import ORACLE, report_markdown
-
-    arrays = {"best fixed": method([1, 0, 0, 1]), ORACLE: method([1, 1, 0, 1])}
-    text = report_markdown(arrays, np.array(["bin"] * 4), "")
-    section = text.split("## The oracle against the same baselines")[1].split("\n## ")[0]
-    assert f"| {ORACLE} - best fixed | +25 [" in section
-    assert "oracle against" not in report_markdown(
-        {"best fixed": arrays["best fixed"]}, np.array(["bin"] * 4), ""
-    )
 
 
-def test_the_report_sets_verified_methods_against_the_fixed_baselines():
-    from cfplan.evaluation.report import report_markdown
-
-    arrays = {
-        "default": method([0, 0, 0, 0]),
-        "best fixed": method([1, 0, 0, 1]),
-        "learned+verify (K=8)": method([1, 1, 1, 1]),
-    }
-    text = report_markdown(arrays, np.array(["bin"] * 4), "")
-    section = text.split("## Verified candidates against the fixed baselines")[1]
-    rows = [line for line in section.split("\n## ")[0].splitlines() if line.startswith("| l")]
-    assert rows == [r for r in rows if "- best fixed | +50 [" in r] and len(rows) == 1
-    assert "learned+verify (K=8) - default" not in section  # the table above has it

@@ -44,7 +44,7 @@ def final_xyz(folder: Path) -> np.ndarray:
 @pytest.fixture(scope="module")
 def example_scenes(tmp_path_factory) -> Path:
     path = tmp_path_factory.mktemp("ex") / "scenes.h5"
-    generate_scenes(load_config(), 2, 3, path)  # what scripts/make_examples.py rendered
+    generate_scenes(load_config(), 2, 3, path)  # what scripts/tools/make_examples.py rendered
     return path
 
 

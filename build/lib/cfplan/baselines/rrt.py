@@ -1,0 +1,96 @@
+"""The classical baseline: OMPL's RRT-Connect in joint space, collisions checked with PyBullet
+against the true primitives, goal = an IK solution of the goal point."""
+
+from __future__ import annotations
+
+import atexit
+import os
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from cfplan.robot.panda import PLAN_Q_LOWER, PLAN_Q_UPPER
+from cfplan.sim.world import SimWorld, arm_in_contact
+
+
+@dataclass(frozen=True)
+class RRTResult:
+    solved: bool
+    q: np.ndarray  # (T, 7) joint path (start only when unsolved)
+    wall_time: float
+
+
+def _silence_exit_leak_report() -> None:
+    """OMPL's nanobind bindings print reference-leak reports on stderr while the interpreter
+    shuts down; they are noise to a user. Everything of ours is printed before then."""
+
+    def mute() -> None:
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, 2)
+        except OSError:
+            pass
+
+    atexit.register(mute)
+
+
+_READY = False
+
+
+def _setup_once(ou, seed: int) -> None:
+    """OMPL's generator can be seeded once per process, before its first use: the same
+    command then plans the same paths."""
+    global _READY
+    if _READY:
+        return
+    _silence_exit_leak_report()
+    ou.setLogLevel(ou.LogLevel.LOG_NONE)
+    ou.RNG.setSeed(seed + 1)  # OMPL rejects 0
+    _READY = True
+
+
+def plan_rrt_connect(
+    world: SimWorld,
+    start_q: np.ndarray,
+    goal_q: np.ndarray,
+    time_limit: float = 2.0,
+    resolution: float = 0.002,
+    seed: int = 0,
+) -> RRTResult:
+    """Plan from start_q to goal_q (7,) in the world's current obstacles. `resolution`:
+    OMPL's motion-check step as a fraction of the joint-space extent."""
+    from ompl import base as ob
+    from ompl import geometric as og
+    from ompl import util as ou
+
+    _setup_once(ou, seed)
+    space = ob.RealVectorStateSpace(7)
+    bounds = ob.RealVectorBounds(7)
+    for i in range(7):
+        bounds.setLow(i, float(PLAN_Q_LOWER[i]))  # the datasheet's, a margin inside
+        bounds.setHigh(i, float(PLAN_Q_UPPER[i]))
+    space.setBounds(bounds)
+    ss = og.SimpleSetup(space)
+
+    def valid(state) -> bool:
+        world.set_q(np.array([state[i] for i in range(7)]))
+        return not arm_in_contact(world)
+
+    ss.setStateValidityChecker(valid)
+    ss.getSpaceInformation().setStateValidityCheckingResolution(resolution)
+    start, goal = space.allocState(), space.allocState()
+    for i in range(7):
+        start[i], goal[i] = float(start_q[i]), float(goal_q[i])
+    ss.setStartAndGoalStates(start, goal)
+    ss.setPlanner(og.RRTConnect(ss.getSpaceInformation()))
+    t0 = time.perf_counter()
+    solved = bool(ss.solve(time_limit)) and ss.haveExactSolutionPath()
+    if solved:
+        ss.simplifySolution(0.2)
+    wall = time.perf_counter() - t0
+    if not solved:
+        return RRTResult(False, np.asarray(start_q, float)[None], wall)
+    path = ss.getSolutionPath()
+    q = np.array([[path.getState(k)[i] for i in range(7)] for k in range(path.getStateCount())])
+    return RRTResult(True, q, wall)

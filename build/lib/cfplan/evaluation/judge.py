@@ -1,0 +1,141 @@
+"""Judging one method on one scene against the true primitives: its joint path re-checked
+for contact at <= 1 cm of end-effector travel per check with PyBullet, its cost, whether the
+re-timed path keeps the robot's limits, and false successes (claimed safe, touching)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from cfplan.baselines.rrt import plan_rrt_connect
+from cfplan.config import Config
+from cfplan.core.geometry import clearance
+from cfplan.planner.gains import default_gains
+from cfplan.robot.panda import COMMAND_RATE
+from cfplan.robot.timing import JointLimits, limit_problem, retime
+from cfplan.sim.check import arm_clearance_along, judged_rollout, recheck_contact
+from cfplan.sim.rollout import Rollout, path_cost, run_rollout
+from cfplan.sim.world import SimWorld
+from cfplan.storage.results import METRICS
+from cfplan.storage.scenes import SceneRecord
+
+
+@dataclass(frozen=True)
+class MethodRun:
+    metrics: dict[str, float]  # one value per name in METRICS
+    ee: np.ndarray  # (T, 3) end-effector path
+
+
+def _metrics(
+    ee,
+    clear,
+    arm,
+    goal,
+    contact,
+    cfg: Config,
+    wall: float,
+    solved: bool = True,
+    claimed: bool | None = None,
+    unseen_refused: bool = False,
+):
+    """claimed: whether the method's own check called the path safe (None: no such check)."""
+    cost = path_cost(ee, clear, goal, contact, cfg)
+    values = (
+        cost.success and solved,
+        not solved,
+        cost.contact,
+        cost.goal_distance,
+        cost.path_length,
+        float(np.min(clear)),
+        arm,
+        cost.smoothness,
+        cost.J,
+        wall,
+        math.nan if claimed is None else claimed and cost.contact,
+        unseen_refused,
+    )
+    return dict(zip(METRICS[: len(values)], (float(v) for v in values), strict=True))
+
+
+def run_gains(world: SimWorld, rec: SceneRecord, gains: np.ndarray, cfg: Config) -> MethodRun:
+    """The rollout of gains on the true scene (the planner on the robot, stopped by a
+    contact), densely re-checked."""
+    r = judged_rollout(world, rec, gains, cfg)
+    arm = arm_clearance_along(world, r.q)
+    metrics = _metrics(r.ee, r.clearance, arm, rec.goal, r.contact, cfg, r.wall_time)
+    return MethodRun(metrics | _timed(r.q, r.t, cfg), r.ee)
+
+
+def run_planned(
+    world: SimWorld, rec: SceneRecord, r: Rollout, cfg: Config, wall: float
+) -> MethodRun:
+    """A plan made against the perceived voxels (a verified method's), judged as a robot
+    would run what `plan --depth` hands it: its own joint path, re-checked densely on the
+    true scene (not a new rollout there, which could part from the verified path)."""
+    contact, _, _ = recheck_contact(world, r.q)
+    return _judged(world, rec, r.q, r.ee, contact, cfg, wall, True, claimed=True)
+
+
+def refused(
+    world: SimWorld, rec: SceneRecord, cfg: Config, wall: float, unseen: bool = False
+) -> MethodRun:
+    """No path handed on: the robot stays at the start (a failure, with no contact).
+    unseen: refused for space the camera did not see (a path clear of what it saw)."""
+    start = np.asarray(rec.start_q, float)[None]
+    contact, _, ee = recheck_contact(world, start)
+    return _judged(world, rec, start, ee, contact, cfg, wall, False, False, unseen)
+
+
+def run_rrt(world: SimWorld, rec: SceneRecord, cfg: Config, time_limit: float) -> MethodRun:
+    res = plan_rrt_connect(world, rec.start_q, rec.goal_q, time_limit=time_limit)
+    return run_joint_path(world, rec, res.q, cfg, res.wall_time, res.solved)
+
+
+def run_joint_path(
+    world: SimWorld, rec: SceneRecord, q: np.ndarray, cfg: Config, wall: float, solved: bool
+) -> MethodRun:
+    """A joint path (T, 7) judged on the true scene: densely re-checked for contact."""
+    contact, _, ee = recheck_contact(world, q)
+    return _judged(world, rec, q, ee, contact, cfg, wall, solved)
+
+
+def _judged(
+    world, rec, q, ee, contact: bool, cfg, wall: float, solved: bool, claimed=None, unseen=False
+):
+    """The metrics of a joint path q (T, 7) with its end-effector path ee (N, 3)."""
+    arm = arm_clearance_along(world, q)
+    clear = clearance(ee, rec.primitives)
+    metrics = _metrics(ee, clear, arm, rec.goal, contact, cfg, wall, solved, claimed, unseen)
+    return MethodRun(metrics | _timed(q, None, cfg), ee)
+
+
+RRT_STEP = 0.02  # rad: a sampled path's straight segments, densified before the spline
+
+
+def _timed(q: np.ndarray, t: np.ndarray | None, cfg: Config) -> dict[str, float]:
+    """within_limits and duration of the joint path q (T, 7) re-timed as plan --depth
+    re-times it; t None: a path of straight segments (RRT-Connect's), densified so that
+    the spline through it keeps to them."""
+    if t is None:
+        q = _densified(np.asarray(q, float), RRT_STEP)
+        t = np.arange(len(q), dtype=float)
+    trajectory = retime(q, t, JointLimits.datasheet(cfg.robot.limit_scale), COMMAND_RATE)
+    return {"within_limits": float(not limit_problem(trajectory)), "duration": trajectory.duration}
+
+
+def _densified(q: np.ndarray, step: float) -> np.ndarray:
+    out = [q[:1]]
+    for a, b in zip(q[:-1], q[1:], strict=True):
+        n = max(1, int(np.ceil(np.abs(b - a).max() / step)))
+        out.append(a + np.linspace(0, 1, n + 1)[1:, None] * (b - a))
+    return np.vstack(out)
+
+
+def warm_up(world: SimWorld, rec: SceneRecord, cfg: Config) -> None:
+    """One untimed rollout, so no method's wall time includes loading compiled kernels."""
+    world.set_obstacles(rec.primitives)
+    run_rollout(
+        world, rec.primitives, rec.voxels, rec.start_q, rec.goal, default_gains(cfg.planner), cfg
+    )

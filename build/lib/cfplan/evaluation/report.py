@@ -1,0 +1,175 @@
+"""report.md of an evaluation: per-method tables (all scenes and per family), success with
+paired bootstrap intervals, the learned model's differences to its rivals."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cfplan.core.stats import paired_bootstrap
+
+
+def family_groups(family: np.ndarray) -> dict[str, np.ndarray]:
+    """'all' and, when the scenes hold more than one family, each family: name -> mask (S,)."""
+    groups = {"all": np.ones(len(family), bool)}
+    names = sorted(set(family.tolist()))
+    if len(names) > 1:
+        groups.update({name: family == name for name in names})
+    return groups
+
+
+LEARNED_RIVALS = ("default", "best fixed", "fixed per family", "mean label")
+
+
+ORACLE = "oracle (per-scene HEBO)"
+
+
+def report_markdown(
+    arrays: dict[str, dict[str, np.ndarray]], family: np.ndarray, command: str
+) -> str:
+    """The report: one table over all scenes, then success by family and one table per
+    family. family: (S,) the family of each scene."""
+    n_scenes = len(family)
+    names, counts = np.unique(family, return_counts=True)
+    kinds = ", ".join(f"{n} {name}" for name, n in zip(names, counts, strict=True))
+    made = f" Made by: `{command}`" if command else ""
+    lines = [
+        "# cfplan evaluation",
+        "",
+        f"{n_scenes} held-out scenes ({kinds}).{made}",
+        "",
+        "Success: no contact (re-checked every <= 1 cm of end-effector travel) and final "
+        "distance <= 0.03 m. Refused: the method handed on no path (RRT-Connect unsolved; "
+        "a verified method with no candidate safe against the perceived voxels), so the "
+        "robot stays at the start: a failure without contact. Medians over scenes unless "
+        "marked. Clearance: end effector to the true primitives; arm clearance: every link "
+        "mesh to them (PyBullet), the smallest along each path. Wall time of a verified "
+        "method: every candidate it planned and checked. False successes: paths the "
+        "method's own check called safe (a verified method: against what the camera saw) "
+        "that touch the true scene; '-' for methods rolled out on the true scene, which "
+        "make no such claim. Unseen refused: refused because every path clear of what was "
+        "seen passes through space the camera did not see (verify.unseen). Within limits: "
+        "the method's joint path re-timed for the robot (robot.timing, the datasheet's "
+        "limits x robot.limit_scale) passes the 1 kHz finite-difference test; duration: its "
+        "time rest to rest.",
+        "",
+    ]
+    groups = family_groups(family)
+    if len(groups) > 1:
+        lines += ["## Success by family", "", _success_matrix(arrays, groups), ""]
+    if "default" in arrays and len(arrays) > 1:
+        lines += [
+            "## Success against the default gains",
+            "",
+            "Success of each method minus that of the default gains on the same scenes "
+            "(percentage points), "
+            "with a paired bootstrap 95 % interval (2,000 resamples of the scenes, seed 0).",
+            "",
+            _difference_table(arrays, groups),
+            "",
+        ]
+    rivals = [b for b in LEARNED_RIVALS if b in arrays]
+    if "learned" in arrays and rivals:
+        lines += [
+            "## Learned (K = 1) against the baselines",
+            "",
+            "Success of the learned gains minus that of each baseline on the same scenes "
+            "(percentage points, paired bootstrap 95 % interval as above).",
+            "",
+            _difference_table(arrays, groups, "learned", rivals),
+            "",
+        ]
+    if ORACLE in arrays and rivals:
+        lines += [
+            "## The oracle against the same baselines",
+            "",
+            "What one prediction could gain at best by predicting each scene's HEBO label: "
+            "the oracle's success minus each baseline's, as above.",
+            "",
+            _difference_table(arrays, groups, ORACLE, rivals),
+            "",
+        ]
+    verified = [name for name in arrays if "+verify" in name]
+    fixed = [b for b in rivals if b != "default"]  # the default: in the table above
+    if verified and fixed:
+        lines += [
+            "## Verified candidates against the fixed baselines",
+            "",
+            "Success of each verified method minus that of each fixed baseline, as above.",
+            "",
+            _difference_table(arrays, groups, verified, fixed),
+            "",
+        ]
+    for group, mask in groups.items():
+        title = "All scenes" if group == "all" else f"Family: {group}"
+        lines += [f"## {title} ({int(mask.sum())})", "", _method_table(arrays, mask), ""]
+    lines += ["Plots: `success.png`, `cost.png`, `examples.png`.", ""]
+    return "\n".join(lines)
+
+
+def _difference_table(
+    arrays: dict,
+    groups: dict[str, np.ndarray],
+    method: str | list | None = None,
+    bases=("default",),
+) -> str:
+    """Rows of success differences: every method against the first base (method None), or
+    `method` (one name or a list) against each base."""
+    head = "| method | " + " | ".join(f"{g} ({int(m.sum())})" for g, m in groups.items()) + " |"
+    lines = [head, "| --- |" + " --- |" * len(groups)]
+    if method is None:
+        pairs = [(name, bases[0], name) for name in arrays if name != bases[0]]
+    else:
+        chosen = [method] if isinstance(method, str) else method
+        pairs = [(m, base, f"{m} - {base}") for m in chosen for base in bases]
+    for name, base, label in pairs:
+        cells = []
+        for mask in groups.values():
+            mean, lo, hi = paired_bootstrap(
+                arrays[name]["success"][mask], arrays[base]["success"][mask]
+            )
+            cells.append(f"{mean * 100:+.0f} [{lo * 100:+.0f}, {hi * 100:+.0f}]")
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def _success_matrix(arrays: dict, groups: dict[str, np.ndarray]) -> str:
+    head = "| method | " + " | ".join(f"{g} ({int(m.sum())})" for g, m in groups.items()) + " |"
+    lines = [head, "| --- |" + " --- |" * len(groups)]
+    for name, a in arrays.items():
+        cells = [f"{a['success'][m].mean():.0%}" for m in groups.values()]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def _false_successes(values: np.ndarray) -> str:
+    """'n (share)' of the paths the method called safe that touch the true scene; '-' for a
+    method that makes no such claim."""
+    if np.all(np.isnan(values)):
+        return "-"
+    n = int(np.nansum(values))
+    return f"{n} ({n / len(values):.0%})"
+
+
+def _method_table(arrays: dict, mask: np.ndarray) -> str:
+    lines = [
+        "| method | success | refused | unseen refused | contact | false successes "
+        "| final dist [m] | path length [m] | min clearance [m] "
+        "| arm clearance p50 [m] | arm clearance min [m] | smoothness | J "
+        "| wall time p50 [s] | wall time p90 [s] | within limits | duration p50 [s] |",
+        "| --- " * 17 + "|",
+    ]
+    for name, full in arrays.items():
+        a = {k: v[mask] for k, v in full.items()}
+        med = {k: float(np.median(v)) for k, v in a.items()}
+        lines.append(
+            f"| {name} | {a['success'].mean():.0%} | {a['refused'].mean():.0%} "
+            f"| {a['unseen_refused'].mean():.0%} | {a['contact'].mean():.0%} "
+            f"| {_false_successes(a['false_success'])} "
+            f"| {med['final_distance']:.3f} | {med['path_length']:.3f} "
+            f"| {med['min_clearance']:.3f} | {med['arm_clearance']:.3f} "
+            f"| {a['arm_clearance'].min():.3f} | {med['smoothness']:.2e} "
+            f"| {med['J']:.3f} | {med['wall_time']:.3f} "
+            f"| {np.percentile(a['wall_time'], 90):.3f} "
+            f"| {a['within_limits'].mean():.0%} | {med['duration']:.2f} |"
+        )
+    return "\n".join(lines)

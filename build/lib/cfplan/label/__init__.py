@@ -1,0 +1,1 @@
+"""The only package that imports hebo: search space, objective, ask/tell loop, executors."""

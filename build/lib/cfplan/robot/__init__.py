@@ -1,0 +1,1 @@
+"""The Panda without a simulator: joint data, kinematics and the sphere model (numpy/numba)."""

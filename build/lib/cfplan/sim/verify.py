@@ -1,0 +1,122 @@
+"""Verified candidates: plan with several gain vectors against what was perceived, check
+each path with the arm's sphere model, keep the cheapest safe one. Shared by `plan --depth
+--candidates` and evaluate's verified methods, so both choose the same way; nothing here
+sees the true scene."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from cfplan.config import Config
+from cfplan.core.geometry import SPHERE, Primitives
+from cfplan.perception.visibility import VisibilityMap
+from cfplan.robot.arm import KinematicArm
+from cfplan.robot.distance import PathCheck, UnseenExposure, VoxelGrid, check_path, unseen_exposure
+from cfplan.sim.rollout import Rollout, run_rollout
+
+PICKS = ("cheapest", "first")
+
+
+@dataclass(frozen=True)
+class Verified:
+    """One candidate's plan: its gains (36,), the rollout and the whole-arm check."""
+
+    gains: np.ndarray
+    rollout: Rollout
+    check: PathCheck
+    safe_success: bool  # reached, no arm contact, and (verify.unseen refuse) seen space only
+    check_seconds: float
+    exposure: UnseenExposure | None = None  # through unseen space (with a visibility map)
+    reached: bool = False  # within cost.success_distance of the goal
+
+    @property
+    def clear_of_seen(self) -> bool:
+        """Reached with no arm contact against what the camera saw."""
+        return self.reached and not (self.check.contact or self.rollout.contact)
+
+    @property
+    def unverified(self) -> bool:
+        """Clear of what was seen, but refused: it passes through unseen space."""
+        return self.clear_of_seen and not self.safe_success
+
+
+def spheres_as_primitives(voxels: np.ndarray) -> Primitives:
+    """Voxel spheres (N, 4) as primitives: the only geometry a plan from perception knows."""
+    n = len(voxels)
+    size = np.zeros((n, 3))
+    size[:, 0] = voxels[:, 3]
+    quat = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
+    return Primitives(np.full(n, SPHERE, np.int64), voxels[:, :3].copy(), quat, size)
+
+
+def verify_candidates(
+    options: list[np.ndarray],
+    voxels: np.ndarray,
+    start_q: np.ndarray,
+    goal: np.ndarray,
+    cfg: Config,
+    seed: int = 0,
+    grid: VoxelGrid | None = None,
+    pick: str = "cheapest",
+    visibility: VisibilityMap | None = None,
+) -> tuple[int, list[Verified]]:
+    """Plan with each gain vector (36,) against the voxels (N, 4), check each path densely;
+    returns the index of the chosen plan and the result of every candidate tried.
+
+    pick "cheapest": all are tried, the cheapest safe success is chosen (else the cheapest
+    plan, safe ones and then lower J first). pick "first": they are tried in the order
+    given and the first safe success is chosen at once (the latency of one plan when the
+    first proposal is safe; the same fallback when none is).
+
+    A candidate with another behind it gives way to it once it stalls (verify.
+    give_way_time): a rollout only ends earlier, so a candidate that succeeds plans the
+    same path either way, and the time of a stuck one goes to the next.
+
+    visibility: what the camera saw (perception.visibility); each path's passage through unseen
+    space is measured, and with verify.unseen refuse a path deeper in it than
+    verify.unseen_tolerance is no safe success."""
+    if pick not in PICKS:
+        raise ValueError(f"pick must be one of {', '.join(PICKS)}, got {pick!r}")
+    arm = KinematicArm()
+    grid = grid if grid is not None else VoxelGrid.build(voxels)
+    obstacles = spheres_as_primitives(voxels)
+    results = []
+    impatient = giving_way(cfg)
+    for i, gains in enumerate(options):
+        last = i == len(options) - 1
+        r = run_rollout(
+            arm, obstacles, voxels, start_q, goal, gains, cfg if last else impatient, seed
+        )
+        t0 = time.perf_counter()
+        check = check_path(r.q, grid, fine=cfg.verify.fine_arm_check)
+        reached = r.cost.goal_distance <= cfg.cost.success_distance
+        safe = reached and not (check.contact or r.contact)
+        exposure = None
+        if visibility is not None:
+            exposure = unseen_exposure(r.q, r.t, visibility, cfg.verify.unseen_tolerance)
+            if cfg.verify.unseen == "refuse" and exposure.exceeds(cfg.verify.unseen_tolerance):
+                safe = False
+        seconds = time.perf_counter() - t0
+        v = Verified(np.asarray(gains, float), r, check, safe, seconds, exposure, reached)
+        results.append(v)
+        if safe and pick == "first":
+            break
+    order = sorted(range(len(results)), key=lambda i: (not results[i].safe_success, _j(results[i])))
+    return order[0], results
+
+
+def giving_way(cfg: Config) -> Config:
+    """cfg with the rollout ending at a stall of verify.give_way_time, or of its own
+    rollout.stall_time where that is shorter (0: unchanged)."""
+    patience, own = cfg.verify.give_way_time, cfg.rollout.stall_time
+    if patience <= 0:
+        return cfg
+    stall = patience if own <= 0 else min(own, patience)
+    return replace(cfg, rollout=replace(cfg.rollout, stall_time=stall))
+
+
+def _j(v: Verified) -> float:
+    return v.rollout.cost.J

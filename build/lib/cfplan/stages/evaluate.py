@@ -1,0 +1,202 @@
+"""evaluate: gain methods (default, learned, mean label, best fixed, per-scene oracle) and
+OMPL's RRT-Connect on held-out scenes.
+
+Every method's joint path is re-checked for contact at <= 1 cm of end-effector travel per
+check with the same PyBullet checker, so a planner that steps over an obstacle between two
+samples is caught. A method may refuse (an unsolved RRT-Connect; a verified method none of
+whose candidates is safe against the perceived voxels): the robot then stays at the start,
+a failure without contact (`plan --depth` exits 1 there: the path is not to be run). The report
+(results.h5, report.md, plots) is built whole under temporary names and replaces an earlier
+report only once it is complete."""
+
+from __future__ import annotations
+
+import contextlib
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from cfplan.config import Config, config_to_yaml
+from cfplan.constants import DEFAULT_CANDIDATES, MAX_CANDIDATES
+from cfplan.errors import CfplanError
+from cfplan.evaluation.judge import refused, run_gains, run_planned, run_rrt, warm_up
+from cfplan.evaluation.methods import GainSource, Verified, gain_sources, parse_methods
+from cfplan.evaluation.report import report_markdown
+from cfplan.sim.verify import PICKS
+from cfplan.sim.world import SimWorld
+from cfplan.storage.atomic import atomic_write_text
+from cfplan.storage.guard import FOLDER, check_output
+from cfplan.storage.results import METRICS, ResultsWriter
+from cfplan.storage.run_outputs import output_folder
+from cfplan.storage.scenes import SceneRecord, ScenesFile
+
+REPORT_FILES = ("report.md", "results.h5", "success.png", "cost.png", "examples.png")
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+def run(
+    scenes: str | Path,
+    cfg: Config,
+    out: str | Path,
+    methods: str | None = None,
+    model: Path | None = None,
+    fixed: Path | None = None,
+    labels: Path | None = None,
+    rrt_time_limit: float = 2.0,
+    command: str = "",
+    progress: bool = False,
+    candidates: int = DEFAULT_CANDIDATES,
+    pick: str = "cheapest",
+    family_fixed: Path | None = None,
+) -> dict[str, dict[str, np.ndarray]]:
+    """The evaluate command: resolve the methods, evaluate, write the report into `out`.
+    candidates, pick: K of the verified methods and which safe one they keep; family_fixed:
+    the folder of per-family tuned vectors."""
+    scenes = Path(scenes)
+    inputs = {"--scenes": scenes, "--model": model, "--fixed": fixed, "--labels": labels}
+    inputs["--fixed-family"] = family_fixed
+    check_output(Path(out), FOLDER, inputs, REPORT_FILES)
+    names = parse_methods(
+        methods, model is not None, fixed is not None, labels is not None, bool(family_fixed)
+    )
+    with contextlib.ExitStack() as stack:
+        if not 1 <= candidates <= MAX_CANDIDATES:
+            raise CfplanError(
+                f"--candidates must be between 1 and {MAX_CANDIDATES}, got {candidates}"
+            )
+        if pick not in PICKS:
+            raise CfplanError(f"--pick must be one of {', '.join(PICKS)}, got {pick!r}")
+        sources = gain_sources(
+            names, cfg, scenes, model, fixed, labels, stack, candidates, pick, family_fixed
+        )
+        return evaluate(
+            scenes,
+            sources,
+            cfg,
+            out,
+            rrt_time_limit if "rrt" in names else None,
+            command,
+            progress,
+        )
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+def evaluate(
+    scenes: str | Path,
+    gain_methods: dict[str, np.ndarray | GainSource | Verified],
+    cfg: Config,
+    out: str | Path,
+    rrt_time_limit: float | None = 2.0,
+    command: str = "",
+    progress: bool = False,
+) -> dict[str, dict[str, np.ndarray]]:
+    """Evaluate every method on every scene (RRT-Connect too unless rrt_time_limit is None).
+    Returns method -> metric -> values (S,); writes results.h5, report.md and plots."""
+    names = [*gain_methods] + (["rrt-connect"] if rrt_time_limit is not None else [])
+    table: dict[str, list[dict[str, float]]] = {m: [] for m in names}
+    families: list[str] = []
+    examples: list[tuple[SceneRecord, dict[str, np.ndarray]]] = []
+    with ScenesFile(scenes) as sf:
+        if not sf.indices:
+            raise CfplanError(f"{scenes} holds no scenes to evaluate")
+        header = {"config": config_to_yaml(cfg), "scenes_file": str(scenes)}
+        with (
+            output_folder(out) as out,
+            SimWorld() as world,
+            ResultsWriter(out / "results.h5", names, header) as writer,
+        ):
+            radius = cfg.perception.voxel_radius  # as plan --depth would perceive the scene
+            warm_up(world, sf.read(sf.indices[0]).with_voxel_radius(radius), cfg)
+            for k in tqdm(sf.indices, desc="evaluating", unit="scene", disable=not progress):
+                rec = sf.read(k).with_voxel_radius(radius)
+                world.set_obstacles(rec.primitives)
+                runs = {}
+                for name, spec in gain_methods.items():
+                    if isinstance(spec, Verified):
+                        planned, seconds, unseen = spec(rec)
+                        runs[name] = (
+                            refused(world, rec, cfg, seconds, unseen)
+                            if planned is None
+                            else run_planned(world, rec, planned, cfg, seconds)
+                        )
+                        continue
+                    gains = spec(rec) if callable(spec) else spec
+                    runs[name] = run_gains(world, rec, np.asarray(gains, float), cfg)
+                if rrt_time_limit is not None:
+                    runs["rrt-connect"] = run_rrt(world, rec, cfg, rrt_time_limit)
+                for name, r in runs.items():
+                    table[name].append(r.metrics)
+                families.append(rec.family)
+                attrs = {
+                    "index": k,
+                    "family": rec.family,
+                    "straight_blocked": rec.straight_blocked,
+                    "goal_clearance": rec.goal_clearance,
+                }
+                writer.write(k, {name: r.metrics for name, r in runs.items()}, attrs)
+                shown = {e[0].family for e in examples}
+                if len(examples) < 3 or (rec.family not in shown and len(examples) < 6):
+                    examples.append((rec, {name: r.ee for name, r in runs.items()}))
+    arrays = {
+        m: {k: np.array([row[k] for row in rows]) for k in METRICS} for m, rows in table.items()
+    }
+    family = np.array(families)
+    atomic_write_text(out / "report.md", report_markdown(arrays, family, command))
+    from cfplan.viz.plots import plot_evaluation
+
+    plot_evaluation(out, arrays, family, examples)
+    return arrays
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+
