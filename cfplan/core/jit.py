@@ -21,14 +21,15 @@ PACKAGE = Path(__file__).resolve().parents[1]
 MARKER = b"from cfplan.core.jit import"
 
 
-@functools.lru_cache(maxsize=1)
-def package_stamp() -> bytes:
-    """sha256 over the sources of every cfplan module with kernels (and this one)."""
+@functools.lru_cache(maxsize=4)
+def package_stamp(root: Path = PACKAGE) -> bytes:
+    """sha256 over the sources under root of every module with kernels (and this one's);
+    computed once per process (the sources of a running process do not change under it)."""
     digest = hashlib.sha256(numba.__version__.encode())
-    for path in sorted(PACKAGE.rglob("*.py")):
+    for path in sorted(root.rglob("*.py")):
         text = path.read_bytes()
-        if MARKER in text or path == Path(__file__).resolve():
-            digest.update(str(path.relative_to(PACKAGE)).encode() + b"\0" + text)
+        if MARKER in text or path.name == "jit.py":
+            digest.update(str(path.relative_to(root)).encode() + b"\0" + text)
     return digest.digest()
 
 

@@ -1,0 +1,35 @@
+"""How evaluate judges a path: RRT-Connect's straight segments densified before re-timing,
+limits and duration of the re-timed path, metrics by name."""
+
+import numpy as np
+
+from cfplan.config import load_config
+from cfplan.evaluation.judge import RRT_STEP, _densified, _metrics, _timed
+from cfplan.storage.results import METRICS
+
+
+def test_densified_segments_keep_the_corners_and_the_step():
+    q = np.array([np.zeros(7), np.full(7, 0.1), np.r_[np.full(6, 0.1), -0.3]])
+    dense = _densified(q, RRT_STEP)
+    for corner in q:
+        assert np.min(np.abs(dense - corner).max(axis=1)) < 1e-12
+    assert np.abs(np.diff(dense, axis=0)).max() <= RRT_STEP + 1e-12
+
+
+def test_a_sampled_path_is_re_timed_within_the_limits():
+    home = np.array(load_config().robot.home_q)
+    q = home + np.array([np.zeros(7), np.full(7, 0.4), np.r_[np.full(6, 0.4), -0.4]])
+    timed = _timed(q, None, load_config())
+    assert timed["within_limits"] == 1.0 and 0.2 < timed["duration"] < 10.0
+
+
+def test_metrics_are_named_and_a_claimed_safe_contact_is_a_false_success():
+    ee = np.linspace([0.3, 0.0, 0.5], [0.5, 0.0, 0.5], 20)
+    clear = np.full(20, 0.1)
+    cfg = load_config()
+    touching = _metrics(ee, clear, 0.05, ee[-1], True, cfg, 0.1, claimed=True)
+    unclaimed = _metrics(ee, clear, 0.05, ee[-1], True, cfg, 0.1)
+    clean = _metrics(ee, clear, 0.05, ee[-1], False, cfg, 0.1, claimed=True)
+    assert set(touching) <= set(METRICS) and touching["contact"] == 1.0
+    assert touching["false_success"] == 1.0 and clean["false_success"] == 0.0
+    assert np.isnan(unclaimed["false_success"]) and clean["success"] == 1.0
