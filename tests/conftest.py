@@ -29,6 +29,31 @@ def smoke_scenes(tmp_path_factory, smoke_cfg) -> Path:
     return path
 
 
+@pytest.fixture(scope="session")
+def smoke_labelled(tmp_path_factory, smoke_cfg, smoke_scenes):
+    """The four smoke scenes labelled with 4 evaluations each, and the config used."""
+    from cfplan.config import replace_section
+    from cfplan.stages import label
+
+    cfg = replace_section(smoke_cfg, "label", evals=4, batch=4)
+    out = tmp_path_factory.mktemp("labels") / "labels.h5"
+    label.run(smoke_scenes, out, cfg)
+    return smoke_scenes, out, cfg
+
+
+@pytest.fixture(scope="session")
+def smoke_model(tmp_path_factory, smoke_labelled):
+    """A checkpoint trained for two epochs on the labelled smoke scenes."""
+    from cfplan.config import replace_section
+    from cfplan.stages import train
+
+    scenes, labels, cfg = smoke_labelled
+    cfg = replace_section(cfg, "train", epochs=2, batch=2)
+    out = tmp_path_factory.mktemp("model") / "model.pt"
+    report = train.run(scenes, labels, out, cfg, device="cpu")
+    return out, report, cfg
+
+
 def run_python(code: str) -> None:
     """Run `code` in a fresh interpreter from the repository root; it must exit 0 (what a
     fresh process imports is what such tests check)."""
