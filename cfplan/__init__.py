@@ -36,6 +36,7 @@ _EXPORTS = {
     "load_model": "cfplan.learn.models",
     "DepthPlanner": "cfplan.api",
     "DepthPlan": "cfplan.api",
+    "PlanRequest": "cfplan.api",
     "plan_from_depth": "cfplan.api",
     "fixed_gains": "cfplan.api",
     "run_rollout": "cfplan.sim.rollout",

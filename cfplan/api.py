@@ -12,7 +12,7 @@ plus file reading and writing (stages/plan_depth.py)."""
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,8 +22,9 @@ from cfplan.config import BoxRegion, Config
 from cfplan.constants import DEFAULT_CANDIDATES, MAX_CANDIDATES
 from cfplan.core.validate import finite_vector, joint_configuration
 from cfplan.errors import CfplanError
-from cfplan.perception.depth import perceive
+from cfplan.perception.depth import Perception, perceive
 from cfplan.perception.robot_mask import robot_mask, see
+from cfplan.perception.visibility import VisibilityMap
 from cfplan.robot.arm import KinematicArm
 from cfplan.robot.distance import (
     CHECK_STEP,
@@ -244,44 +245,89 @@ class DepthPlan:
         return "reached the goal, no arm contact"
 
 
+@dataclass(frozen=True, kw_only=True)
+class PlanRequest:
+    """What one plan from a depth image asks for, as the CLI and the Python API build it:
+    goal (3,) m and start_q (7,) rad in the base frame (start_q None: robot.home_q); seed of
+    the random agents; candidates: gain vectors to verify (None: DEFAULT_CANDIDATES with a
+    model, 1 with fixed gains); pick: which safe one ("first" in the model's order, or the
+    "cheapest"); rate: samples per second of the returned trajectory (None: the planner's
+    own, 1 / rollout.control_dt; 1000 for libfranka)."""
+
+    goal: Sequence[float] | np.ndarray
+    start_q: Sequence[float] | np.ndarray | None = None
+    seed: int = 0
+    candidates: int | None = None
+    pick: str = "first"
+    rate: float | None = None
+
+
+@dataclass(frozen=True)
+class _Scene:
+    """What perception made of one image: the seen map, the voxel grid, the arm's start."""
+
+    seen: Perception
+    visibility: VisibilityMap
+    grid: VoxelGrid
+    start_ee: np.ndarray
+
+
 def plan_from_depth(
-    depth: np.ndarray,
-    camera: CameraFile,
-    goal: np.ndarray,
-    start_q: np.ndarray,
-    gains_fn: GainsFn,
-    cfg: Config,
-    seed: int = 0,
-    candidates: int | None = None,
-    pick: str = "first",
-    rate: float | None = None,
+    depth: np.ndarray, camera: CameraFile, request: PlanRequest, gains_fn: GainsFn, cfg: Config
 ) -> DepthPlan:
-    """Plan from one depth image (H, W) metres; the chosen path is re-timed within the
-    datasheet limits x robot.limit_scale and sampled at `rate` Hz (None: the planner's
-    own, 1 / rollout.control_dt), and checked again as re-timed.
-    gains_fn(points (2500, 3), task (6,)) -> gains (36,); with candidates K > 1 and a
-    source that proposes several
-    (`candidates_of`), up to K gain vectors are planned and checked, and the chosen one
-    (pick: the cheapest safe success, or the first safe one in the model's order; see
-    sim.verify) is returned, else the cheapest plan. candidates None: DEFAULT_CANDIDATES
-    for a model, 1 for fixed gains. No simulator: the arm is the numba
-    model (robot.arm.KinematicArm), the voxels the only geometry. Writes nothing."""
-    goal = finite_vector(goal, 3, "--goal")
-    start_q = joint_configuration(start_q, PLAN_Q_LOWER, PLAN_Q_UPPER)
+    """Plan from one depth image (H, W) metres as `request` asks; the chosen path is re-timed
+    within the datasheet limits x robot.limit_scale and checked again as re-timed.
+    gains_fn(points (2500, 3), task (6,)) -> gains (36,); with candidates K > 1 and a source
+    that proposes several (`candidates_of`), up to K gain vectors are planned and checked,
+    and the chosen one (see sim.verify) is returned, else the cheapest plan. No simulator:
+    the arm is the numba model (robot.arm.KinematicArm), the voxels the only geometry.
+    Writes nothing."""
+    goal = finite_vector(request.goal, 3, "--goal")
+    q0 = cfg.robot.home_q if request.start_q is None else request.start_q
+    start_q = joint_configuration(q0, PLAN_Q_LOWER, PLAN_Q_UPPER)
     depth = checked_depth(depth, camera)
-    check_choices(seed, candidates, pick)
-    rate = output_rate(rate, cfg.rollout.control_dt)
-    timings = {}
+    check_choices(request.seed, request.candidates, request.pick)
+    rate = output_rate(request.rate, cfg.rollout.control_dt)
+    timings: dict[str, float] = {}
+    scene = _perceived(depth, camera, start_q, goal, cfg, request.seed, timings)
+    t0 = time.perf_counter()
+    k = resolve_candidates(request.candidates, gains_fn)
+    task = np.concatenate([scene.start_ee, goal])
+    options = candidates_of(gains_fn, scene.seen.points, task, k)
+    timings["gains_s"] = time.perf_counter() - t0
+    best, tried = verify_candidates(
+        options, scene.seen.voxels, start_q, goal, cfg, request.seed, scene.grid,
+        request.pick, scene.visibility,
+    )  # fmt: skip
+    timings["planning_s"] = sum(v.rollout.wall_time for v in tried)
+    timings["check_s"] = sum(v.check_seconds for v in tried)
+    chosen = tried[best]
+    return DepthPlan(
+        chosen.rollout,
+        chosen.gains,
+        scene.seen.voxels,
+        chosen.check,
+        timings,
+        cfg.cost.success_distance,
+        _candidate_table(tried) if len(options) > 1 else (),
+        chosen.exposure,
+        cfg.verify.unseen_tolerance if cfg.verify.unseen == "refuse" else None,
+        scene.visibility.unseen_share(),
+        *retimed_for_robot(chosen.rollout, scene.grid, cfg, rate, timings),
+    )
+
+
+def _perceived(depth, camera, start_q, goal, cfg: Config, seed: int, timings: dict) -> _Scene:
+    """The robot masked at start_q, the voxels and the seen/free/unseen map of the image;
+    CfplanError where the image shows too little, or the goal or start sits in the scene."""
     world = KinematicArm()
     t0 = time.perf_counter()
     arm_pixels = robot_mask(camera, start_q, depth)
-    keep = ~arm_pixels
     world.set_q(start_q)
     start_ee = world.ee_position()
+    rng = np.random.default_rng(seed)
     try:
-        seen = perceive(
-            depth, camera.K, camera.base_T_camera, cfg.perception, np.random.default_rng(seed), keep
-        )
+        seen = perceive(depth, camera.K, camera.base_T_camera, cfg.perception, rng, ~arm_pixels)
     except ValueError as exc:
         raise CfplanError(f"perception failed: {exc}") from None
     timings["perception_s"] = time.perf_counter() - t0
@@ -294,17 +340,11 @@ def plan_from_depth(
     # them, and the arm's sphere model is checked against them.
     grid = VoxelGrid.build(seen.voxels)
     check_start(start_q, grid, cfg.verify.fine_arm_check)
-    t0 = time.perf_counter()
-    k = resolve_candidates(candidates, gains_fn)
-    options = candidates_of(gains_fn, seen.points, np.concatenate([start_ee, goal]), k)
-    timings["gains_s"] = time.perf_counter() - t0
-    best, tried = verify_candidates(
-        options, seen.voxels, start_q, goal, cfg, seed, grid, pick, visibility
-    )
-    timings["planning_s"] = sum(v.rollout.wall_time for v in tried)
-    timings["check_s"] = sum(v.check_seconds for v in tried)
-    chosen = tried[best]
-    table = tuple(
+    return _Scene(seen, visibility, grid, start_ee)
+
+
+def _candidate_table(tried) -> tuple[dict, ...]:
+    return tuple(
         {
             "J": v.rollout.cost.J,
             "safe_success": v.safe_success,
@@ -312,19 +352,6 @@ def plan_from_depth(
             "gave_way": v.rollout.stalled,  # stalled with another candidate behind it
         }
         for v in tried
-    )
-    return DepthPlan(
-        chosen.rollout,
-        chosen.gains,
-        seen.voxels,
-        chosen.check,
-        timings,
-        cfg.cost.success_distance,
-        table if len(options) > 1 else (),
-        chosen.exposure,
-        cfg.verify.unseen_tolerance if cfg.verify.unseen == "refuse" else None,
-        visibility.unseen_share(),
-        *retimed_for_robot(chosen.rollout, grid, cfg, rate, timings),
     )
 
 
@@ -446,11 +473,11 @@ class DepthPlanner:
         """Plan to goal (3,) from start_q (7,; robot.home_q if None) in the scene the depth
         image (H, W) metres shows; with a model and candidates K > 1, up to K verified gain
         vectors and the one `pick` chooses ("cheapest" safe, or "first" safe); candidates
-        None: DEFAULT_CANDIDATES with a model, 1 with fixed gains."""
-        q0 = self.cfg.robot.home_q if start_q is None else start_q
-        return plan_from_depth(
-            depth, camera, goal, q0, self.gains_fn, self.cfg, seed, candidates, pick, rate
+        None: DEFAULT_CANDIDATES with a model, 1 with fixed gains (see PlanRequest)."""
+        request = PlanRequest(
+            goal=goal, start_q=start_q, seed=seed, candidates=candidates, pick=pick, rate=rate
         )
+        return plan_from_depth(depth, camera, request, self.gains_fn, self.cfg)
 
     def close(self) -> None:
         """Nothing to release (kept so that `with DepthPlanner.load(...)` reads naturally)."""

@@ -9,11 +9,15 @@ from __future__ import annotations
 import shlex
 import sys
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from cfplan.errors import CfplanError
+
+if TYPE_CHECKING:  # the config loads numpy: imported by the commands that use it
+    from cfplan.config import Config
+    from cfplan.stages.plan_depth import PlanDepthRequest
 
 EXIT_OK, EXIT_FAILED, EXIT_USER_ERROR = 0, 1, 2
 MAX_SEED = 2**63 - 1  # seeds live in int64 (numpy generators, HDF5 attributes)
@@ -103,7 +107,12 @@ def label(
     from cfplan.stages import label as stage
 
     cfg = _config(config, set_, **{"label.evals": evals, "label.batch": batch})
-    s = stage.run(scenes, out, cfg, workers, backend, scheduler, progress=True)
+    from cfplan.label.run import LabelRequest
+
+    ask = LabelRequest(
+        scenes=scenes, out=out, workers=workers, backend=backend, scheduler=scheduler, progress=True
+    )
+    s = stage.run(ask, cfg)
     n = s.labelled
     typer.echo(
         f"labelled {n} scenes ({s.already} already in {out}); {s.success}/{n} best-gain "
@@ -250,21 +259,12 @@ def evaluate_cmd(
     from cfplan.stages import evaluate as stage
 
     command = "cfplan " + " ".join(shlex.quote(a) for a in sys.argv[1:])
-    stage.run(
-        scenes,
-        _config(config, set_),
-        out,
-        methods,
-        model,
-        fixed,
-        labels,
-        rrt_time,
-        command,
-        progress=True,
-        candidates=candidates,
-        pick=pick,
-        family_fixed=fixed_family,
-    )
+    request = stage.EvaluateRequest(
+        scenes=scenes, out=out, methods=methods, model=model, fixed=fixed, labels=labels,
+        family_fixed=fixed_family, rrt_time_limit=rrt_time, candidates=candidates, pick=pick,
+        command=command, progress=True,
+    )  # fmt: skip
+    stage.run(request, _config(config, set_))
     typer.echo(f"wrote {out}/report.md, {out}/results.h5, success.png, cost.png, examples.png")
 
 
@@ -381,44 +381,48 @@ def plan(
         raise CfplanError("give either --scenes FILE or --depth IMAGE (with --camera and --goal)")
     if depth is None and (candidates is not None or pick is not None):
         raise CfplanError("--candidates and --pick apply to --depth")
-    if depth is not None:
-        from cfplan.stages import plan_depth as stage
-
-        if camera is None or goal is None:
-            raise CfplanError("--depth needs --camera FILE and --goal X Y Z")
-        p = stage.run(
-            depth,
-            camera,
-            goal,
-            start_q,
-            cfg,
-            out,
-            model,
-            gains,
-            seed,
-            picture,
-            candidates,
-            "first" if pick is None else pick,
-            rate,
-        )
-        t = p.timings
-        png = ", trajectory.png" if picture else ""
-        typer.echo(
-            f"{p.verdict()}: final distance {p.rollout.cost.goal_distance:.3f} m, arm clearance "
-            f"{p.check.clearance_min:.3f} m; perception {t['perception_s']:.2f} s, gains "
-            f"{t['gains_s']:.3f} s, planning {t['planning_s']:.2f} s, check {t['check_s']:.3f} s;"
-            f" {p.trajectory.duration:.2f} s at {p.trajectory.rate:g} Hz within "
-            f"{p.trajectory.worst_ratio:.2f} x the datasheet limits;"
-            f" wrote {out}/trajectory.csv, summary.json{png}"
-        )
-        if not p.success:
-            raise typer.Exit(EXIT_FAILED)
+    if depth is None:
+        if model is not None:
+            raise CfplanError("plan --scenes takes --gains, not --model")
+        _plan_scene(scenes, index, gains or "default", cfg, out, seed, gif, rate)
         return
+    if camera is None or goal is None:
+        raise CfplanError("--depth needs --camera FILE and --goal X Y Z")
+    from cfplan.api import PlanRequest
+    from cfplan.stages.plan_depth import PlanDepthRequest
+
+    ask = PlanRequest(
+        goal=goal, start_q=start_q, seed=seed, candidates=candidates,
+        pick="first" if pick is None else pick, rate=rate,
+    )  # fmt: skip
+    request = PlanDepthRequest(
+        depth=depth, camera=camera, out=out, plan=ask, model=model, gains=gains, picture=picture
+    )
+    _plan_depth(request, cfg)
+
+
+def _plan_depth(request: PlanDepthRequest, cfg: Config) -> None:
+    from cfplan.stages import plan_depth as stage
+
+    p = stage.run(request, cfg)
+    t = p.timings
+    png = ", trajectory.png" if request.picture else ""
+    typer.echo(
+        f"{p.verdict()}: final distance {p.rollout.cost.goal_distance:.3f} m, arm clearance "
+        f"{p.check.clearance_min:.3f} m; perception {t['perception_s']:.2f} s, gains "
+        f"{t['gains_s']:.3f} s, planning {t['planning_s']:.2f} s, check {t['check_s']:.3f} s;"
+        f" {p.trajectory.duration:.2f} s at {p.trajectory.rate:g} Hz within "
+        f"{p.trajectory.worst_ratio:.2f} x the datasheet limits;"
+        f" wrote {request.out}/trajectory.csv, summary.json{png}"
+    )
+    if not p.success:
+        raise typer.Exit(EXIT_FAILED)
+
+
+def _plan_scene(scenes, index, gains, cfg: Config, out, seed, gif, rate) -> None:
     from cfplan.stages import plan_scene as stage
 
-    if model is not None:
-        raise CfplanError("plan --scenes takes --gains, not --model")
-    p = stage.run(scenes, index, gains or "default", cfg, out, seed, gif, rate)
+    p = stage.run(scenes, index, gains, cfg, out, seed, gif, rate)
     r = p.rollout
     verdict = "success" if p.success else ("contact" if r.contact else "goal not reached")
     if r.cost.success and p.retimed_contact:

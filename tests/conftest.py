@@ -33,11 +33,12 @@ def smoke_scenes(tmp_path_factory, smoke_cfg) -> Path:
 def smoke_labelled(tmp_path_factory, smoke_cfg, smoke_scenes):
     """The four smoke scenes labelled with 4 evaluations each, and the config used."""
     from cfplan.config import replace_section
+    from cfplan.label.run import LabelRequest
     from cfplan.stages import label
 
     cfg = replace_section(smoke_cfg, "label", evals=4, batch=4)
     out = tmp_path_factory.mktemp("labels") / "labels.h5"
-    label.run(smoke_scenes, out, cfg)
+    label.run(LabelRequest(scenes=smoke_scenes, out=out), cfg)
     return smoke_scenes, out, cfg
 
 

@@ -20,14 +20,9 @@ def test_a_loaded_planner_plans_again_and_again_like_a_fresh_one(tmp_path, monke
     depth = cfplan.read_depth(EXAMPLES / "depth_0.png", camera)
     task = yaml.safe_load((EXAMPLES / "task_0.yaml").read_text())
     cfg = cfplan.load_config()
-    fresh = cfplan.plan_from_depth(
-        depth,
-        camera,
-        task["goal"],
-        task["start_q"],
-        cfplan.fixed_gains(cfplan.default_gains(cfg.planner)),
-        cfg,
-    )
+    ask = cfplan.PlanRequest(goal=task["goal"], start_q=task["start_q"])
+    fixed = cfplan.fixed_gains(cfplan.default_gains(cfg.planner))
+    fresh = cfplan.plan_from_depth(depth, camera, ask, fixed, cfg)
     with cfplan.DepthPlanner.load(gains="default") as planner:
         plans = [planner.plan(depth, camera, task["goal"], task["start_q"]) for _ in range(2)]
     for plan in plans:

@@ -16,7 +16,7 @@ import yaml
 
 from cfplan import cli
 from cfplan.config import config_to_yaml, load_config
-from cfplan.label.run import label_scenes
+from cfplan.label.run import LabelRequest, label_scenes
 from cfplan.learn.train import train_model
 from cfplan.planner.gains import default_gains
 from cfplan.stages.gen_scenes import run as generate_scenes
@@ -35,7 +35,7 @@ def files(tmp_path_factory) -> Path:
     d = tmp_path_factory.mktemp("inputs")
     cfg = load_config(SMOKE, ["label.optimizer=random", "label.evals=2", "label.batch=2"])
     generate_scenes(cfg, 3, 5, d / "s.h5")
-    label_scenes(d / "s.h5", d / "l.h5", cfg)
+    label_scenes(LabelRequest(scenes=d / "s.h5", out=d / "l.h5"), cfg)
     train_cfg = load_config(
         SMOKE, ["train.epochs=1", "train.batch=2", "train.successful_only=false"]
     )

@@ -53,19 +53,28 @@ def label_one(scenes_path: str, index: int, cfg: Config) -> LabelRecord:
         )
 
 
-def label_scenes(
-    scenes: str | Path,
-    out: str | Path,
-    cfg: Config,
-    workers: int = 1,
-    backend: str = "local",
-    scheduler: str | None = None,
-    progress: bool = False,
-    first: int | None = None,
-) -> LabelSummary:
-    """Label every scene of `scenes` not yet in `out` (with `first`, of its first `first`
-    scenes only: a dataset labelled in steps stays in steps when its scenes file holds
-    more)."""
+@dataclass(frozen=True, kw_only=True)
+class LabelRequest:
+    """What `label` is asked: the scenes file and the labels file it grows (out); workers
+    on the local pool or Dask (backend; scheduler: a running Dask scheduler's address);
+    first: label only the first that many scenes (a dataset labelled in steps)."""
+
+    scenes: Path
+    out: Path
+    workers: int = 1
+    backend: str = "local"
+    scheduler: str | None = None
+    progress: bool = False
+    first: int | None = None
+
+
+def label_scenes(request: LabelRequest, cfg: Config) -> LabelSummary:
+    """Label every scene of request.scenes not yet in request.out (with `first`, of its
+    first `first` scenes only: a dataset labelled in steps stays in steps when its scenes
+    file holds more)."""
+    scenes, out, first = Path(request.scenes), Path(request.out), request.first
+    workers, backend, scheduler = request.workers, request.backend, request.scheduler
+    progress = request.progress
     lc = cfg.label
     try:
         S.check_inside(lc, default_gains(cfg.planner))

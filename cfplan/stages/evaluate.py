@@ -12,6 +12,7 @@ report only once it is complete."""
 from __future__ import annotations
 
 import contextlib
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -53,70 +54,48 @@ REPORT_FILES = ("report.md", "results.h5", "success.png", "cost.png", "examples.
 
 
 
-def run(
-    scenes: str | Path,
-    cfg: Config,
-    out: str | Path,
-    methods: str | None = None,
-    model: Path | None = None,
-    fixed: Path | None = None,
-    labels: Path | None = None,
-    rrt_time_limit: float = 2.0,
-    command: str = "",
-    progress: bool = False,
-    candidates: int = DEFAULT_CANDIDATES,
-    pick: str = "cheapest",
-    family_fixed: Path | None = None,
-) -> dict[str, dict[str, np.ndarray]]:
-    """The evaluate command: resolve the methods, evaluate, write the report into `out`.
-    candidates, pick: K of the verified methods and which safe one they keep; family_fixed:
-    the folder of per-family tuned vectors."""
-    scenes = Path(scenes)
-    inputs = {"--scenes": scenes, "--model": model, "--fixed": fixed, "--labels": labels}
-    inputs["--fixed-family"] = family_fixed
-    check_output(Path(out), FOLDER, inputs, REPORT_FILES)
-    names = parse_methods(
-        methods, model is not None, fixed is not None, labels is not None, bool(family_fixed)
-    )
+@dataclass(frozen=True, kw_only=True)
+class EvaluateRequest:
+    """What `evaluate` is asked: the held-out scenes, the report folder (out), the methods
+    (comma-separated METHOD_NAMES; None: every method whose input is given), their inputs
+    (model, fixed gains, labels, family_fixed: a folder of per-family tuned vectors),
+    RRT-Connect's time limit, K and the pick of the verified methods, and the command line
+    the report names."""
+
+    scenes: Path
+    out: Path
+    methods: str | None = None
+    model: Path | None = None
+    fixed: Path | None = None
+    labels: Path | None = None
+    family_fixed: Path | None = None
+    rrt_time_limit: float = 2.0
+    candidates: int = DEFAULT_CANDIDATES
+    pick: str = "cheapest"
+    command: str = ""
+    progress: bool = False
+
+
+def run(request: EvaluateRequest, cfg: Config) -> dict[str, dict[str, np.ndarray]]:
+    """The evaluate command: resolve the methods, evaluate, write the report into out."""
+    r = request
+    inputs = {"--scenes": r.scenes, "--model": r.model, "--fixed": r.fixed, "--labels": r.labels}
+    inputs["--fixed-family"] = r.family_fixed
+    check_output(Path(r.out), FOLDER, inputs, REPORT_FILES)
+    given = (r.model is not None, r.fixed is not None, r.labels is not None, bool(r.family_fixed))
+    names = parse_methods(r.methods, *given)
+    if not 1 <= r.candidates <= MAX_CANDIDATES:
+        limit = f"between 1 and {MAX_CANDIDATES}"
+        raise CfplanError(f"--candidates must be {limit}, got {r.candidates}")
+    if r.pick not in PICKS:
+        raise CfplanError(f"--pick must be one of {', '.join(PICKS)}, got {r.pick!r}")
     with contextlib.ExitStack() as stack:
-        if not 1 <= candidates <= MAX_CANDIDATES:
-            raise CfplanError(
-                f"--candidates must be between 1 and {MAX_CANDIDATES}, got {candidates}"
-            )
-        if pick not in PICKS:
-            raise CfplanError(f"--pick must be one of {', '.join(PICKS)}, got {pick!r}")
         sources = gain_sources(
-            names, cfg, scenes, model, fixed, labels, stack, candidates, pick, family_fixed
-        )
-        return evaluate(
-            scenes,
-            sources,
-            cfg,
-            out,
-            rrt_time_limit if "rrt" in names else None,
-            command,
-            progress,
-        )
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
+            names, cfg, Path(r.scenes), r.model, r.fixed, r.labels, stack, r.candidates, r.pick,
+            r.family_fixed,
+        )  # fmt: skip
+        rrt = r.rrt_time_limit if "rrt" in names else None
+        return evaluate(Path(r.scenes), sources, cfg, r.out, rrt, r.command, r.progress)
 
 
 def evaluate(

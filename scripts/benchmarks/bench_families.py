@@ -44,7 +44,8 @@ def main() -> None:
         blocked = np.mean([r.straight_blocked for r in recs])
         gap = np.median([r.goal_clearance for r in recs])
         report = args.out / f"{family}_eval"
-        res = evaluate.run(scenes, cfg, report, methods="default,rrt")
+        ask = evaluate.EvaluateRequest(scenes=scenes, out=report, methods="default,rrt")
+        res = evaluate.run(ask, cfg)
         pmaf, rrt = res["default"], res["rrt-connect"]
         rows.append(
             f"| {family} | {len(recs)} | {rate:.2f} | {1 - len(recs) / attempts.sum():.0%} "

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from cfplan.config import load_config
-from cfplan.label.run import label_scenes
+from cfplan.label.run import LabelRequest, label_scenes
 from cfplan.stages.gen_scenes import run as generate_scenes
 from cfplan.storage.labels import LabelsFile
 
@@ -39,7 +39,7 @@ def run(scenes: Path, out: Path, args, space: str, optimizer: str, seed: int = 0
         ],
     )
     t0 = time.perf_counter()
-    label_scenes(scenes, out, cfg, workers=args.workers)
+    label_scenes(LabelRequest(scenes=scenes, out=out, workers=args.workers), cfg)
     wall = time.perf_counter() - t0
     with LabelsFile(out) as f:
         recs = [f.read(k) for k in f.indices]

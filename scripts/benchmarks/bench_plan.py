@@ -24,6 +24,7 @@ import yaml
 from cfplan.api import (
     EXAMPLES,  # noqa: E402
     SHIPPED_MODEL,
+    PlanRequest,
     plan_from_depth,
 )
 from cfplan.config import load_config
@@ -57,12 +58,12 @@ def main() -> None:
 
     rows = {"perception (incl. robot mask)": [], "gains": [], "planning": [], "total": []}
     with tempfile.TemporaryDirectory() as tmp:
-        k = args.candidates
-        plan_from_depth(depth, cam, goal, q0, gains_fn, cfg, 0, k, args.pick)  # warm-up
+        ask = PlanRequest(goal=goal, start_q=q0, candidates=args.candidates, pick=args.pick)
+        plan_from_depth(depth, cam, ask, gains_fn, cfg)  # warm-up
         tried = []
         for _ in range(args.repeats):
             t0 = time.perf_counter()
-            plan = plan_from_depth(depth, cam, goal, q0, gains_fn, cfg, 0, k, args.pick)
+            plan = plan_from_depth(depth, cam, ask, gains_fn, cfg)
             t = plan.timings
             tried.append(max(len(plan.candidates), 1))
             rows["total"].append(time.perf_counter() - t0)
@@ -84,7 +85,8 @@ def main() -> None:
             *map(str, q0),
         ]
         if args.model:
-            cmd += ["--model", args.model, "--candidates", str(k), "--pick", args.pick]
+            k = str(args.candidates)
+            cmd += ["--model", args.model, "--candidates", k, "--pick", args.pick]
         else:
             cmd += ["--gains", "default"]
         whole = {}

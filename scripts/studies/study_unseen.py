@@ -20,7 +20,7 @@ import argparse
 import time
 from pathlib import Path
 
-from cfplan.api import SHIPPED_MODEL, plan_from_depth
+from cfplan.api import SHIPPED_MODEL, PlanRequest, plan_from_depth
 from cfplan.config import load_config, replace_section
 from cfplan.errors import CfplanError
 from cfplan.learn.models import load_model
@@ -98,9 +98,8 @@ def main() -> None:
             for name in names:
                 cfg = replace_section(base, "verify", **MODELS[name]) if MODELS[name] else base
                 try:
-                    plan = plan_from_depth(
-                        rec.depth, camera, rec.goal, rec.start_q, model, cfg, 0, args.k
-                    )
+                    ask = PlanRequest(goal=rec.goal, start_q=rec.start_q, candidates=args.k)
+                    plan = plan_from_depth(rec.depth, camera, ask, model, cfg)
                 except CfplanError as exc:  # the start touches what is seen, ...
                     if name == names[0]:
                         inputs_refused += 1

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from cfplan.config import config_to_yaml, load_config
-from cfplan.label.run import label_scenes
+from cfplan.label.run import LabelRequest, label_scenes
 from cfplan.stages.gen_scenes import run as generate_scenes
 from cfplan.storage.atomic import atomic_write_text
 from cfplan.storage.labels import LabelsFile
@@ -62,7 +62,8 @@ def main() -> None:
             n = min(n, total)
             t0 = time.perf_counter()
             generate_scenes(cfg, n, SEEDS[split], scenes)
-            label_scenes(scenes, labels, cfg, workers=args.workers, first=n)
+            ask = LabelRequest(scenes=scenes, out=labels, workers=args.workers, first=n)
+            label_scenes(ask, cfg)
             write_card(args.out, cfg, overrides, args)
             done = labelled_count(labels)  # a scenes file grown further earlier counts too
             print(f"{split}: {done}/{total} scenes labelled ({time.perf_counter() - t0:.0f} s)")

@@ -11,7 +11,7 @@ import pytest
 
 from cfplan.config import load_config
 from cfplan.errors import CfplanError, StoreError
-from cfplan.label.run import label_scenes
+from cfplan.label.run import LabelRequest, label_scenes
 from cfplan.storage.labels import LabelsFile
 from cfplan.storage.records import partial_path
 from tests.conftest import ROOT, SMOKE, no_process_left, run_cli
@@ -41,7 +41,7 @@ def assert_same_labels(a, b):
 @pytest.fixture(scope="module")
 def serial_labels(tmp_path_factory, smoke_scenes):
     out = tmp_path_factory.mktemp("labels") / "serial.h5"
-    summary = label_scenes(smoke_scenes, out, smoke_label_cfg(), workers=1)
+    summary = label_scenes(LabelRequest(scenes=smoke_scenes, out=out), smoke_label_cfg())
     assert summary.labelled == 4
     return out
 
@@ -58,10 +58,10 @@ def test_real_labelling_keeps_the_surrogate_and_never_loses_to_the_default(seria
 def test_two_workers_and_dask_give_the_same_labels(tmp_path, smoke_scenes, serial_labels):
     cfg = smoke_label_cfg()
     pooled = tmp_path / "pool.h5"
-    label_scenes(smoke_scenes, pooled, cfg, workers=2)
+    label_scenes(LabelRequest(scenes=smoke_scenes, out=pooled, workers=2), cfg)
     assert_same_labels(read_labels(serial_labels), read_labels(pooled))
     dask = tmp_path / "dask.h5"
-    label_scenes(smoke_scenes, dask, cfg, workers=2, backend="dask")
+    label_scenes(LabelRequest(scenes=smoke_scenes, out=dask, workers=2, backend="dask"), cfg)
     assert_same_labels(read_labels(serial_labels), read_labels(dask))
 
 
@@ -153,15 +153,17 @@ def test_config_errors_are_user_errors(smoke_scenes, tmp_path):
     with pytest.raises(CfplanError, match="label.space"):
         load_config(SMOKE, ["label.space=wide"])
     with pytest.raises(StoreError):
-        label_scenes(tmp_path / "missing.h5", tmp_path / "x.h5", smoke_label_cfg())
+        label_scenes(
+            LabelRequest(scenes=tmp_path / "missing.h5", out=tmp_path / "x.h5"), smoke_label_cfg()
+        )
 
 
 def test_labelling_the_first_scenes_then_the_rest_equals_one_run(
     tmp_path, smoke_scenes, serial_labels
 ):
     out = tmp_path / "steps.h5"
-    first = label_scenes(smoke_scenes, out, smoke_label_cfg(), workers=1, first=2)
+    first = label_scenes(LabelRequest(scenes=smoke_scenes, out=out, first=2), smoke_label_cfg())
     assert (first.labelled, sorted(read_labels(out))) == (2, [0, 1])
-    rest = label_scenes(smoke_scenes, out, smoke_label_cfg(), workers=1)
+    rest = label_scenes(LabelRequest(scenes=smoke_scenes, out=out), smoke_label_cfg())
     assert (rest.labelled, rest.already) == (2, 2)
     assert_same_labels(read_labels(out), read_labels(serial_labels))

@@ -8,7 +8,7 @@ import torch
 
 from cfplan.config import load_config
 from cfplan.errors import CfplanError, StoreError
-from cfplan.label.run import label_scenes
+from cfplan.label.run import LabelRequest, label_scenes
 from cfplan.learn.checkpoint import MODEL_KIND, read_checkpoint
 from cfplan.learn.dataset import load_dataset
 from cfplan.learn.models import load_model
@@ -35,7 +35,7 @@ def tiny(tmp_path_factory):
     cfg = load_config(SMOKE, ["label.evals=2", "label.batch=2", "label.optimizer=random"])
     scenes, labels = root / "scenes.h5", root / "labels.h5"
     generate_scenes(cfg, 8, 21, scenes)
-    label_scenes(scenes, labels, cfg, workers=1)
+    label_scenes(LabelRequest(scenes=scenes, out=labels), cfg)
     return scenes, labels
 
 

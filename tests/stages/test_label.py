@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from cfplan.errors import CfplanError
+from cfplan.label.run import LabelRequest
 from cfplan.stages import label
 from cfplan.storage.labels import LabelsFile
 from cfplan.storage.scenes import ScenesFile
@@ -27,4 +28,4 @@ def test_every_scene_gets_its_label_with_the_whole_search(smoke_labelled):
 def test_labelling_onto_the_scenes_file_is_refused(smoke_labelled):
     scenes, _, cfg = smoke_labelled
     with pytest.raises(CfplanError, match="--scenes"):
-        label.run(scenes, scenes, cfg)
+        label.run(LabelRequest(scenes=scenes, out=scenes), cfg)

@@ -5,7 +5,7 @@ import numpy as np
 import yaml
 
 import cfplan
-from cfplan.api import fixed_gains, plan_from_depth
+from cfplan.api import PlanRequest, fixed_gains, plan_from_depth
 from cfplan.config import load_config
 from tests.conftest import ROOT, run_cli
 
@@ -34,13 +34,14 @@ def test_a_path_into_space_no_ray_reached_is_unverified_and_free_says_otherwise(
     camera, depth, task = _blinded()
     gains = fixed_gains(cfplan.default_gains(load_config().planner))
     strict = load_config(None, ["perception.no_return=unseen"])
-    plan = plan_from_depth(depth, camera, task["goal"], task["start_q"], gains, strict)
+    ask = PlanRequest(goal=task["goal"], start_q=task["start_q"])
+    plan = plan_from_depth(depth, camera, ask, gains, strict)
     assert plan.reached and not plan.arm_contact  # clear of everything that was seen
     assert plan.unverified and not plan.success
     assert plan.verdict().startswith("unverified: ") and "did not see" in plan.verdict()
     assert plan.summary()["unseen_depth_max"] > strict.verify.unseen_tolerance
     trusting = load_config(None, ["perception.no_return=unseen", "verify.unseen=free"])
-    again = plan_from_depth(depth, camera, task["goal"], task["start_q"], gains, trusting)
+    again = plan_from_depth(depth, camera, ask, gains, trusting)
     assert again.success and not again.unverified
     assert again.exposure.depth_max == plan.exposure.depth_max  # measured, not judged
 

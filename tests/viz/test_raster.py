@@ -68,12 +68,13 @@ def test_written_atomically_without_matplotlib(tmp_path):
         "import sys, numpy as np, yaml\n"
         "from pathlib import Path\n"
         "from cfplan.config import load_config\n"
-        "from cfplan.stages.plan_depth import run\n"
-        "from cfplan.api import EXAMPLES as ex\n"
+        "from cfplan.api import EXAMPLES as ex, PlanRequest\n"
+        "from cfplan.stages.plan_depth import PlanDepthRequest, run\n"
         f"out = Path({str(tmp_path / 'run')!r})\n"
         "task = yaml.safe_load((ex / 'task_0.yaml').read_text())\n"
-        "run(ex / 'depth_0.png', ex / 'camera_0.yaml', task['goal'], task['start_q'],\n"
-        "    load_config(), out, gains='default')\n"
+        "ask = PlanRequest(goal=task['goal'], start_q=task['start_q'])\n"
+        "run(PlanDepthRequest(depth=ex / 'depth_0.png', camera=ex / 'camera_0.yaml', out=out,\n"
+        "    plan=ask, gains='default'), load_config())\n"
         "assert 'matplotlib' not in sys.modules, 'matplotlib was imported'\n"
     )
     run_python(code)
