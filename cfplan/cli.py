@@ -316,6 +316,32 @@ def check_trajectory(
     )
 
 
+RateOpt = Annotated[
+    float | None,
+    typer.Option(
+        "--rate",
+        help="Samples per second of trajectory.csv (1000 for libfranka) [default: the "
+        "planner's own, 1 / rollout.control_dt].",
+    ),
+]
+DepthCandidatesOpt = Annotated[
+    int | None,
+    typer.Option(
+        "--candidates",
+        help="--depth with a model: plan with up to K gain vectors (the prediction, "
+        "then the model's bank) and check each [default: 8 with a model, 1 with --gains].",
+    ),
+]
+DepthPickOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--pick",
+        help="With --candidates: the 'first' safe one in the model's order (stops there), "
+        "or the 'cheapest' safe plan of all K [default: first].",
+    ),
+]
+
+
 @app.command("plan")
 def plan(
     out: Annotated[Path, typer.Option("--out", help="Output folder.")],
@@ -345,33 +371,12 @@ def plan(
         int, typer.Option("--seed", help="Seed of the random agents.", min=0, max=MAX_SEED)
     ] = 0,
     gif: Annotated[bool, typer.Option("--gif", help="Also write an animation.")] = False,
-    rate: Annotated[
-        float | None,
-        typer.Option(
-            "--rate",
-            help="Samples per second of trajectory.csv (1000 for libfranka) [default: the "
-            "planner's own, 1 / rollout.control_dt].",
-        ),
-    ] = None,
+    rate: RateOpt = None,
     picture: Annotated[
         bool, typer.Option("--picture/--no-picture", help="Write trajectory.png (--depth).")
     ] = True,
-    candidates: Annotated[
-        int | None,
-        typer.Option(
-            "--candidates",
-            help="--depth with a model: plan with up to K gain vectors (the prediction, "
-            "then the model's bank) and check each [default: 8 with a model, 1 with --gains].",
-        ),
-    ] = None,
-    pick: Annotated[
-        str | None,
-        typer.Option(
-            "--pick",
-            help="With --candidates: the 'first' safe one in the model's order (stops there), "
-            "or the 'cheapest' safe plan of all K [default: first].",
-        ),
-    ] = None,
+    candidates: DepthCandidatesOpt = None,
+    pick: DepthPickOpt = None,
     config: ConfigOpt = None,
     set_: SetOpt = None,
 ) -> None:

@@ -23,6 +23,25 @@ LEARNED_RIVALS = ("default", "best fixed", "fixed per family", "mean label")
 ORACLE = "oracle (per-scene HEBO)"
 
 
+# What every report's columns mean (written once, above the tables).
+DEFINITIONS = (
+    "Success: no contact (re-checked every <= 1 cm of end-effector travel) and final "
+    "distance <= 0.03 m. Refused: the method handed on no path (RRT-Connect unsolved; "
+    "a verified method with no candidate safe against the perceived voxels), so the "
+    "robot stays at the start: a failure without contact. Medians over scenes unless "
+    "marked. Clearance: end effector to the true primitives; arm clearance: every link "
+    "mesh to them (PyBullet), the smallest along each path. Wall time of a verified "
+    "method: every candidate it planned and checked. False successes: paths the "
+    "method's own check called safe (a verified method: against what the camera saw) "
+    "that touch the true scene; '-' for methods rolled out on the true scene, which "
+    "make no such claim. Unseen refused: refused because every path clear of what was "
+    "seen passes through space the camera did not see (verify.unseen). Within limits: "
+    "the method's joint path re-timed for the robot (robot.timing, the datasheet's "
+    "limits x robot.limit_scale) passes the 1 kHz finite-difference test; duration: its "
+    "time rest to rest."
+)
+
+
 def report_markdown(
     arrays: dict[str, dict[str, np.ndarray]], family: np.ndarray, command: str
 ) -> str:
@@ -32,27 +51,8 @@ def report_markdown(
     names, counts = np.unique(family, return_counts=True)
     kinds = ", ".join(f"{n} {name}" for name, n in zip(names, counts, strict=True))
     made = f" Made by: `{command}`" if command else ""
-    lines = [
-        "# cfplan evaluation",
-        "",
-        f"{n_scenes} held-out scenes ({kinds}).{made}",
-        "",
-        "Success: no contact (re-checked every <= 1 cm of end-effector travel) and final "
-        "distance <= 0.03 m. Refused: the method handed on no path (RRT-Connect unsolved; "
-        "a verified method with no candidate safe against the perceived voxels), so the "
-        "robot stays at the start: a failure without contact. Medians over scenes unless "
-        "marked. Clearance: end effector to the true primitives; arm clearance: every link "
-        "mesh to them (PyBullet), the smallest along each path. Wall time of a verified "
-        "method: every candidate it planned and checked. False successes: paths the "
-        "method's own check called safe (a verified method: against what the camera saw) "
-        "that touch the true scene; '-' for methods rolled out on the true scene, which "
-        "make no such claim. Unseen refused: refused because every path clear of what was "
-        "seen passes through space the camera did not see (verify.unseen). Within limits: "
-        "the method's joint path re-timed for the robot (robot.timing, the datasheet's "
-        "limits x robot.limit_scale) passes the 1 kHz finite-difference test; duration: its "
-        "time rest to rest.",
-        "",
-    ]
+    lines = ["# cfplan evaluation", "", f"{n_scenes} held-out scenes ({kinds}).{made}", ""]
+    lines += [DEFINITIONS, ""]
     groups = family_groups(family)
     if len(groups) > 1:
         lines += ["## Success by family", "", _success_matrix(arrays, groups), ""]

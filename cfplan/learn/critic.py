@@ -200,34 +200,7 @@ def fit_critic(
         )
     for epoch in tqdm(range(tc.epochs), desc="critic", unit="epoch", disable=not progress):
         rng = np.random.default_rng(np.random.SeedSequence(tc.seed, spawn_key=(epoch,)))
-        model.train()
-        losses = []
-        order = rng.permutation(len(train_set))
-        for start in range(0, len(order), tc.batch):
-            rows = order[start : start + tc.batch]
-            if len(rows) < 2:
-                continue
-            cols = _columns(rng, data.gains.shape[1], len(rows))
-            pts, task = augment(
-                train_set.points[rows], train_set.task[rows], rng, tc.rotate_z, tc.jitter
-            )
-            pts, task = centred(pts, task, centre)
-            pick = (rows[:, None], cols)
-            loss = critic_loss(
-                model(
-                    torch.from_numpy(pts).to(dev),
-                    torch.from_numpy(task).to(dev),
-                    _tensor(
-                        normaliser.encode(train_set.gains[pick].reshape(-1, N_GAINS)), dev
-                    ).reshape(*cols.shape, N_GAINS),
-                ),
-                _tensor(train_set.success[pick], dev),
-                _tensor(scale.encode(train_set.cost[pick]), dev),
-            )
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-            losses.append(loss.item())
+        losses = _critic_epoch(model, opt, train_set, (normaliser, scale), tc, rng, dev)
         sched.step()
         val = _val_loss(model, val_set, normaliser, scale, centre, dev)
         report.train_loss.append(float(np.mean(losses)) if losses else math.nan)
@@ -264,6 +237,41 @@ def fit_critic(
         **extra,
     )
     return report
+
+
+def _critic_epoch(model, opt, train_set, scales, tc, rng: np.random.Generator, dev) -> list:
+    """One epoch over train_set in batches of tc.batch scenes (augmented, a few evaluations
+    of each drawn by rng); scales: the gain normaliser and the cost scale. The losses."""
+    normaliser, scale = scales
+    centre = np.asarray(tc.centre, np.float32)
+    model.train()
+    losses = []
+    order = rng.permutation(len(train_set))
+    for start in range(0, len(order), tc.batch):
+        rows = order[start : start + tc.batch]
+        if len(rows) < 2:
+            continue
+        cols = _columns(rng, train_set.gains.shape[1], len(rows))
+        pts, task = augment(
+            train_set.points[rows], train_set.task[rows], rng, tc.rotate_z, tc.jitter
+        )
+        pts, task = centred(pts, task, centre)
+        pick = (rows[:, None], cols)
+        gains = normaliser.encode(train_set.gains[pick].reshape(-1, N_GAINS))
+        loss = critic_loss(
+            model(
+                torch.from_numpy(pts).to(dev),
+                torch.from_numpy(task).to(dev),
+                _tensor(gains, dev).reshape(*cols.shape, N_GAINS),
+            ),
+            _tensor(train_set.success[pick], dev),
+            _tensor(scale.encode(train_set.cost[pick]), dev),
+        )
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        losses.append(loss.item())
+    return losses
 
 
 def _columns(rng: np.random.Generator, evaluations: int, rows: int) -> np.ndarray:

@@ -90,24 +90,9 @@ def _fit(
     model = PointNet2Regressor(tc.network).to(dev)
     opt = torch.optim.Adam(model.parameters(), lr=tc.lr, weight_decay=tc.weight_decay)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(tc.epochs, 1))
-    report = TrainReport(0, -1, math.inf)
-    start_epoch, stale = 0, 0
     resume = last_path(out)
     started_fresh = not resume.exists() and not out.exists()
-    if resume.exists():
-        state = read_checkpoint(resume)
-        torch.set_rng_state(state["torch_rng"])
-        model.load_state_dict(state["model"])
-        opt.load_state_dict(state["optimizer"])
-        sched.load_state_dict(state["scheduler"])
-        start_epoch, stale = state["epoch"] + 1, state["stale"]
-        report = TrainReport(
-            state["epoch"] + 1,
-            state["best_epoch"],
-            state["best_val"],
-            state["train_loss"],
-            state["val_loss"],
-        )
+    start_epoch, stale, report = _resumed(resume, model, opt, sched)
     net = model
     if world > 1:
         ids = [dev.index] if dev.type == "cuda" else None
@@ -149,21 +134,7 @@ def _fit(
         if rank == 0:
             if improved:
                 save_checkpoint(out, model, normaliser, cfg, epoch=epoch, best_val=val_loss)
-            save_checkpoint(
-                resume,
-                model,
-                normaliser,
-                cfg,
-                epoch=epoch,
-                stale=stale,
-                best_epoch=report.best_epoch,
-                best_val=report.best_val,
-                train_loss=report.train_loss,
-                val_loss=report.val_loss,
-                optimizer=opt.state_dict(),
-                scheduler=sched.state_dict(),
-                torch_rng=torch.get_rng_state(),
-            )
+            _save_last(resume, model, normaliser, cfg, epoch, stale, report, opt, sched)
         bar.set_postfix(train=f"{train_loss:.3f}", val=f"{val_loss:.3f}")
         if stale >= tc.patience:
             break
@@ -171,22 +142,69 @@ def _fit(
     report.seconds_per_epoch = (time.perf_counter() - t_start) / max(epochs_now, 1)
     report.is_main = rank == 0
     if rank == 0:
-        best = read_checkpoint(out)
-        model.load_state_dict(best["model"])
-        report.metrics = evaluate_split(model, normaliser, val_set, centre, cfg, dev)
-        save_checkpoint(
-            out,
-            model,
-            normaliser,
-            cfg,
-            epoch=best["epoch"],
-            best_val=best["best_val"],
-            metrics=report.metrics,
-            train_rows=train_set.indices.tolist(),
-            val_rows=val_set.indices.tolist(),
-            bank=gain_bank(train_set.gains, normaliser).tolist(),
-        )
+        report.metrics = _finish_best(out, model, normaliser, train_set, val_set, cfg, dev)
     return report
+
+
+def _resumed(resume: Path, model, opt, sched) -> tuple[int, int, TrainReport]:
+    """(first epoch to run, epochs without improvement, the report so far): from the last
+    checkpoint when there is one (weights, optimiser, schedule and torch's generator
+    restored), else from the start."""
+    if not resume.exists():
+        return 0, 0, TrainReport(0, -1, math.inf)
+    state = read_checkpoint(resume)
+    torch.set_rng_state(state["torch_rng"])
+    model.load_state_dict(state["model"])
+    opt.load_state_dict(state["optimizer"])
+    sched.load_state_dict(state["scheduler"])
+    report = TrainReport(
+        state["epoch"] + 1,
+        state["best_epoch"],
+        state["best_val"],
+        state["train_loss"],
+        state["val_loss"],
+    )
+    return state["epoch"] + 1, state["stale"], report
+
+
+def _save_last(resume: Path, model, normaliser, cfg: Config, epoch, stale, report, opt, sched):
+    """The last checkpoint: everything a resumed run needs to equal an uninterrupted one."""
+    save_checkpoint(
+        resume,
+        model,
+        normaliser,
+        cfg,
+        epoch=epoch,
+        stale=stale,
+        best_epoch=report.best_epoch,
+        best_val=report.best_val,
+        train_loss=report.train_loss,
+        val_loss=report.val_loss,
+        optimizer=opt.state_dict(),
+        scheduler=sched.state_dict(),
+        torch_rng=torch.get_rng_state(),
+    )
+
+
+def _finish_best(out: Path, model, normaliser, train_set, val_set, cfg: Config, dev) -> dict:
+    """The best checkpoint again, with its validation metrics, the split and the bank."""
+    best = read_checkpoint(out)
+    model.load_state_dict(best["model"])
+    centre = np.asarray(cfg.train.centre, np.float32)
+    metrics = evaluate_split(model, normaliser, val_set, centre, cfg, dev)
+    save_checkpoint(
+        out,
+        model,
+        normaliser,
+        cfg,
+        epoch=best["epoch"],
+        best_val=best["best_val"],
+        metrics=metrics,
+        train_rows=train_set.indices.tolist(),
+        val_rows=val_set.indices.tolist(),
+        bank=gain_bank(train_set.gains, normaliser).tolist(),
+    )
+    return metrics
 
 
 def _diverged(out: Path, resume: Path, epoch: int, started_fresh: bool) -> None:
