@@ -201,9 +201,25 @@ def _ratios(q: np.ndarray, dt: float, limits: JointLimits) -> np.ndarray:
     )
 
 
+def _no_interior_stops(sd: np.ndarray) -> np.ndarray:
+    """Path speeds (G,) with no stop inside the path: the forward pass can clip a grid point
+    next to the end to rest (the discrete problem then says "stop one point early"), and two
+    neighbouring points at rest take forever between them. Such a point moves at half its
+    faster neighbour's speed; the limit check after sampling slows down what that breaks."""
+    stops = np.flatnonzero(sd[1:-1] <= 0.0) + 1
+    if not len(stops):
+        return sd
+    sd = sd.copy()
+    floor = 1e-6 * max(float(sd.max()), 1e-12)
+    for k in stops:
+        sd[k] = max(0.5 * max(sd[k - 1], sd[k + 1]), floor)
+    return sd
+
+
 def _sample_profile(grid: np.ndarray, sd: np.ndarray, dt: float, window: int) -> np.ndarray:
     """s(t) every dt along the grid at path speeds sd (constant path acceleration between
     grid points), then twice averaged over `window` samples, at rest before and after."""
+    sd = _no_interior_stops(sd)
     ds = np.diff(grid)
     seg = 2.0 * ds / np.maximum(sd[:-1] + sd[1:], 1e-12)
     starts = np.r_[0.0, np.cumsum(seg)]

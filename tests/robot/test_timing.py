@@ -84,3 +84,17 @@ def test_the_robot_check_finds_what_it_would_refuse():
 def test_a_path_that_does_not_move_is_a_trajectory_at_rest():
     tr = retime(np.tile(HOME, (5, 1)), np.arange(5) * 0.02, JointLimits.datasheet(0.8), 50.0)
     assert tr.duration == 0.0 and np.array_equal(tr.q[0], HOME)
+
+
+def test_a_path_whose_profile_stops_one_point_early_is_timed_in_finite_time():
+    """A default-gains rollout (fresh mixed scenes, seed 7100, scene 2) whose forward pass
+    clipped the point before the end to rest: two neighbours at rest took ~1e297 s between
+    them (14.8 TiB of samples) before the interior stop was lifted."""
+    from pathlib import Path
+
+    from cfplan.robot.timing import limit_problem
+
+    data = np.load(Path(__file__).parent / "data" / "stop_near_end.npz")
+    tr = retime(data["q"], data["t"], JointLimits.datasheet(0.8), 1000.0)
+    assert tr.duration < 20.0 and not limit_problem(tr)
+    np.testing.assert_allclose(tr.q[-1], data["q"][-1], atol=1e-6)
