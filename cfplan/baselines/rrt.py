@@ -87,7 +87,9 @@ def plan_rrt_connect(
     t0 = time.perf_counter()
     solved = bool(ss.solve(time_limit)) and ss.haveExactSolutionPath()
     if solved:
-        ss.simplifySolution(0.2)
+        # simplifyMax, not simplifySolution(seconds): a time budget makes the path depend on
+        # how busy the machine is; this runs the same shortcuts and smoothing to the end.
+        ss.getPathSimplifier().simplifyMax(ss.getSolutionPath())
     wall = time.perf_counter() - t0
     if not solved:
         return RRTResult(False, np.asarray(start_q, float)[None], wall)

@@ -21,8 +21,9 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-CLOCK_WORDS = ("wall_time", "planning_wall_time", "code_version", "seconds", "elapsed")
-PATH_KEYS = ("scenes_file", "labels_file", "model_file")
+CLOCK_WORDS = ("wall_time", "code_version", "seconds", "elapsed", "timings", "timing_s")
+# inputs named by path: the same file lies elsewhere in another checkout
+PATH_KEYS = ("scenes_file", "labels_file", "model_file", "depth", "gains_source", "scenes")
 
 
 def _skipped(name: str) -> bool:
