@@ -22,6 +22,7 @@ SMALL = [
 ]
 
 
+@pytest.mark.slow  # a learning threshold: 14 s of training, held on every float path
 def test_the_net_learns_which_gains_succeed_for_which_task():
     """Success iff gain 0 exceeds the task's first coordinate: the critic must read the
     gains against the context, and its score must choose succeeding gains.
