@@ -133,7 +133,10 @@ def label_bank(
     from cfplan.stages import label_bank as stage
 
     cfg = _config(config, set_)
-    s = stage.run(scenes, model, out, cfg, workers, progress=True)
+    ask = stage.LabelBankRequest(
+        scenes=scenes, model=model, out=out, workers=workers, progress=True
+    )
+    s = stage.run(ask, cfg)
     shares = ", ".join(f"{x:.0%}" for x in s.success)
     typer.echo(
         f"measured {s.measured} scenes ({s.already} already in {out}); success per bank "
@@ -166,7 +169,8 @@ def train(
     from cfplan.stages import train as stage
 
     cfg = _config(config, set_, **{"train.epochs": epochs, "train.batch": batch})
-    report = stage.run(scenes, labels, out, cfg, device=device, progress=True)
+    ask = stage.TrainRequest(scenes=scenes, labels=labels, out=out, device=device, progress=True)
+    report = stage.run(ask, cfg)
     if report.is_main:  # under torchrun, rank 0 reports
         typer.echo(format_metrics(report.metrics))
         typer.echo(
@@ -208,7 +212,10 @@ def tune_fixed_cmd(
     from cfplan.stages import tune_fixed as stage
 
     cfg = _config(config, set_, **{"label.evals": evals, "label.batch": batch})
-    _, reused = stage.run(scenes, out, cfg, workers, True, family, max_scenes)
+    ask = stage.TuneFixedRequest(
+        scenes=scenes, out=out, workers=workers, family=family, max_scenes=max_scenes
+    )
+    _, reused = stage.run(ask, cfg)
     typer.echo(f"{'reused' if reused else 'wrote'} {out}")
 
 
@@ -427,7 +434,10 @@ def _plan_depth(request: PlanDepthRequest, cfg: Config) -> None:
 def _plan_scene(scenes, index, gains, cfg: Config, out, seed, gif, rate) -> None:
     from cfplan.stages import plan_scene as stage
 
-    p = stage.run(scenes, index, gains, cfg, out, seed, gif, rate)
+    ask = stage.PlanSceneRequest(
+        scenes=scenes, out=out, index=index, gains=gains, seed=seed, gif=gif, rate=rate
+    )
+    p = stage.run(ask, cfg)
     r = p.rollout
     verdict = "success" if p.success else ("contact" if r.contact else "goal not reached")
     if r.cost.success and p.retimed_contact:

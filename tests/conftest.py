@@ -51,7 +51,7 @@ def smoke_model(tmp_path_factory, smoke_labelled):
     scenes, labels, cfg = smoke_labelled
     cfg = replace_section(cfg, "train", epochs=2, batch=2)
     out = tmp_path_factory.mktemp("model") / "model.pt"
-    report = train.run(scenes, labels, out, cfg, device="cpu")
+    report = train.run(train.TrainRequest(scenes=scenes, labels=labels, out=out, device="cpu"), cfg)
     return out, report, cfg
 
 

@@ -49,14 +49,21 @@ def bank_outcomes(scenes_path: str, index: int, bank: np.ndarray, cfg: Config):
     return index, success, cost
 
 
-def run(
-    scenes: Path,
-    model: Path,
-    out: Path,
-    cfg: Config,
-    workers: int = 1,
-    progress: bool = False,
-) -> BankSummary:
+@dataclass(frozen=True, kw_only=True)
+class LabelBankRequest:
+    """The `label-bank` command: the scenes, the model whose bank is measured, the outcomes
+    file it grows (out) and the local workers."""
+
+    scenes: Path
+    model: Path
+    out: Path
+    workers: int = 1
+    progress: bool = False
+
+
+def run(request: LabelBankRequest, cfg: Config) -> BankSummary:
+    scenes, model, out = request.scenes, request.model, request.out
+    workers, progress = request.workers, request.progress
     check_output(out, OUTCOMES_KIND, {"--scenes": scenes, "--model": model})
     from cfplan.learn.models import load_model
 

@@ -28,21 +28,30 @@ from cfplan.storage.scenes import ScenesFile
 from cfplan.viz.raster import write_trajectory_picture
 
 
-def run(
-    scenes: str | Path,
-    index: int,
-    gains: str,
-    cfg: Config,
-    out: str | Path,
-    seed: int = 0,
-    gif: bool = False,
-    rate: float | None = None,
-) -> ScenePlan:
+@dataclass(frozen=True, kw_only=True)
+class PlanSceneRequest:
+    """The `plan --scenes` command: scene `index` of the scenes file, the gains ('default',
+    a gains YAML or a labels file of these scenes), the output folder, the agents' seed,
+    an animation too (gif), the trajectory's samples per second (rate; None: the
+    planner's own)."""
+
+    scenes: Path
+    out: Path
+    index: int = 0
+    gains: str = "default"
+    seed: int = 0
+    gif: bool = False
+    rate: float | None = None
+
+
+def run(request: PlanSceneRequest, cfg: Config) -> ScenePlan:
     """Roll out the gains named by `gains` ('default', a gains YAML or a labels file of
     these scenes) on scene `index`, re-time it for the robot (sampled at `rate` Hz, None:
     the planner's own) and write trajectory.csv, summary.json and trajectory.png (and
     trajectory.gif) into the folder `out`."""
-    rate = output_rate(rate, cfg.rollout.control_dt)
+    r = request
+    scenes, index, gains, out, seed, gif = r.scenes, r.index, r.gains, r.out, r.seed, r.gif
+    rate = output_rate(r.rate, cfg.rollout.control_dt)
     inputs = {"--scenes": Path(scenes), "--gains": None if gains == "default" else Path(gains)}
     check_output(Path(out), FOLDER, inputs, RUN_FILES)
     with ScenesFile(scenes) as f:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+from dataclasses import dataclass
 from pathlib import Path
 
 from cfplan.config import Config
@@ -15,14 +16,20 @@ from cfplan.storage.guard import MODEL, check_output, file_kind
 from cfplan.storage.outcomes import OUTCOMES_KIND
 
 
-def run(
-    scenes: Path,
-    labels: Path,
-    out: Path,
-    cfg: Config,
-    device: str = "auto",
-    progress: bool = False,
-) -> TrainReport:
+@dataclass(frozen=True, kw_only=True)
+class TrainRequest:
+    """The `train` command: the scenes, their labels (or a bank's outcomes for the choice
+    target), the checkpoint it writes (out; the last epoch beside it) and the device."""
+
+    scenes: Path
+    labels: Path
+    out: Path
+    device: str = "auto"
+    progress: bool = False
+
+
+def run(request: TrainRequest, cfg: Config) -> TrainReport:
+    scenes, labels, out, progress = request.scenes, request.labels, request.out, request.progress
     inputs = {"--scenes": scenes, "--labels": labels}
     check_output(out, MODEL, inputs)
     check_output(last_path(out), MODEL, inputs)
@@ -38,7 +45,7 @@ def run(
     # holds the lock for all of them.
     first = int(os.environ.get("RANK", "0")) == 0
     with output_lock(out) if first else contextlib.nullcontext():
-        return train_model(scenes, labels, out, cfg, device, progress, shares)
+        return train_model(scenes, labels, out, cfg, request.device, progress, shares)
 
 
 def _check_labels_kind(labels: Path, target: str) -> None:

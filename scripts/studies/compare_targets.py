@@ -29,6 +29,7 @@ from cfplan.learn.report import GROUP_ORDER, format_metrics
 from cfplan.planner.gains import default_gains
 from cfplan.stages.evaluate import evaluate
 from cfplan.stages.gen_scenes import run as generate_scenes
+from cfplan.stages.train import TrainRequest
 from cfplan.stages.train import run as train
 from cfplan.storage.atomic import atomic_write_text
 from cfplan.storage.labels import LabelsFile
@@ -54,9 +55,11 @@ def main() -> None:
     for target in targets:
         cfg = load_config(None, ["scenes.family=mixed", f"train.target={target}", *args.set])
         t0 = time.perf_counter()
-        reports[target] = train(
-            train_scenes, train_labels, args.out / f"{target}.pt", cfg, args.device, True
-        )
+        ask = TrainRequest(
+            scenes=train_scenes, labels=train_labels, out=args.out / f"{target}.pt",
+            device=args.device, progress=True,
+        )  # fmt: skip
+        reports[target] = train(ask, cfg)
         seconds[target] = time.perf_counter() - t0
         print(f"{target}: trained in {seconds[target]:.0f} s")
     models = {t: load_model(args.out / f"{t}.pt") for t in targets}

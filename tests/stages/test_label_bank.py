@@ -26,7 +26,9 @@ SHIPPED = ROOT / "cfplan" / "assets" / "cfplan_mixed.npz"
 def measured(smoke_scenes, tmp_path_factory):
     cfg = load_config(SMOKE)
     out = tmp_path_factory.mktemp("bank") / "outcomes.h5"
-    summary = label_bank.run(smoke_scenes, SHIPPED, out, cfg)
+    summary = label_bank.run(
+        label_bank.LabelBankRequest(scenes=smoke_scenes, model=SHIPPED, out=out), cfg
+    )
     return cfg, out, summary
 
 
@@ -49,18 +51,27 @@ def test_outcomes_are_the_banks_rollouts_judged_as_evaluate_judges(measured, smo
 def test_a_rerun_measures_nothing_again_and_other_settings_are_refused(measured, smoke_scenes):
     cfg, out, _ = measured
     before = out.read_bytes()
-    again = label_bank.run(smoke_scenes, SHIPPED, out, cfg)
+    again = label_bank.run(
+        label_bank.LabelBankRequest(scenes=smoke_scenes, model=SHIPPED, out=out), cfg
+    )
     assert (again.measured, again.already) == (0, 4)
     assert out.read_bytes() == before
     other = load_config(SMOKE, ["rollout.time_limit=3"])
     with pytest.raises(CfplanError, match="different"):
-        label_bank.run(smoke_scenes, SHIPPED, out, other)
+        label_bank.run(
+            label_bank.LabelBankRequest(scenes=smoke_scenes, model=SHIPPED, out=out), other
+        )
     assert out.read_bytes() == before
 
 
 def test_two_workers_measure_the_same(measured, smoke_scenes, tmp_path):
     cfg, out, _ = measured
-    label_bank.run(smoke_scenes, SHIPPED, tmp_path / "two.h5", cfg, workers=2)
+    label_bank.run(
+        label_bank.LabelBankRequest(
+            scenes=smoke_scenes, model=SHIPPED, out=tmp_path / "two.h5", workers=2
+        ),
+        cfg,
+    )
     with OutcomesFile(out) as a, OutcomesFile(tmp_path / "two.h5") as b:
         one, two = a.read_all(), b.read_all()
     np.testing.assert_array_equal(one.success, two.success)
@@ -86,8 +97,18 @@ def test_train_refuses_the_wrong_kind_of_labels(measured, smoke_scenes, tmp_path
     _, out, _ = measured
     robust = load_config(SMOKE)
     with pytest.raises(CfplanError, match="outcomes file"):
-        train.run(smoke_scenes, out, tmp_path / "m.pt", robust, device="cpu")
+        train.run(
+            train.TrainRequest(
+                scenes=smoke_scenes, labels=out, out=tmp_path / "m.pt", device="cpu"
+            ),
+            robust,
+        )
     choice = load_config(SMOKE, ["train.target=choice"])
     with pytest.raises(CfplanError, match="label-bank"):
-        train.run(smoke_scenes, smoke_scenes, tmp_path / "m.pt", choice, device="cpu")
+        train.run(
+            train.TrainRequest(
+                scenes=smoke_scenes, labels=smoke_scenes, out=tmp_path / "m.pt", device="cpu"
+            ),
+            choice,
+        )
     assert not (tmp_path / "m.pt").exists()

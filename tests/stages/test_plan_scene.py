@@ -7,7 +7,8 @@ from cfplan.stages import check_trajectory, plan_scene
 
 def test_a_stored_scene_is_planned_re_timed_and_written(smoke_scenes, smoke_cfg, tmp_path):
     out = tmp_path / "run"
-    plan = plan_scene.run(smoke_scenes, 0, "default", smoke_cfg, out, rate=1000.0)
+    ask = plan_scene.PlanSceneRequest(scenes=smoke_scenes, out=out, rate=1000.0)
+    plan = plan_scene.run(ask, smoke_cfg)
     assert sorted(p.name for p in out.iterdir()) == [
         "summary.json",
         "trajectory.csv",

@@ -25,4 +25,4 @@ def test_the_checkpoints_predict_gains_for_a_scene(smoke_model, smoke_labelled):
 def test_training_onto_the_labels_file_is_refused(smoke_labelled):
     scenes, labels, cfg = smoke_labelled
     with pytest.raises(CfplanError, match="--labels"):
-        train.run(scenes, labels, labels, cfg, device="cpu")
+        train.run(train.TrainRequest(scenes=scenes, labels=labels, out=labels, device="cpu"), cfg)

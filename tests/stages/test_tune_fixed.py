@@ -14,8 +14,9 @@ pytestmark = pytest.mark.slow  # labels or trains (HEBO, torch): seconds each
 def test_the_tuned_vector_is_written_and_reused(smoke_scenes, smoke_cfg, tmp_path):
     cfg = replace_section(smoke_cfg, "label", evals=4, batch=4)
     out = tmp_path / "fixed.yaml"
-    gains, reused = tune_fixed.run(smoke_scenes, out, cfg, progress=False)
+    ask = tune_fixed.TuneFixedRequest(scenes=smoke_scenes, out=out, progress=False)
+    gains, reused = tune_fixed.run(ask, cfg)
     assert not reused and gains.shape == (36,)
     np.testing.assert_allclose(load_gains(str(out), cfg.planner), gains)
-    again, reused = tune_fixed.run(smoke_scenes, out, cfg, progress=False)
+    again, reused = tune_fixed.run(ask, cfg)
     assert reused and np.array_equal(again, gains)
