@@ -25,6 +25,7 @@ ORACLE = "oracle (per-scene HEBO)"
 
 # What every report's columns mean (written once, above the tables).
 DEFINITIONS = (
+    "Success intervals: the percentile bootstrap of the scenes (2,000 resamples, seed 0). "
     "Success: no contact (re-checked every <= 1 cm of end-effector travel) and final "
     "distance <= 0.03 m. Refused: the method handed on no path (RRT-Connect unsolved; "
     "a verified method with no candidate safe against the perceived voxels), so the "
@@ -152,7 +153,7 @@ def _false_successes(values: np.ndarray) -> str:
 
 def _method_table(arrays: dict, mask: np.ndarray) -> str:
     lines = [
-        "| method | success | refused | unseen refused | contact | false successes "
+        "| method | success [95 % interval] | refused | unseen refused | contact | false successes "
         "| final dist [m] | path length [m] | min clearance [m] "
         "| arm clearance p50 [m] | arm clearance min [m] | smoothness | J "
         "| wall time p50 [s] | wall time p90 [s] | within limits | duration p50 [s] |",
@@ -161,8 +162,9 @@ def _method_table(arrays: dict, mask: np.ndarray) -> str:
     for name, full in arrays.items():
         a = {k: v[mask] for k, v in full.items()}
         med = {k: float(np.median(v)) for k, v in a.items()}
+        share, lo, hi = paired_bootstrap(a["success"], np.zeros_like(a["success"]))
         lines.append(
-            f"| {name} | {a['success'].mean():.0%} | {a['refused'].mean():.0%} "
+            f"| {name} | {share:.0%} [{lo:.0%}, {hi:.0%}] | {a['refused'].mean():.0%} "
             f"| {a['unseen_refused'].mean():.0%} | {a['contact'].mean():.0%} "
             f"| {_false_successes(a['false_success'])} "
             f"| {med['final_distance']:.3f} | {med['path_length']:.3f} "

@@ -59,3 +59,12 @@ def method(success: list[int]) -> dict[str, np.ndarray]:
     values = {k: np.zeros(len(success)) for k in METRICS}
     values["success"] = np.array(success, float)
     return values
+
+
+def test_each_methods_success_carries_its_bootstrap_interval():
+    from cfplan.evaluation.report import report_markdown
+
+    arrays = {"default": method([1, 0, 1, 1]), "learned": method([1, 1, 1, 1])}
+    text = report_markdown(arrays, np.array(["shelf"] * 4), "")
+    rows = {line.split(" | ")[0]: line for line in text.splitlines() if line.startswith("| ")}
+    assert "| 75% [" in rows["| default"] and "| 100% [100%, 100%] |" in rows["| learned"]
