@@ -38,13 +38,11 @@ class LabelConfig:
     gp_epochs: int = 100
     gp_noise_lb: float = 8e-4
     gp_optimizer: Literal["adam", "lbfgs", "psgld"] = "adam"  # HEBO's psgld diverges in 36-d
-    # Generations of HEBO's evolutionary search of the acquisition (population 100). HEBO
-    # 0.3.6 runs 100; 30 took HEBO's share of labelling from 39 % to 21 % with an equal or
-    # lower J on the 10 scenes of scripts/benchmarks/bench_label.py (docs/labelling.md).
+    # Generations of HEBO's evolutionary search of the acquisition (population 100; HEBO
+    # 0.3.6 runs 100): why 30, docs/studies/settings.md.
     acq_generations: int = 30
     # How that search runs: "arrays" (pymoo's NSGA-II on arrays, the same operators) or
-    # "dicts" (HEBO's own, on pymoo's mixed-variable individuals: 70 % of the search in
-    # Python bookkeeping). docs/labelling.md has both measured.
+    # "dicts" (HEBO's own, on pymoo's mixed-variable individuals); docs/studies/settings.md.
     acq_search: Literal["arrays", "dicts"] = "arrays"
     # The searcher is told min(J, fit_cap): the contact penalty (+10) would otherwise swamp
     # the GP's view of the small differences between successes. 0 = tell the raw J.

@@ -62,8 +62,7 @@ class PlannerConfig:
     reference_distance: float = 0.1  # d_ref of the force normalisation
     distance_floor: float = 1e-3
     # The circular field, repulsion and the arm-aware clearance wish fade out within this
-    # distance of the goal. 0.3 (was 0.2): 73 % -> 81 % success on the 180 scenes of
-    # scripts/benchmarks/bench_families.py, contacts 4 -> 4 (docs/benchmarks.md).
+    # distance of the goal (why 0.3: docs/studies/settings.md).
     approach_distance: float = 0.3
     dt: float = 0.01  # real agent integration step
     tick: float = 0.1  # planning period (paper: 10 Hz)
@@ -134,7 +133,7 @@ class RolloutConfig:
     avoid_speed: float = 0.3  # m/s of approach allowed at the influence distance
     # A rollout whose end effector has come no nearer the goal by stall_progress for
     # stall_time simulated seconds has stalled and ends there (0: run to the time limit).
-    stall_time: float = 0.0  # s; 3 s: 22 % less rollout time, 5 points less success (cells)
+    stall_time: float = 0.0  # s (what 3 s costs: docs/studies/settings.md)
     stall_progress: float = 0.01  # m
 
     def problems(self) -> Problems:

@@ -116,14 +116,13 @@ class PerceptionConfig:
     downsample_pitch: float = 0.03  # m; sets the FPS input size (~3.7k points, 12 ms)
     n_points: int = 2500
     voxel_pitch: float = 0.04
-    # 2 cm: with the shipped model's 8 candidates 94.0 % of the mixed test scenes end safe on
-    # the true scene against 88.5 % with 3 cm spheres (scripts/studies/check_occlusion.py): 3 cm
-    # spheres swell a surface by 3 cm and shut the arm out of cubbies and shelves.
+    # The voxel spheres' radius: wider ones swell every surface by as much and shut the arm
+    # out of cubbies and shelves (why 2 cm: docs/studies/settings.md).
     voxel_radius: float = 0.02
     min_points_per_voxel: int = 3
     occlusion_depth: float = 0.0  # m of assumed-occupied space behind each seen voxel
     # plan --depth refuses an image whose pixels inside the workspace are fewer than this
-    # share of the image (the examples: 41 % and 44 %): a near-empty image is no empty world
+    # share of the image: a near-empty image is no empty world (docs/studies/settings.md)
     min_valid_share: float = 0.01
     # the seen/free/unseen map (perception.visibility): its cell size, and every ray_stride-th
     # pixel cast in each direction (3: 1.5 cm between rays at 2 m with the examples' camera)
