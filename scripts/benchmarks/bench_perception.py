@@ -90,7 +90,25 @@ def example_map(cfg, repeats: int) -> None:
         t0 = time.perf_counter()
         robot_mask(camera, q, depth)
         rows["robot mask"].append(time.perf_counter() - t0)
-    print(f"on the shipped depth_0.png: {vis.unseen_share():.0%} of the workspace unseen")
+    from cfplan.perception.fusion import LiveMap
+    from cfplan.robot.kinematics import arm_spheres
+
+    pc = cfg.perception
+    live = LiveMap(pc.workspace.lo, pc.workspace.hi, pc.voxel_pitch, pc.voxel_radius,
+                   pc.max_depth, pc.ray_stride)  # fmt: skip
+    spheres = arm_spheres(q)
+    live.update(depth, arm, camera.K, camera.base_T_camera, spheres)  # compile
+    rows["live map: fuse one frame"], rows["live map: mask + fuse"] = [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        live.update(depth, arm, camera.K, camera.base_T_camera, spheres)
+        rows["live map: fuse one frame"].append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        mask = robot_mask(camera, q, depth)
+        live.update(depth, mask, camera.K, camera.base_T_camera, spheres)
+        rows["live map: mask + fuse"].append(time.perf_counter() - t0)
+    print(f"on the shipped depth_0.png ({camera.width} x {camera.height}): "
+          f"{vis.unseen_share():.0%} of the workspace unseen")  # fmt: skip
     print(percentile_table(rows, "ms", 1e3))
 
 

@@ -1,0 +1,167 @@
+"""A map that lives: depth frames fused one after the other into occupied, free and unseen
+cells, so that what moved away is cleared, what appears is added, and space the arm hid
+becomes seen once the arm has moved out of the way.
+
+Each frame is cast as one image is (perception.visibility: rays through every stride-th
+pixel mark the cells they pass free; the arm's pixels end their rays at the arm; cells
+inside the arm's spheres at the frame's pose are free), and every pixel's return adds to
+the cell it ends in. A cell's belief is a clamped log-odds (as OctoMap keeps it): a
+frame with at least `min_hits` returns in a cell adds `hit`, a frame whose rays pass
+through it adds `miss`, and the cell is occupied while its belief is above 0. With the
+defaults an obstacle is in the map from the first frame that sees it and gone after the
+fourth frame that sees through where it was (0.4 s at 10 Hz); a cell no frame has seen
+stays unseen. Obstacles for the planner: voxel spheres at the centroid of the returns of
+each occupied cell's latest frame. Pure numpy/numba; no I/O.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from cfplan.core.jit import kernel
+from cfplan.perception.visibility import (
+    FREE,
+    OCCUPIED,
+    UNSEEN,
+    VisibilityMap,
+    _cast,
+    _distance_to_seen,
+    _free_spheres,
+)
+
+HIT, MISS, BELIEF_MIN, BELIEF_MAX = 0.85, -0.4, -2.0, 1.5
+
+
+class LiveMap:
+    """Occupancy over the box lo (3,) .. hi (3,) in cells of `pitch` m, fused from depth
+    frames (update); voxels() the obstacles, visibility() the seen/free/unseen map.
+    Allocates its arrays once: an update writes into them and allocates nothing that grows
+    with the number of frames."""
+
+    def __init__(
+        self,
+        lo,
+        hi,
+        pitch: float,
+        voxel_radius: float,
+        max_depth: float,
+        stride: int = 3,
+        min_hits: int = 3,
+        no_return_free: bool = True,
+    ):
+        self.lo = np.asarray(lo, np.float64)
+        self.pitch = float(pitch)
+        dims = np.ceil((np.asarray(hi, np.float64) - self.lo) / pitch).astype(np.int64)
+        self.dims = tuple(int(d) for d in np.maximum(dims, 1))
+        self.voxel_radius, self.max_depth = float(voxel_radius), float(max_depth)
+        self.stride, self.min_hits, self.no_return_free = int(stride), int(min_hits), no_return_free
+        self.belief = np.zeros(self.dims, np.float32)
+        self.seen = np.zeros(self.dims, np.bool_)
+        self.centroid = np.zeros((*self.dims, 3), np.float32)
+        self._observed = np.zeros(self.dims, np.uint8)  # this frame: UNSEEN, FREE, OCCUPIED
+        self._sums = np.zeros((*self.dims, 3), np.float64)
+        self._counts = np.zeros(self.dims, np.int32)
+        self.frames = 0
+
+    def update(
+        self,
+        depth: np.ndarray,
+        arm: np.ndarray,
+        K: np.ndarray,
+        base_T_camera: np.ndarray,
+        arm_spheres: np.ndarray | None = None,
+    ) -> None:
+        """Fuse one depth frame (H, W) m (0: no return); arm (H, W) bool: the pixels that
+        show the robot at the frame's pose (robot_mask); arm_spheres (S, 4): the arm's
+        spheres at that pose (their cells hold the arm: free)."""
+        self._observed[...] = UNSEEN
+        no_carry = np.full(depth.shape, np.nan, np.float32)
+        depth32 = np.ascontiguousarray(depth, np.float32)
+        arm = np.ascontiguousarray(arm, np.bool_)
+        K, T = np.asarray(K, np.float64), np.asarray(base_T_camera, np.float64)
+        _cast(
+            depth32, arm, no_carry, K, T, self.lo, self.pitch, self.max_depth, self.stride,
+            bool(self.no_return_free), self._observed,
+        )  # fmt: skip
+        if arm_spheres is not None and len(arm_spheres):
+            spheres = np.ascontiguousarray(arm_spheres, np.float64)
+            _free_spheres(self._observed, self.lo, self.pitch, spheres)
+        _returns(depth32, arm, K, T, self.lo, self.pitch, self.max_depth, self._sums, self._counts)
+        _fuse(
+            self._observed, self._sums, self._counts, self.min_hits, self.belief, self.seen,
+            self.centroid, HIT, MISS, BELIEF_MIN, BELIEF_MAX,
+        )  # fmt: skip
+        self.frames += 1
+
+    def occupied(self) -> np.ndarray:
+        """(X, Y, Z) bool: the cells believed occupied."""
+        return self.belief > 0.0
+
+    def voxels(self) -> np.ndarray:
+        """(V, 4) voxel spheres (centre, radius) of the occupied cells, in cell order."""
+        cells = np.flatnonzero(self.occupied().reshape(-1))
+        out = np.empty((len(cells), 4))
+        out[:, :3] = self.centroid.reshape(-1, 3)[cells]
+        out[:, 3] = self.voxel_radius
+        return out
+
+    def visibility(self) -> VisibilityMap:
+        """The fused map as the whole-arm check reads it: a cell is occupied while believed
+        so, free once seen and not, unseen while no frame has seen it."""
+        state = np.where(self.seen, FREE, UNSEEN).astype(np.uint8)
+        state[self.occupied()] = OCCUPIED
+        return VisibilityMap(state, _distance_to_seen(state, self.pitch), self.lo, self.pitch)
+
+    def unseen_share(self) -> float:
+        return float(1.0 - self.seen.mean())
+
+
+@kernel
+def _returns(depth, arm, K, T, lo, pitch, max_depth, sums, counts):
+    """Per cell, the sum (X, Y, Z, 3) and number (X, Y, Z) of this frame's returns in it:
+    every pixel with a depth within max_depth that does not show the arm."""
+    nx, ny, nz = counts.shape
+    counts[:] = 0
+    sums[:] = 0.0
+    fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
+    h, w = depth.shape
+    for v in range(h):
+        for u in range(w):
+            d = depth[v, u]
+            if d <= 0.0 or d > max_depth or arm[v, u]:
+                continue
+            xc, yc = (u - cx) / fx * d, (v - cy) / fy * d
+            x = T[0, 0] * xc + T[0, 1] * yc + T[0, 2] * d + T[0, 3]
+            y = T[1, 0] * xc + T[1, 1] * yc + T[1, 2] * d + T[1, 3]
+            z = T[2, 0] * xc + T[2, 1] * yc + T[2, 2] * d + T[2, 3]
+            i = int(math.floor((x - lo[0]) / pitch))
+            j = int(math.floor((y - lo[1]) / pitch))
+            m = int(math.floor((z - lo[2]) / pitch))
+            if 0 <= i < nx and 0 <= j < ny and 0 <= m < nz:
+                counts[i, j, m] += 1
+                sums[i, j, m, 0] += x
+                sums[i, j, m, 1] += y
+                sums[i, j, m, 2] += z
+
+
+@kernel
+def _fuse(observed, sums, counts, min_hits, belief, seen, centroid, hit, miss, low, high):
+    """One frame into the belief: enough returns in a cell raise it (and set the cell's
+    centroid to theirs), a ray through it lowers it; both mark it seen."""
+    nx, ny, nz = counts.shape
+    for i in range(nx):
+        for j in range(ny):
+            for m in range(nz):
+                n = counts[i, j, m]
+                if n >= min_hits:
+                    belief[i, j, m] = min(belief[i, j, m] + hit, high)
+                    seen[i, j, m] = True
+                    for a in range(3):
+                        centroid[i, j, m, a] = sums[i, j, m, a] / n
+                elif observed[i, j, m] == 1:  # FREE: a ray passed through, none ended here
+                    belief[i, j, m] = max(belief[i, j, m] + miss, low)
+                    seen[i, j, m] = True
+                elif observed[i, j, m] == 2 or n > 0:
+                    seen[i, j, m] = True  # a few returns: seen, too few to say occupied

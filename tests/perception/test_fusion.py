@@ -1,0 +1,110 @@
+"""The living map on rendered frames: an obstacle appears at once and is gone a few frames
+after it left, space the arm hid becomes seen when the arm moves, one frame agrees with the
+single-image map, and updates allocate nothing that grows."""
+
+import tracemalloc
+
+import numpy as np
+import pytest
+
+from cfplan.config import load_config
+from cfplan.core.geometry import BOX, make_primitive
+from cfplan.perception.fusion import LiveMap
+from cfplan.perception.robot_mask import robot_mask
+from cfplan.perception.visibility import UNSEEN, build_visibility
+from cfplan.robot.kinematics import arm_spheres
+from cfplan.sim.camera import Camera
+from cfplan.sim.world import SimWorld
+from cfplan.storage.camera import CameraFile
+
+CFG = load_config(None, ["camera.width=320", "camera.height=240"])
+HOME = np.array(CFG.robot.home_q)
+BOX_AT = (0.55, 0.25, 0.35)
+
+
+@pytest.fixture(scope="module")
+def world():
+    with SimWorld() as w:
+        yield w
+
+
+def camera_file(camera: Camera) -> CameraFile:
+    return CameraFile(camera.width, camera.height, camera.K, 0.001, camera.base_T_camera)
+
+
+def frame(world, camera, q):
+    """(depth, arm pixels, arm spheres) of the world seen with the arm at q."""
+    world.set_q(q)
+    depth = camera.render(world).depth
+    return depth, robot_mask(camera_file(camera), q, depth), arm_spheres(q)
+
+
+def new_map() -> LiveMap:
+    pc = CFG.perception
+    return LiveMap(pc.workspace.lo, pc.workspace.hi, pc.voxel_pitch, pc.voxel_radius, pc.max_depth)
+
+
+def near_box(voxels: np.ndarray) -> int:
+    return int((np.abs(voxels[:, :3] - BOX_AT).max(axis=1) < 0.12).sum())
+
+
+def test_an_obstacle_appears_at_once_and_is_gone_after_it_left(world):
+    camera = Camera.from_config(CFG.camera)
+    live = new_map()
+    world.set_obstacles(make_primitive(BOX, BOX_AT, (0.08, 0.08, 0.08)))
+    live.update(*frame(world, camera, HOME)[:2], camera.K, camera.base_T_camera)
+    assert near_box(live.voxels()) > 5
+    live.update(*frame(world, camera, HOME)[:2], camera.K, camera.base_T_camera)
+    world.set_obstacles(make_primitive(BOX, (3.0, 3.0, 3.0), (0.01, 0.01, 0.01)))  # moved away
+    left = []
+    for _ in range(5):
+        live.update(*frame(world, camera, HOME)[:2], camera.K, camera.base_T_camera)
+        left.append(near_box(live.voxels()))
+    assert left[0] > 0 and left[-1] == 0  # cleared by the frames that see through
+
+
+def test_space_the_arm_hid_becomes_seen_when_it_moves(world):
+    camera = Camera.from_config(CFG.camera)
+    world.set_obstacles(make_primitive(BOX, BOX_AT, (0.08, 0.08, 0.08)))
+    live = new_map()
+    depth, arm, spheres = frame(world, camera, HOME)
+    live.update(depth, arm, camera.K, camera.base_T_camera, spheres)
+    hidden = ~live.seen.copy()
+    moved = HOME.copy()
+    moved[0] += 1.2  # the arm swings round joint 1, out of its own shadow
+    depth, arm, spheres = frame(world, camera, moved)
+    live.update(depth, arm, camera.K, camera.base_T_camera, spheres)
+    uncovered = hidden & live.seen
+    assert uncovered.sum() > 50 and live.unseen_share() < float(hidden.mean())
+
+
+def test_one_frame_sees_what_the_single_image_map_sees(world):
+    camera = Camera.from_config(CFG.camera)
+    world.set_obstacles(make_primitive(BOX, BOX_AT, (0.08, 0.08, 0.08)))
+    depth, arm, spheres = frame(world, camera, HOME)
+    live = new_map()
+    live.update(depth, arm, camera.K, camera.base_T_camera, spheres)
+    pc = CFG.perception
+    single = build_visibility(
+        depth, arm, camera.K, camera.base_T_camera, pc.workspace.lo, pc.workspace.hi,
+        pc.voxel_pitch, pc.max_depth, 3, arm_spheres=spheres,
+    )  # fmt: skip
+    seen_single = single.state != UNSEEN
+    agree = np.mean(seen_single == live.seen)
+    assert agree > 0.99 and live.visibility().state.shape == single.state.shape
+
+
+def test_updates_allocate_nothing_that_grows(world):
+    camera = Camera.from_config(CFG.camera)
+    depth, arm, spheres = frame(world, camera, HOME)
+    live = new_map()
+    for _ in range(3):  # compiled and warmed
+        live.update(depth, arm, camera.K, camera.base_T_camera, spheres)
+    tracemalloc.start()
+    live.update(depth, arm, camera.K, camera.base_T_camera, spheres)
+    first = tracemalloc.get_traced_memory()[0]
+    for _ in range(30):
+        live.update(depth, arm, camera.K, camera.base_T_camera, spheres)
+    grown = tracemalloc.get_traced_memory()[0] - first
+    tracemalloc.stop()
+    assert grown < 64 * 1024 and live.frames == 34
