@@ -37,6 +37,7 @@ _EXPORTS = {
     "DepthPlanner": "cfplan.api",
     "DepthPlan": "cfplan.api",
     "PlanRequest": "cfplan.api",
+    "ReactivePlanner": "cfplan.control.reactive",
     "plan_from_depth": "cfplan.api",
     "fixed_gains": "cfplan.api",
     "run_rollout": "cfplan.sim.rollout",

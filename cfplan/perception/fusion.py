@@ -72,17 +72,21 @@ class LiveMap:
         K: np.ndarray,
         base_T_camera: np.ndarray,
         arm_spheres: np.ndarray | None = None,
+        behind_arm: np.ndarray | None = None,
     ) -> None:
         """Fuse one depth frame (H, W) m (0: no return); arm (H, W) bool: the pixels that
         show the robot at the frame's pose (robot_mask); arm_spheres (S, 4): the arm's
-        spheres at that pose (their cells hold the arm: free)."""
+        spheres at that pose (their cells hold the arm: free); behind_arm (H, W): where
+        finite, how far an arm pixel's ray counts as having seen free space
+        (visibility.behind_arm_depth)."""
         self._observed[...] = UNSEEN
-        no_carry = np.full(depth.shape, np.nan, np.float32)
+        no_carry = np.full(depth.shape, np.nan, np.float32) if behind_arm is None else None
+        carry = np.ascontiguousarray(behind_arm, np.float32) if behind_arm is not None else no_carry
         depth32 = np.ascontiguousarray(depth, np.float32)
         arm = np.ascontiguousarray(arm, np.bool_)
         K, T = np.asarray(K, np.float64), np.asarray(base_T_camera, np.float64)
         _cast(
-            depth32, arm, no_carry, K, T, self.lo, self.pitch, self.max_depth, self.stride,
+            depth32, arm, carry, K, T, self.lo, self.pitch, self.max_depth, self.stride,
             bool(self.no_return_free), self._observed,
         )  # fmt: skip
         if arm_spheres is not None and len(arm_spheres):

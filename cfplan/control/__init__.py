@@ -1,0 +1,1 @@
+"""The closed loop: the reactive planner a robot program calls each frame (reactive)."""

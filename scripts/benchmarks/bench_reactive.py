@@ -1,0 +1,70 @@
+"""The closed loop's tick (ReactivePlanner.step) in the simulator, as a robot program calls
+it: a frame rendered with the arm where it is, one step, the command executed. Prints the
+breakdown (map: mask + fusion; plan: PMAF tick and tracking; check: the stretch and the
+stopping distance against the map) per tick, one core.
+
+    python scripts/benchmarks/bench_reactive.py [--width 640 --height 480] [--ticks 60]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+from _bench import percentile_table, pin_one_core
+
+from cfplan.api import fixed_gains
+from cfplan.config import load_config
+from cfplan.control.reactive import ReactivePlanner
+from cfplan.core.geometry import BOX, make_primitive
+from cfplan.planner.gains import default_gains
+from cfplan.sim.camera import Camera
+from cfplan.sim.world import SimWorld
+from cfplan.storage.camera import CameraFile
+
+GOAL = np.array([0.45, 0.35, 0.35])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--width", type=int, default=640)
+    parser.add_argument("--height", type=int, default=480)
+    parser.add_argument("--ticks", type=int, default=60)
+    args = parser.parse_args()
+    pin_one_core()
+    cfg = load_config(None, [f"camera.width={args.width}", f"camera.height={args.height}"])
+    camera = Camera.from_config(cfg.camera)
+    cam = CameraFile(camera.width, camera.height, camera.K, 0.001, camera.base_T_camera)
+    rows = {"map (mask + fuse)": [], "plan": [], "check": [], "step (total)": []}
+    statuses = []
+    with SimWorld() as world:
+        world.set_obstacles(make_primitive(BOX, (0.55, 0.05, 0.30), (0.05, 0.12, 0.08)))
+        loop = ReactivePlanner(fixed_gains(default_gains(cfg.planner)), cfg)
+        for warm in (True, False):
+            q = np.array(cfg.robot.home_q)
+            loop.reset(GOAL, q)
+            for k in range(3 if warm else args.ticks):
+                world.set_q(q)
+                depth = camera.render(world).depth
+                t0 = time.perf_counter()
+                command = loop.step(depth, cam, q, k * cfg.planner.tick)
+                total = time.perf_counter() - t0
+                q = command.q
+                if warm:
+                    continue
+                statuses.append(command.status)
+                rows["step (total)"].append(total)
+                rows["map (mask + fuse)"].append(command.timings["map_s"])
+                rows["plan"].append(command.timings.get("plan_s", 0.0))
+                rows["check"].append(command.timings.get("check_s", 0.0))
+                if command.status == "reached":
+                    break
+    print(f"{args.width} x {args.height}, {len(statuses)} ticks, last status {statuses[-1]}")
+    print(percentile_table(rows, "ms", 1e3))
+    print(f"step p99 {np.percentile(rows['step (total)'], 99) * 1e3:.1f} ms "
+          "(targets: median <= 30 ms, p99 <= 60 ms)")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
