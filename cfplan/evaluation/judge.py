@@ -5,19 +5,23 @@ re-timed path keeps the robot's limits, and false successes (claimed safe, touch
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from cfplan.baselines.rrt import plan_rrt_connect
 from cfplan.config import Config
+from cfplan.control.reactive import ReactivePlanner
 from cfplan.core.geometry import clearance
 from cfplan.planner.gains import default_gains
 from cfplan.robot.panda import COMMAND_RATE
 from cfplan.robot.timing import JointLimits, limit_problem, retime
+from cfplan.sim.camera import Camera
 from cfplan.sim.check import arm_clearance_along, judged_rollout, recheck_contact
 from cfplan.sim.rollout import Rollout, path_cost, run_rollout
 from cfplan.sim.world import SimWorld
+from cfplan.storage.camera import CameraFile
 from cfplan.storage.results import METRICS
 from cfplan.storage.scenes import SceneRecord
 
@@ -86,6 +90,36 @@ def refused(
     start = np.asarray(rec.start_q, float)[None]
     contact, _, ee = recheck_contact(world, start)
     return _judged(world, rec, start, ee, contact, cfg, wall, False, False, unseen)
+
+
+def run_closed_loop(world: SimWorld, rec: SceneRecord, spec, cfg: Config) -> MethodRun:
+    """The closed loop on one scene until it reports the goal reached or rollout.time_limit
+    runs out: each tick renders the scene's camera with the arm at its joint angles, steps
+    the reactive planner and executes its targets; the executed joint path is judged on the
+    true scene (densely re-checked). Wall time: the planner's steps, rendering excluded.
+    Claimed safe: the loop reported the goal reached."""
+    height, width = rec.depth.shape
+    K, T = rec.intrinsics, rec.base_T_camera
+    camera = Camera.from_record(width, height, K, T, cfg.camera.near, cfg.camera.far)
+    frames = CameraFile(width, height, K, 0.001, T)
+    loop = ReactivePlanner(spec.gains_fn, cfg)
+    loop.reset(rec.goal, rec.start_q)
+    q, path, wall, status = np.asarray(rec.start_q, float), [], 0.0, ""
+    path.append(q)
+    for k in range(int(np.ceil(cfg.rollout.time_limit / cfg.planner.tick))):
+        world.set_q(q)
+        depth = camera.render(world).depth
+        t0 = time.perf_counter()
+        command = loop.step(depth, frames, q, k * cfg.planner.tick)
+        wall += time.perf_counter() - t0
+        path.extend(command.q_path)
+        q, status = command.q, command.status
+        if status == "reached":
+            break
+    q_path = np.array(path)
+    contact, _, ee = recheck_contact(world, q_path)
+    claimed = status == "reached"
+    return _judged(world, rec, q_path, ee, contact, cfg, wall, True, claimed=claimed)
 
 
 def run_rrt(world: SimWorld, rec: SceneRecord, cfg: Config, time_limit: float) -> MethodRun:

@@ -37,6 +37,7 @@ METHOD_NAMES = (
     "fixed per family",
     "oracle",
     "rrt",
+    "closed-loop",
 )
 
 
@@ -71,6 +72,7 @@ def parse_methods(
         "best fixed": (have_fixed, "--fixed"),
         "fixed per family": (have_family_fixed, "--fixed-family"),
         "oracle": (have_labels, "--labels"),
+        "closed-loop": (have_model, "--model"),
     }
     for m in wanted:
         if m in needs and not needs[m][0]:
@@ -89,13 +91,13 @@ def gain_sources(
     candidates: int = DEFAULT_CANDIDATES,
     pick: str = "cheapest",
     family_fixed: Path | None = None,
-) -> dict[str, np.ndarray | GainSource | Verified]:
+) -> dict[str, np.ndarray | GainSource | Verified | ClosedLoop]:
     """The gain methods among `names`: name -> a gain vector (36,), a function of the scene
     or a Verified choice.
     Files opened here are closed by `stack`."""
-    sources: dict[str, np.ndarray | GainSource | Verified] = {}
+    sources: dict[str, np.ndarray | GainSource | Verified | ClosedLoop] = {}
     predictor = None
-    if {"learned", "mean label", "learned+verify", "bank+verify"} & set(names):
+    if {"learned", "mean label", "learned+verify", "bank+verify", "closed-loop"} & set(names):
         from cfplan.learn.models import load_model
 
         predictor = load_model(model)
@@ -114,6 +116,8 @@ def gain_sources(
             sources[name] = load_gains(str(fixed), cfg.planner)
         elif name == "fixed per family":
             sources[name] = _per_family(family_fixed, scenes, cfg)
+        elif name == "closed-loop":
+            sources[name] = ClosedLoop(predictor, cfg)
         elif name == "oracle":
             lf = stack.enter_context(LabelsFile(labels))
             with ScenesFile(scenes) as sf:
@@ -188,6 +192,15 @@ class Verified:
         seconds = time.perf_counter() - t0
         chosen = tried[best]
         return (chosen.rollout if chosen.safe_success else None), seconds, chosen.unverified
+
+
+class ClosedLoop:
+    """The reactive planner (control.reactive) driven in the simulator as a robot program
+    drives it: every planning period a depth frame rendered from the scene's camera with the
+    arm where it is, one step, the commanded targets executed (evaluation.judge)."""
+
+    def __init__(self, gains_fn, cfg: Config):
+        self.gains_fn, self.cfg = gains_fn, cfg
 
 
 def scene_visibility(rec: SceneRecord, cfg: Config):

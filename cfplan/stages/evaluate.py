@@ -21,8 +21,15 @@ from tqdm import tqdm
 from cfplan.config import Config, config_to_yaml
 from cfplan.constants import DEFAULT_CANDIDATES, MAX_CANDIDATES
 from cfplan.errors import CfplanError
-from cfplan.evaluation.judge import refused, run_gains, run_planned, run_rrt, warm_up
-from cfplan.evaluation.methods import GainSource, Verified, gain_sources, parse_methods
+from cfplan.evaluation.judge import (
+    refused,
+    run_closed_loop,
+    run_gains,
+    run_planned,
+    run_rrt,
+    warm_up,
+)
+from cfplan.evaluation.methods import ClosedLoop, GainSource, Verified, gain_sources, parse_methods
 from cfplan.evaluation.report import report_markdown
 from cfplan.sim.verify import PICKS
 from cfplan.sim.world import SimWorld
@@ -129,6 +136,9 @@ def evaluate(
                 world.set_obstacles(rec.primitives)
                 runs = {}
                 for name, spec in gain_methods.items():
+                    if isinstance(spec, ClosedLoop):
+                        runs[name] = run_closed_loop(world, rec, spec, cfg)
+                        continue
                     if isinstance(spec, Verified):
                         planned, seconds, unseen = spec(rec)
                         runs[name] = (

@@ -33,3 +33,23 @@ def test_metrics_are_named_and_a_claimed_safe_contact_is_a_false_success():
     assert set(touching) <= set(METRICS) and touching["contact"] == 1.0
     assert touching["false_success"] == 1.0 and clean["false_success"] == 0.0
     assert np.isnan(unclaimed["false_success"]) and clean["success"] == 1.0
+
+
+def test_the_closed_loop_is_judged_on_the_path_it_executed(smoke_scenes, smoke_cfg):
+    from cfplan.api import fixed_gains
+    from cfplan.evaluation.judge import run_closed_loop
+    from cfplan.evaluation.methods import ClosedLoop
+    from cfplan.planner.gains import default_gains
+    from cfplan.sim.world import SimWorld
+    from cfplan.storage.scenes import ScenesFile
+
+    with ScenesFile(smoke_scenes) as sf:
+        rec = sf.read(sf.indices[0]).with_voxel_radius(smoke_cfg.perception.voxel_radius)
+    spec = ClosedLoop(fixed_gains(default_gains(smoke_cfg.planner)), smoke_cfg)
+    with SimWorld() as world:
+        world.set_obstacles(rec.primitives)
+        run = run_closed_loop(world, rec, spec, smoke_cfg)
+    m = run.metrics
+    assert m["refused"] == 0.0 and not np.isnan(m["false_success"])
+    assert m["false_success"] <= m["contact"] and m["wall_time"] > 0
+    assert np.allclose(run.ee[0], rec.start_ee, atol=1e-6)
