@@ -10,9 +10,12 @@ distance beyond it for the whole arm against the map, and command it, or stop.
         send(command.q_path)                         # joint targets, one per control period
         if command.status == "reached": break
 
-No simulator, no files. First version (issue "Plan while you look"): the stop holds the
-last safe joint target (no deceleration profile yet) and the agents' circular-field memory
-starts afresh each frame.
+A stop brakes: each joint decelerates from the last command's velocity at
+robot.limit_scale x the datasheet's acceleration, along the stretch that was checked with
+that command (every command is checked together with the braking that may follow it).
+No simulator, no files. First version (issue "Plan while you look"): the agents'
+circular-field memory starts afresh each frame, and the braking keeps the acceleration
+limit, not yet the jerk limit.
 """
 
 from __future__ import annotations
@@ -68,6 +71,7 @@ class ReactivePlanner:
         self.gains: np.ndarray | None = None
         self._x = self._v = None
         self._last = None
+        self._braking = np.zeros((0, 7))
 
     @staticmethod
     def load(
@@ -87,6 +91,7 @@ class ReactivePlanner:
         lo, hi = pc.workspace.lo, pc.workspace.hi
         self.map = LiveMap(lo, hi, pc.voxel_pitch, pc.voxel_radius, pc.max_depth, pc.ray_stride)
         self.gains, self._x, self._v = None, None, None
+        self._braking = np.zeros((0, 7))
 
     def step(self, depth: np.ndarray, camera: CameraFile, q, t: float) -> Command:
         """One frame (H, W) m seen with the arm at q (7,) at time t (s): the command for the
@@ -114,9 +119,9 @@ class ReactivePlanner:
         status, clearance = self._check(q, q_path, grid)
         timings["check_s"] = time.perf_counter() - t0
         if status != "moving":
-            return self._hold(q, status, timings, clearance)
-        self._last = q_path[-1]
-        dq = (q_path[-1] - q) / self.cfg.planner.tick
+            return self._stop(q, status, timings, clearance)
+        self._last, self._braking = q_path[-1], self._stopping(q_path)
+        dq = (q_path[-1] - q_path[-2]) / self.cfg.rollout.control_dt if len(q_path) > 1 else q * 0
         return Command(q_path, q_path[-1].copy(), dq, status, clearance, timings)
 
     def _fuse(self, depth, camera, q) -> None:
@@ -160,8 +165,7 @@ class ReactivePlanner:
         """The stretch (this period's targets and the stopping distance beyond them at
         their speed) against the map: unsafe where the arm touches an occupied cell,
         unseen where it passes deeper into unseen space than verify.unseen_tolerance."""
-        stopping = _stopping(q_path, self.cfg.rollout.control_dt)
-        stretch = np.vstack([q[None], q_path, stopping])
+        stretch = np.vstack([q[None], q_path, self._stopping(q_path)])
         clearance = np.inf
         if grid is not None:
             checked = check_path(stretch, grid, fine=self.cfg.verify.fine_arm_check)
@@ -175,17 +179,29 @@ class ReactivePlanner:
                 return "stopped-unseen", clearance
         return "moving", clearance
 
-    def _hold(self, q, status: str, timings: dict, clearance: float = np.inf) -> Command:
-        held = np.asarray(self._last if status != "reached" else q, float)
-        return Command(held[None].copy(), held.copy(), np.zeros(7), status, clearance, timings)
+    def _stopping(self, q_path: np.ndarray) -> np.ndarray:
+        accel = self.cfg.robot.limit_scale * MAX_ACCELERATION
+        return braking(q_path, self.cfg.rollout.control_dt, accel)
+
+    def _stop(self, q, status: str, timings: dict, clearance: float) -> Command:
+        """Brake along the stretch checked with the last command, then hold."""
+        path = self._braking if len(self._braking) else np.asarray(self._last, float)[None]
+        self._last, self._braking = path[-1], np.zeros((0, 7))
+        return Command(path.copy(), path[-1].copy(), np.zeros(7), status, clearance, timings)
+
+    def _hold(self, q, status: str, timings: dict) -> Command:
+        held = np.asarray(q, float)
+        return Command(held[None].copy(), held.copy(), np.zeros(7), status, np.inf, timings)
 
 
-def _stopping(q_path: np.ndarray, control_dt: float) -> np.ndarray:
-    """Joint positions (5, 7) past the stretch's end while each joint brakes from its last
-    velocity at the datasheet's acceleration: the space a stop from there still sweeps."""
+def braking(q_path: np.ndarray, control_dt: float, accel: np.ndarray) -> np.ndarray:
+    """Joint positions (k, 7), one per control period, past the end of q_path (n, 7) while
+    each joint brakes from its last velocity at accel (7,) rad/s^2 until all have stopped:
+    what a stop from there sweeps. k >= 1."""
     if len(q_path) < 2:
-        return q_path[-1:]
+        return q_path[-1:].copy()
     dq = (q_path[-1] - q_path[-2]) / control_dt
-    stop_at = np.abs(dq) / MAX_ACCELERATION  # s until each joint has stopped
-    taus = np.minimum(np.linspace(0.0, stop_at.max(), 6)[1:, None], stop_at)
-    return q_path[-1] + dq * taus - 0.5 * np.sign(dq) * MAX_ACCELERATION * taus**2
+    stop_at = np.abs(dq) / accel  # s until each joint has stopped
+    k = max(1, int(np.ceil(stop_at.max() / control_dt)))
+    taus = np.minimum(control_dt * np.arange(1, k + 1)[:, None], stop_at)
+    return q_path[-1] + dq * taus - 0.5 * np.sign(dq) * accel * taus**2

@@ -85,3 +85,20 @@ def test_the_loop_needs_no_simulator():
         "import cfplan.control.reactive\n"
         "assert 'pybullet' not in sys.modules and 'torch' not in sys.modules\n"
     )
+
+
+def test_braking_keeps_the_acceleration_and_ends_at_rest():
+    from cfplan.control.reactive import braking
+    from cfplan.robot.panda import MAX_ACCELERATION
+
+    dt, accel = 0.02, 0.8 * MAX_ACCELERATION
+    dq = np.array([1.0, -0.5, 0.3, 2.0, 0.0, -1.5, 0.7])  # rad/s at the end of the stretch
+    path = np.array([HOME - dq * dt, HOME])
+    brake = braking(path, dt, accel)
+    q = np.vstack([path, brake])
+    v = np.diff(q, axis=0) / dt
+    a = np.diff(v, axis=0) / dt
+    assert np.all(np.abs(a) <= accel + 1e-6)
+    np.testing.assert_allclose(v[-1], 0.0, atol=1e-9)  # stopped
+    stop = dq**2 / (2 * accel)
+    np.testing.assert_allclose(np.abs(brake[-1] - HOME), stop, atol=1e-9)
