@@ -7,7 +7,10 @@ ROOT="$(cd "$(dirname "$0")/.." && pwd)"
 WORK="$(mktemp -d)"
 trap 'rm -rf "$WORK"' EXIT
 PYTHON="${PYTHON:-$(command -v python3.11 || command -v python3)}"
-"$ROOT/.venv/bin/python" -m pip wheel -q --no-deps --no-build-isolation -w "$WORK/dist" "$ROOT"
+# built from a copy of the tracked files: setuptools leaves build/ where it builds
+mkdir "$WORK/src"
+(cd "$ROOT" && git ls-files -z | xargs -0 tar -cf - --) | tar -xf - -C "$WORK/src"
+"$ROOT/.venv/bin/python" -m pip wheel -q --no-deps --no-build-isolation -w "$WORK/dist" "$WORK/src"
 "$PYTHON" -m venv "$WORK/venv"
 "$WORK/venv/bin/python" -m pip install -q --upgrade "pip>=26"
 "$WORK/venv/bin/python" -m pip install -q "$WORK"/dist/cfplan-*.whl

@@ -1,2 +1,0 @@
-"""Evaluation: the methods compared, the judge on the true scene, the report (stages/evaluate
-runs them over a scenes file)."""
