@@ -21,6 +21,15 @@ def smoke_cfg():
     return load_config(SMOKE)
 
 
+@pytest.fixture(scope="module")
+def world():
+    """A simulator world, one per test module (its obstacles are the module's to set)."""
+    from cfplan.sim.world import SimWorld
+
+    with SimWorld() as w:
+        yield w
+
+
 @pytest.fixture(scope="session")
 def smoke_scenes(tmp_path_factory, smoke_cfg) -> Path:
     """Four smoke scenes, seed 123."""

@@ -1,22 +1,14 @@
 """RRT-Connect (OMPL) in joint space: a collision-free path between the two poses."""
 
 import numpy as np
-import pytest
 
 from cfplan.baselines.rrt import plan_rrt_connect
 from cfplan.config import load_config
 from cfplan.core.geometry import BOX, make_primitive
 from cfplan.robot import kinematics as kin
 from cfplan.sim.check import recheck_contact
-from cfplan.sim.world import SimWorld
 
 HOME = np.array(load_config().robot.home_q)
-
-
-@pytest.fixture(scope="module")
-def world():
-    with SimWorld() as w:
-        yield w
 
 
 def test_a_path_round_a_box_between_the_poses(world):

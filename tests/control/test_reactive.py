@@ -12,19 +12,12 @@ from cfplan.errors import CfplanError
 from cfplan.planner.gains import default_gains
 from cfplan.robot.kinematics import ee_position
 from cfplan.sim.camera import Camera
-from cfplan.sim.world import SimWorld
 from cfplan.storage.camera import CameraFile
 from tests.conftest import run_python
 
 CFG = load_config(None, ["camera.width=320", "camera.height=240"])
 HOME = np.array(CFG.robot.home_q)
 GOAL = np.array([0.45, 0.35, 0.35])
-
-
-@pytest.fixture(scope="module")
-def world():
-    with SimWorld() as w:
-        yield w
 
 
 def planner() -> ReactivePlanner:

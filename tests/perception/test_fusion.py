@@ -5,7 +5,6 @@ single-image map, and updates allocate nothing that grows."""
 import tracemalloc
 
 import numpy as np
-import pytest
 
 from cfplan.config import load_config
 from cfplan.core.geometry import BOX, make_primitive
@@ -14,18 +13,11 @@ from cfplan.perception.robot_mask import robot_mask
 from cfplan.perception.visibility import UNSEEN, build_visibility
 from cfplan.robot.kinematics import arm_spheres
 from cfplan.sim.camera import Camera
-from cfplan.sim.world import SimWorld
 from cfplan.storage.camera import CameraFile
 
 CFG = load_config(None, ["camera.width=320", "camera.height=240"])
 HOME = np.array(CFG.robot.home_q)
 BOX_AT = (0.55, 0.25, 0.35)
-
-
-@pytest.fixture(scope="module")
-def world():
-    with SimWorld() as w:
-        yield w
 
 
 def camera_file(camera: Camera) -> CameraFile:

@@ -4,7 +4,6 @@ and what it does to the arm near a singularity."""
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from cfplan.config import load_config, replace_section
 from cfplan.planner.manipulability import (
@@ -14,16 +13,9 @@ from cfplan.planner.manipulability import (
 )
 from cfplan.robot import kinematics as kin
 from cfplan.sim.rollout import ARM, MANIP_PROBE, Controller
-from cfplan.sim.world import SimWorld
 
 CFG = load_config()
 Q_READY = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785])
-
-
-@pytest.fixture(scope="module")
-def world():
-    with SimWorld() as w:
-        yield w
 
 
 def test_manipulability_force_raises_the_smallest_singular_value(world):

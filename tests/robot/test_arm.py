@@ -10,19 +10,12 @@ from cfplan.planner.gains import default_gains
 from cfplan.robot.arm import KinematicArm, sphere_silhouette
 from cfplan.sim.camera import Camera
 from cfplan.sim.rollout import run_rollout
-from cfplan.sim.world import SimWorld
 
 POSES = [
     (0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785),
     (0.6, 0.3, -0.4, -1.6, 0.5, 1.4, 0.0),
     (-1.0, -0.8, 0.9, -2.6, -0.7, 2.8, 1.5),
 ]
-
-
-@pytest.fixture(scope="module")
-def world():
-    with SimWorld() as w:
-        yield w
 
 
 @pytest.mark.parametrize("placement", ["fixed", "shell"])

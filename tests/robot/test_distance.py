@@ -9,32 +9,6 @@ from cfplan.robot.distance import CHECK_STEP, JOINT_REACH, VoxelGrid, arm_cleara
 Q = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785])
 
 
-def brute_force(q, voxels):
-    arm = kin.arm_spheres(q)
-    d = np.linalg.norm(arm[:, None, :3] - voxels[None, :, :3], axis=2)
-    return (d - arm[:, None, 3] - voxels[None, :, 3]).min()
-
-
-
-
-
-
-def brute_force_normals(arm, voxels, horizon, tau):
-    """Per arm sphere: min(horizon, clearance) and the exp(-(d - d_min) / tau)-weighted mean
-    direction from the voxels within horizon (surface_normals' definition)."""
-    gap = arm[:, None, :3] - voxels[None, :, :3]
-    dc = np.linalg.norm(gap, axis=2)
-    d = dc - arm[:, None, 3] - voxels[None, :, 3]
-    clear = np.minimum(d.min(axis=1), horizon)
-    near = d < horizon
-    w = np.where(near, np.exp(-(d - clear[:, None]) / tau) / dc, 0.0)
-    m = (w[:, :, None] * gap).sum(axis=1)
-    norm = np.linalg.norm(m, axis=1, keepdims=True)
-    return clear, np.divide(m, norm, out=np.zeros_like(m), where=norm > 0)
-
-
-
-
 def test_a_voxel_between_two_waypoints_is_caught():
     """Both ends of a wide joint step are clear; the sweep between them is not."""
     a, b = Q.copy(), Q.copy()

@@ -6,19 +6,12 @@ import pytest
 
 from cfplan.robot import kinematics as kin
 from cfplan.robot.panda import Q_LOWER, Q_UPPER
-from cfplan.sim.world import SimWorld
 
 PYBULLET_LINK_OF_BODY = {b: b - 1 for b in range(1, 8)} | {kin.HAND: 8}
 
 
 def random_configurations(n: int, seed: int = 0) -> np.ndarray:
     return np.random.default_rng(seed).uniform(Q_LOWER, Q_UPPER, size=(n, 7))
-
-
-@pytest.fixture(scope="module")
-def world():
-    with SimWorld() as w:
-        yield w
 
 
 def test_body_frames_equal_pybullet(world):
@@ -71,7 +64,3 @@ def test_sphere_model_covers_every_collision_mesh_sample(table):
         gap = np.linalg.norm(points[:, None] - sph[None, :, :3], axis=2) - sph[None, :, 3]
         assert gap.min(axis=1).max() <= 1e-9, name
     assert len(spheres) <= (60 if table == "coarse" else 240)
-
-
-
-

@@ -1,16 +1,8 @@
 """One whole scene is a function of (config, seed, index): the same in any world, any order."""
 
 import numpy as np
-import pytest
 
 from cfplan.scenes.generate import fixed_camera, generate_one
-from cfplan.sim.world import SimWorld
-
-
-@pytest.fixture(scope="module")
-def world():
-    with SimWorld() as w:
-        yield w
 
 
 def test_the_same_scene_whatever_was_generated_before(world, smoke_cfg):

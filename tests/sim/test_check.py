@@ -2,21 +2,13 @@
 effector within the step, and the arm's clearance to the truth is measured along the path."""
 
 import numpy as np
-import pytest
 
 from cfplan.config import load_config
 from cfplan.core.geometry import BOX, make_primitive
 from cfplan.robot import kinematics as kin
 from cfplan.sim.check import RECHECK_STEP, arm_clearance_along, recheck_contact
-from cfplan.sim.world import SimWorld
 
 HOME = np.array(load_config().robot.home_q)
-
-
-@pytest.fixture(scope="module")
-def world():
-    with SimWorld() as w:
-        yield w
 
 
 def test_a_box_crossed_between_two_waypoints_is_a_contact(world):

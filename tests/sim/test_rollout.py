@@ -16,23 +16,10 @@ from cfplan.robot import kinematics as kin
 from cfplan.robot.clearance import CONTACT_SCREEN, arm_primitive_clearance, primitive_args
 from cfplan.robot.distance import VoxelGrid
 from cfplan.sim.rollout import ArmAwareCost, run_rollout
-from cfplan.sim.world import SimWorld
 from cfplan.storage.scenes import ScenesFile
 
 CFG = load_config()
 Q_READY = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785])
-
-
-@pytest.fixture(scope="module")
-def world():
-    with SimWorld() as w:
-        yield w
-
-
-
-
-
-
 
 
 def test_the_sphere_model_screen_misses_no_mesh_contact(world):

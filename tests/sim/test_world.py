@@ -2,20 +2,12 @@
 contact is found exactly where a box is put."""
 
 import numpy as np
-import pytest
 
 from cfplan.config import load_config
 from cfplan.core.geometry import BOX, make_primitive
 from cfplan.robot import kinematics as kin
-from cfplan.sim.world import SimWorld
 
 HOME = np.array(load_config().robot.home_q)
-
-
-@pytest.fixture(scope="module")
-def world():
-    with SimWorld() as w:
-        yield w
 
 
 def test_the_end_effector_agrees_with_the_kinematic_model(world):
