@@ -52,6 +52,8 @@ demo: setup
 	  --goal $$($(PY) -c "import yaml; print(*yaml.safe_load(open('$(EX)/task_0.yaml'))['goal'])") \
 	  --start-q $$($(PY) -c "import yaml; print(*yaml.safe_load(open('$(EX)/task_0.yaml'))['start_q'])") \
 	  || [ $$? -eq 1 ]  # 1: planned, but unsafe or short of the goal (the line above says which)
+	# the closed loop on the shipped recorded stream (examples/stream, scripts/tools/make_stream.py)
+	$(CF) run --stream examples/stream --out $(DEMO)/stream_run
 	@echo
 	@echo "demo outputs in $(DEMO)/:"
 	@echo "  scenes      train.h5, test.h5 (picture: scene_0.png)"
@@ -59,6 +61,7 @@ demo: setup
 	@echo "  checkpoint  model.pt (last epoch: model.last.pt); best fixed gains: fixed.yaml"
 	@echo "  report      report/report.md, report/results.h5, report/*.png"
 	@echo "  trajectory  plan_depth_0/trajectory.csv, summary.json, trajectory.png"
+	@echo "  closed loop stream_run/commands.csv, summary.json"
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache

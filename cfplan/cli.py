@@ -304,6 +304,36 @@ def bank_fixed(
     typer.echo(f"wrote {out}/best_bank.yaml and {out}/family/")
 
 
+@app.command("run")
+def run_stream(
+    stream: Annotated[Path, typer.Option("--stream", help="A recorded stream folder.")],
+    out: Annotated[Path, typer.Option("--out", help="Output folder.")],
+    goal: Annotated[
+        tuple[float, float, float] | None,
+        typer.Option("--goal", help="Goal X Y Z [m] (default: the stream's task.yaml)."),
+    ] = None,
+    model: Annotated[Path | None, typer.Option("--model", help="Trained checkpoint.")] = None,
+    gains: Annotated[str | None, typer.Option("--gains", help="'default' or a gains YAML.")] = None,
+    config: ConfigOpt = None,
+    set_: SetOpt = None,
+) -> None:
+    """The closed loop on a recorded depth stream (camera.yaml, frames.csv with times,
+    depth images and joint angles): commands.csv and summary.json; exit 1 unless the goal
+    is reached."""
+    from cfplan.stages import run_stream as stage
+
+    ask = stage.RunStreamRequest(stream=stream, out=out, goal=goal, model=model, gains=gains)
+    result = stage.run(ask, _config(config, set_))
+    p50, p99 = result.step_percentiles()
+    typer.echo(
+        f"{result.statuses[-1]} after {len(result.statuses)} frames; step p50 "
+        f"{p50:.1f} ms, p99 {p99:.1f} ms; wrote "
+        f"{out}/commands.csv, summary.json"
+    )
+    if not result.reached:
+        raise typer.Exit(EXIT_FAILED)
+
+
 @app.command("check-trajectory")
 def check_trajectory(
     trajectory: Annotated[Path, typer.Argument(help="A trajectory.csv (plan writes one).")],

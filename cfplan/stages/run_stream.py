@@ -1,0 +1,91 @@
+"""`cfplan run --stream DIR`: the closed loop on a recorded stream, frame by frame, as a
+robot program would call it; writes the commands, the per-tick timings and statuses."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from cfplan.config import Config
+from cfplan.control.reactive import ReactivePlanner
+from cfplan.errors import CfplanError
+from cfplan.storage.atomic import atomic_write_text
+from cfplan.storage.guard import FOLDER, check_output
+from cfplan.storage.run_outputs import prepare_out
+from cfplan.storage.stream import read_stream
+
+STREAM_FILES = ("commands.csv", "summary.json")
+COMMAND_COLUMNS = (
+    ["t", "status", "clearance", "map_ms", "plan_ms", "check_ms", "step_ms"]
+    + [f"q{i}" for i in range(1, 8)]
+    + [f"dq{i}" for i in range(1, 8)]
+)
+
+
+@dataclass(frozen=True, kw_only=True)
+class RunStreamRequest:
+    """The stream folder, the output folder, the goal (None: the stream's task.yaml), the
+    gains (model or gains; neither: the shipped model)."""
+
+    stream: Path
+    out: Path
+    goal: tuple[float, float, float] | None = None  # None: the stream's task.yaml
+    model: Path | None = None
+    gains: str | None = None
+
+
+@dataclass(frozen=True)
+class StreamRun:
+    statuses: list[str]
+    step_ms: np.ndarray
+
+    def step_percentiles(self) -> tuple[float, float]:
+        """(p50, p99) of the ticks' planner time (ms) after the first, which loads the
+        compiled kernels."""
+        warm = self.step_ms[1:] if len(self.step_ms) > 1 else self.step_ms
+        return float(np.median(warm)), float(np.percentile(warm, 99))
+
+    @property
+    def reached(self) -> bool:
+        return bool(self.statuses) and self.statuses[-1] == "reached"
+
+
+def run(request: RunStreamRequest, cfg: Config) -> StreamRun:
+    inputs = {"--stream": request.stream, "--model": request.model}
+    check_output(request.out, FOLDER, inputs, STREAM_FILES)
+    stream = read_stream(request.stream)
+    goal = request.goal if request.goal is not None else stream.goal
+    if goal is None:
+        raise CfplanError(f"--stream {request.stream} holds no task.yaml: give --goal X Y Z")
+    loop = ReactivePlanner.load(request.model, request.gains, cfg)
+    loop.reset(goal, stream.q[0])
+    rows, statuses, steps = [",".join(COMMAND_COLUMNS)], [], []
+    for t, depth, q in stream.frames():
+        c = loop.step(depth, stream.camera, q, t)
+        ms = {k: 1e3 * c.timings.get(f"{k}_s", 0.0) for k in ("map", "plan", "check")}
+        steps.append(sum(ms.values()))
+        statuses.append(c.status)
+        values = [f"{t:.6f}", c.status, f"{c.clearance:.4f}", *(f"{v:.2f}" for v in ms.values())]
+        rows.append(",".join([*values, f"{steps[-1]:.2f}", *(f"{v:.9f}" for v in (*c.q, *c.dq))]))
+        if c.status == "reached":
+            break
+    out = prepare_out(request.out)
+    atomic_write_text(out / "commands.csv", "\n".join(rows) + "\n")
+    summary = {
+        "frames": len(statuses),
+        "final_status": statuses[-1],
+        "statuses": {s: statuses.count(s) for s in dict.fromkeys(statuses)},
+        "first_step_ms": steps[0],
+        "step_ms_p50_after_first": None,
+        "step_ms_p99_after_first": None,
+        "goal": [float(v) for v in goal],
+        "stream": str(request.stream),
+    }
+    result = StreamRun(statuses, np.array(steps))
+    p50, p99 = result.step_percentiles()
+    summary["step_ms_p50_after_first"], summary["step_ms_p99_after_first"] = p50, p99
+    atomic_write_text(out / "summary.json", json.dumps(summary, indent=2))
+    return result

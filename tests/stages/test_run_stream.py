@@ -1,0 +1,30 @@
+"""cfplan run --stream: the shipped example stream replayed frame by frame reaches its goal;
+the commands and the summary are written whole."""
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+
+from cfplan.robot.kinematics import ee_position
+from cfplan.stages.run_stream import COMMAND_COLUMNS, RunStreamRequest, run
+from cfplan.storage.stream import read_stream
+
+STREAM = Path(__file__).resolve().parents[2] / "examples" / "stream"
+
+
+def test_the_example_stream_is_replayed_to_its_goal(tmp_path, smoke_cfg):
+    from cfplan.config import load_config
+
+    cfg = load_config(None, ["camera.width=320", "camera.height=240"])
+    result = run(RunStreamRequest(stream=STREAM, out=tmp_path / "run", gains="default"), cfg)
+    assert result.reached
+    with open(tmp_path / "run" / "commands.csv") as f:
+        rows = list(csv.reader(f))
+    assert rows[0] == COMMAND_COLUMNS and len(rows) == len(result.statuses) + 1
+    last_q = np.array([float(v) for v in rows[-1][7:14]])
+    goal = read_stream(STREAM).goal
+    assert np.linalg.norm(ee_position(last_q) - goal) <= cfg.rollout.stop_distance + 1e-6
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["final_status"] == "reached" and summary["frames"] == len(result.statuses)
