@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from cfplan.core.jit import kernel
 from cfplan.robot import kinematics as kin
 from cfplan.robot.panda import PLAN_Q_LOWER, PLAN_Q_UPPER
 
@@ -68,11 +69,21 @@ def sphere_depth_range(
     spheres = kin.arm_spheres(q)
     camera_T_base = np.linalg.inv(base_T_camera)
     centres = spheres[:, :3] @ camera_T_base[:3, :3].T + camera_T_base[:3, 3]
-    radii = spheres[:, 3]
-    depth = np.full((height, width), np.inf)
+    front = np.full((height, width), np.inf)
     back = np.full((height, width), -np.inf)
+    K = np.asarray(K, np.float64)
+    _draw_spheres(np.ascontiguousarray(centres), spheres[:, 3].copy(), K, front, back)
+    return front, back
+
+
+@kernel
+def _draw_spheres(centres, radii, K, depth, back):
+    """Each sphere (centre in the camera frame, radius) as the disc of radius f r / (z - r)
+    round its projected centre: the nearest front into depth, the farthest back into back."""
+    height, width = depth.shape
     fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
-    for (x, y, z), r in zip(centres, radii, strict=True):
+    for s in range(centres.shape[0]):
+        x, y, z, r = centres[s, 0], centres[s, 1], centres[s, 2], radii[s]
         front = z - r
         if front <= 1e-3:  # at or behind the camera: not in the image
             continue
@@ -80,12 +91,8 @@ def sphere_depth_range(
         ru, rv = fx * r / front, fy * r / front
         u0, u1 = max(int(np.floor(u - ru)), 0), min(int(np.ceil(u + ru)), width - 1)
         v0, v1 = max(int(np.floor(v - rv)), 0), min(int(np.ceil(v + rv)), height - 1)
-        if u0 > u1 or v0 > v1:
-            continue
-        uu, vv = np.meshgrid(np.arange(u0, u1 + 1), np.arange(v0, v1 + 1))
-        inside = ((uu - u) / ru) ** 2 + ((vv - v) / rv) ** 2 <= 1.0
-        patch = depth[v0 : v1 + 1, u0 : u1 + 1]
-        patch[inside] = np.minimum(patch[inside], front)
-        far = back[v0 : v1 + 1, u0 : u1 + 1]
-        far[inside] = np.maximum(far[inside], z + r)
-    return depth, back
+        for vv in range(v0, v1 + 1):
+            for uu in range(u0, u1 + 1):
+                if ((uu - u) / ru) ** 2 + ((vv - v) / rv) ** 2 <= 1.0:
+                    depth[vv, uu] = min(depth[vv, uu], front)
+                    back[vv, uu] = max(back[vv, uu], z + r)
