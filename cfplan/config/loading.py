@@ -79,6 +79,9 @@ LABEL_SECTIONS = ("robot", "planner", "rollout", "cost", "label")
 # scenes regenerated now. Each is one that does not change what gen-scenes, label or
 # label-bank produce at its default.
 LATER_KEYS = (
+    "scenes.motion",
+    "scenes.mover_speed",
+    "scenes.block_time",
     "robot.limit_scale",
     "perception.min_valid_share",
     "perception.visibility_pitch",

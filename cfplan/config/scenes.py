@@ -232,9 +232,17 @@ class ScenesConfig:
     bin: BinConfig = field(default_factory=BinConfig)
     table: TableConfig = field(default_factory=TableConfig)
     mixed: MixedConfig = field(default_factory=MixedConfig)
+    # An obstacle that moves during the task (scenes.motion, drawn from its own random
+    # stream, so static scenes stay as they were): none, one kind, or each kind in turn.
+    motion: Literal["none", "cross", "drop", "block", "mixed"] = "none"
+    mover_speed: Range = (0.1, 0.5)  # m/s
+    block_time: Range = (1.0, 3.0)  # s a blocking mover stays in front of the goal
 
     def problems(self) -> Problems:
         out: Problems = []
+        _ordered(self, out, "mover_speed", "block_time")
+        _check(out, self.mover_speed[0] > 0, "mover_speed", "must be positive")
+        _check(out, self.block_time[1] <= 60.0, "block_time", "must lie within 60 s")
         _ordered(self, out, "n_floating", "floating_half_extent", "floating_radius")
         _ordered(self, out, "floating_cylinder_half_length", "pillar_radius", "pillar_distance")
         _ordered(self, out, "wall_distance", "desk_front")

@@ -68,8 +68,15 @@ def run_gains(world: SimWorld, rec: SceneRecord, gains: np.ndarray, cfg: Config)
     contact), densely re-checked."""
     r = judged_rollout(world, rec, gains, cfg)
     arm = arm_clearance_along(world, r.q)
-    metrics = _metrics(r.ee, r.clearance, arm, rec.goal, r.contact, cfg, r.wall_time)
-    return MethodRun(metrics | _timed(r.q, r.t, cfg), r.ee)
+    timed, trajectory = _timed_trajectory(r.q, r.t, cfg)
+    contact = r.contact
+    if rec.mover is not None and world.mover is not None:  # the robot runs it as re-timed
+        step = max(1, int(trajectory.rate / 50))
+        contact = contact or moving_contact(
+            world, rec.mover, trajectory.q[::step], trajectory.t[::step]
+        )
+    metrics = _metrics(r.ee, r.clearance, arm, rec.goal, contact, cfg, r.wall_time)
+    return MethodRun(metrics | timed, r.ee)
 
 
 def run_planned(
@@ -106,20 +113,28 @@ def run_closed_loop(world: SimWorld, rec: SceneRecord, spec, cfg: Config) -> Met
     loop.reset(rec.goal, rec.start_q)
     q, path, wall, status = np.asarray(rec.start_q, float), [], 0.0, ""
     path.append(q)
+    times = [0.0]
+    moving = rec.mover is not None and world.mover is not None
     for k in range(int(np.ceil(cfg.rollout.time_limit / cfg.planner.tick))):
         world.set_q(q)
+        if moving:  # the frame shows the mover where it is now
+            world.move_obstacle(world.mover, rec.mover.position_at(k * cfg.planner.tick))
         depth = camera.render(world).depth
         t0 = time.perf_counter()
         command = loop.step(depth, frames, q, k * cfg.planner.tick)
         wall += time.perf_counter() - t0
         path.extend(command.q_path)
+        dt = cfg.rollout.control_dt
+        times.extend(k * cfg.planner.tick + dt * (1 + np.arange(len(command.q_path))))
         q, status = command.q, command.status
         if status == "reached":
             break
+    if moving:
+        world.move_obstacle(world.mover, rec.mover.position_at(0.0))
     q_path = np.array(path)
     contact, _, ee = recheck_contact(world, q_path)
     claimed = status == "reached"
-    return _judged(world, rec, q_path, ee, contact, cfg, wall, True, claimed=claimed)
+    return _judged(world, rec, q_path, ee, contact, cfg, wall, True, claimed, times=times)
 
 
 def run_rrt(world: SimWorld, rec: SceneRecord, cfg: Config, time_limit: float) -> MethodRun:
@@ -136,27 +151,59 @@ def run_joint_path(
 
 
 def _judged(
-    world, rec, q, ee, contact: bool, cfg, wall: float, solved: bool, claimed=None, unseen=False
-):
-    """The metrics of a joint path q (T, 7) with its end-effector path ee (N, 3)."""
+    world, rec, q, ee, contact: bool, cfg, wall: float, solved: bool, claimed=None, unseen=False,
+    times=None,
+):  # fmt: skip
+    """The metrics of a joint path q (T, 7) with its end-effector path ee (N, 3). With a
+    moving obstacle the path is also checked against it where it is at each instant: the
+    robot runs q at `times` (T,) s, or as re-timed by robot.timing when times is None."""
     arm = arm_clearance_along(world, q)
     clear = clearance(ee, rec.primitives)
+    timed, trajectory = _timed_trajectory(q, None, cfg)
+    if rec.mover is not None and world.mover is not None:
+        if times is None:
+            step = max(1, int(trajectory.rate / 50))  # every 20 ms of the robot's motion
+            when, where = trajectory.t[::step], trajectory.q[::step]
+        else:
+            when, where = np.asarray(times, float), q
+        contact = contact or moving_contact(world, rec.mover, where, when)
     metrics = _metrics(ee, clear, arm, rec.goal, contact, cfg, wall, solved, claimed, unseen)
-    return MethodRun(metrics | _timed(q, None, cfg), ee)
+    return MethodRun(metrics | timed, ee)
+
+
+def moving_contact(world: SimWorld, mover, q_path: np.ndarray, times: np.ndarray) -> bool:
+    """Whether the arm at q_path (T, 7) touches the moving obstacle where it is at `times`
+    (T,) s; the mover is put back where it starts."""
+    try:
+        for q, t in zip(q_path, times, strict=True):
+            world.move_obstacle(world.mover, mover.position_at(float(t)))
+            if world.contact_at(q):
+                return True
+        return False
+    finally:
+        world.move_obstacle(world.mover, mover.position_at(0.0))
 
 
 RRT_STEP = 0.02  # rad: a sampled path's straight segments, densified before the spline
 
 
 def _timed(q: np.ndarray, t: np.ndarray | None, cfg: Config) -> dict[str, float]:
+    return _timed_trajectory(q, t, cfg)[0]
+
+
+def _timed_trajectory(q: np.ndarray, t: np.ndarray | None, cfg: Config):
     """within_limits and duration of the joint path q (T, 7) re-timed as plan --depth
-    re-times it; t None: a path of straight segments (RRT-Connect's), densified so that
-    the spline through it keeps to them."""
+    re-times it, and that trajectory; t None: a path of straight segments (RRT-Connect's),
+    densified so that the spline through it keeps to them."""
     if t is None:
         q = _densified(np.asarray(q, float), RRT_STEP)
         t = np.arange(len(q), dtype=float)
     trajectory = retime(q, t, JointLimits.datasheet(cfg.robot.limit_scale), COMMAND_RATE)
-    return {"within_limits": float(not limit_problem(trajectory)), "duration": trajectory.duration}
+    metrics = {
+        "within_limits": float(not limit_problem(trajectory)),
+        "duration": trajectory.duration,
+    }
+    return metrics, trajectory
 
 
 def _densified(q: np.ndarray, step: float) -> np.ndarray:

@@ -11,10 +11,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from cfplan.config import Config, ScenesConfig
-from cfplan.core.geometry import Primitives, clearance
+from cfplan.core.geometry import BOX, Primitives, clearance, make_primitive
 from cfplan.errors import CfplanError
 from cfplan.perception.depth import Perception, perceive
+from cfplan.robot.kinematics import arm_spheres
 from cfplan.scenes import families, sampling
+from cfplan.scenes.motion import MOTIONS, STAY_CLEAR, Mover, sample_mover, swept_points
 from cfplan.scenes.sampling import Scene, scene_rng
 from cfplan.sim.camera import Camera, CameraImage
 from cfplan.sim.world import SimWorld
@@ -79,12 +81,43 @@ def generate_one(
     world.set_obstacles(scene.primitives)
     world.set_q(scene.start_q)
     start_ee = world.ee_position()
+    if sc.motion != "none":  # its own stream too: static scenes stay as they were
+        scene = dataclasses.replace(scene, mover=_draw_mover(sc, seed, index, scene, start_ee))
+        world.add_mover(mover_box(scene.mover, 0.0))  # where the first frame sees it
     if camera is None:  # its own stream: the scene's draws stay as they are
         camera = scene_camera(cfg, camera_rng(seed, index), view, scene.goal)
     image = camera.render(world)
     keep = image.body != world.robot
     perception = perceive(image.depth, camera.K, camera.base_T_camera, cfg.perception, rng, keep)
     return GeneratedScene(scene, start_ee, camera, image, perception)
+
+
+MOVER_ATTEMPTS = 50
+
+
+def mover_box(mover: Mover, t: float) -> Primitives:
+    """The mover as the box primitive where it is at time t (s)."""
+    return make_primitive(BOX, mover.position_at(t), mover.half)
+
+
+def _draw_mover(sc: ScenesConfig, seed: int, index: int, scene: Scene, start_ee) -> Mover:
+    """A mover of scenes.motion that never touches the arm at its start pose (a robot that
+    stays at rest is not hit) and, where it stops, keeps STAY_CLEAR off goal and start."""
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(index, 2)))
+    arm = arm_spheres(scene.start_q)
+    for _ in range(MOVER_ATTEMPTS):
+        kind = sc.motion if sc.motion != "mixed" else str(rng.choice(MOTIONS))
+        mover = sample_mover(kind, rng, start_ee, scene.goal, sc.mover_speed, sc.block_time)
+        boxes = [make_primitive(BOX, c, mover.half) for c in swept_points(mover)]
+        clear = min(float((clearance(arm[:, :3], b) - arm[:, 3]).min()) for b in boxes)
+        rest = mover.p[-1]
+        stays_clear = min(np.linalg.norm(rest - scene.goal), np.linalg.norm(rest - start_ee))
+        if clear > 0.02 and (kind == "cross" or stays_clear >= STAY_CLEAR):
+            return mover
+    raise CfplanError(
+        f"scene {index}: no {sc.motion} motion clear of the arm's start in {MOVER_ATTEMPTS} "
+        "draws; try another scenes.motion"
+    )
 
 
 def _try_scene(world: SimWorld, rng: np.random.Generator, cfg: Config, seed: int, index: int):

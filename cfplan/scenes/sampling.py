@@ -20,6 +20,7 @@ from cfplan.core.geometry import (
     make_primitive,
     random_quaternion,
 )
+from cfplan.scenes.motion import Mover
 
 
 @dataclass(frozen=True)
@@ -34,6 +35,7 @@ class Scene:
     goal_q: np.ndarray  # (7,) a collision-free IK pose at the goal (checked at generation)
     family: str = "paper"
     attempts: int = 1  # candidate scenes drawn until this one passed (the rest: rejected)
+    mover: Mover | None = None  # an obstacle that moves during the task (scenes.motion)
 
 
 def straight_line_blocked(start: np.ndarray, goal: np.ndarray, prims: Primitives) -> bool:

@@ -44,6 +44,7 @@ class SimWorld:
         self.obstacles: list[int] = []
         self._primitive_of: dict[int, Primitives] = {}  # body id -> its primitive
         self._truth: tuple | None = None  # primitive_args of the bodies, built when asked
+        self.mover: int | None = None  # the body of the obstacle that moves, if any
         self._movable = [
             j
             for j in range(self.client.getNumJoints(self.robot))
@@ -67,7 +68,7 @@ class SimWorld:
         """Replace every obstacle body with the given primitives."""
         for body in self.obstacles:
             self.client.removeBody(body)
-        self.obstacles, self._primitive_of, self._truth = [], {}, None
+        self.obstacles, self._primitive_of, self._truth, self.mover = [], {}, None, None
         for i in range(len(prims)):
             self.add_obstacle(prims.select(slice(i, i + 1)))
 
@@ -103,6 +104,21 @@ class SimWorld:
         self.obstacles.append(body)
         self._primitive_of[body], self._truth = prim, None
         return body
+
+    def add_mover(self, prim: Primitives) -> int:
+        """Add the obstacle that moves (move it with move_obstacle(world.mover, p))."""
+        self.mover = self.add_obstacle(prim)
+        return self.mover
+
+    def move_obstacle(self, body: int, position: np.ndarray) -> None:
+        """Put obstacle `body` at position (3,) (a moving obstacle at the next instant)."""
+        prim = self._primitive_of[body]
+        self.client.resetBasePositionAndOrientation(
+            body, np.asarray(position, float).tolist(), prim.quaternion[0].tolist()
+        )
+        moved = np.asarray(position, float)[None]
+        self._primitive_of[body] = Primitives(prim.kind, moved, prim.quaternion, prim.size)
+        self._truth = None
 
     def remove_obstacle(self, body: int) -> None:
         self.client.removeBody(body)

@@ -31,6 +31,7 @@ from cfplan.evaluation.judge import (
 )
 from cfplan.evaluation.methods import ClosedLoop, GainSource, Verified, gain_sources, parse_methods
 from cfplan.evaluation.report import report_markdown
+from cfplan.scenes.generate import mover_box
 from cfplan.sim.verify import PICKS
 from cfplan.sim.world import SimWorld
 from cfplan.storage.atomic import atomic_write_text
@@ -134,6 +135,8 @@ def evaluate(
             for k in tqdm(sf.indices, desc="evaluating", unit="scene", disable=not progress):
                 rec = sf.read(k).with_voxel_radius(radius)
                 world.set_obstacles(rec.primitives)
+                if rec.mover is not None:  # where it starts; judge moves it in time
+                    world.add_mover(mover_box(rec.mover, 0.0))
                 runs = {}
                 for name, spec in gain_methods.items():
                     if isinstance(spec, ClosedLoop):

@@ -15,6 +15,7 @@ from cfplan.core.validate import has_shape
 from cfplan.errors import CfplanError, StoreError
 from cfplan.perception.depth import Perception
 from cfplan.robot.panda import Q_LOWER, Q_UPPER
+from cfplan.scenes.motion import MOTIONS, Mover
 from cfplan.scenes.sampling import Scene, straight_line_blocked
 from cfplan.storage.records import SCENES_KIND, SCENES_SCHEMA, RecordReader, stored_config
 
@@ -41,6 +42,7 @@ class SceneRecord:
     goal_clearance: float = float("inf")  # m, goal to the nearest primitive surface
     straight_blocked: bool = False  # the straight end-effector segment hits a primitive
     attempts: int = 1  # candidates drawn for this scene (attempts - 1 were rejected)
+    mover: Mover | None = None  # an obstacle that moves during the task (scenes.motion)
 
     def with_voxel_radius(self, radius: float) -> SceneRecord:
         """The scene as perception with voxel spheres of `radius` (m) sees it: the same
@@ -48,6 +50,13 @@ class SceneRecord:
         voxels = np.array(self.voxels, float, copy=True)
         voxels[:, 3] = radius
         return replace(self, voxels=voxels)
+
+
+def _read_mover(group) -> Mover | None:
+    if "mover_t" not in group:
+        return None
+    kind = str(group.attrs.get("mover_kind", ""))
+    return Mover(kind, group["mover_half"][()], group["mover_t"][()], group["mover_p"][()])
 
 
 def scene_record(
@@ -84,6 +93,9 @@ def scene_record(
         "straight_blocked": straight_line_blocked(start_ee, s.goal, s.primitives),
         "attempts": int(s.attempts),
     }
+    if s.mover is not None:  # absent from static scenes: their files stay as they were
+        datasets.update({"mover_half": s.mover.half, "mover_t": s.mover.t, "mover_p": s.mover.p})
+        attrs["mover_kind"] = s.mover.kind
     return datasets, attrs
 
 
@@ -130,6 +142,15 @@ def check_record(r: SceneRecord, where: str) -> None:
         q = getattr(r, name)
         if np.any(q < Q_LOWER) or np.any(q > Q_UPPER):
             refuse(f"'{name}' lies outside the Panda's joint limits")
+    if r.mover is not None:
+        m = r.mover
+        shapes_ok = has_shape(m.half, (3,)) and has_shape(m.p, (-1, 3)) and m.t.shape == (len(m.p),)
+        if not shapes_ok or len(m.t) < 2 or m.kind not in MOTIONS:
+            refuse("its moving obstacle is malformed")
+        if not (np.isfinite(m.t).all() and np.isfinite(m.p).all() and np.all(m.half > 0)):
+            refuse("its moving obstacle holds values that are not finite or positive")
+        if np.any(np.diff(m.t) < 0):
+            refuse("its moving obstacle's times do not increase")
     p = r.primitives
     n = len(p.kind)
     parts = {"position": (n, 3), "quaternion": (n, 4), "size": (n, 3)}
@@ -213,6 +234,7 @@ class ScenesFile:
             goal_clearance=float(g.attrs["goal_clearance"]),
             straight_blocked=bool(g.attrs["straight_blocked"]),
             attempts=int(g.attrs["attempts"]),
+            mover=_read_mover(g),
         )
         check_record(record, f"{self.path} scene {index}")
         return record
