@@ -53,3 +53,21 @@ def test_the_closed_loop_is_judged_on_the_path_it_executed(smoke_scenes, smoke_c
     assert m["refused"] == 0.0 and not np.isnan(m["false_success"])
     assert m["false_success"] <= m["contact"] and m["wall_time"] > 0
     assert np.allclose(run.ee[0], rec.start_ee, atol=1e-6)
+
+
+def test_a_path_is_checked_against_a_moving_box_where_it_is(world):
+    from cfplan.core.geometry import BOX, make_primitive
+    from cfplan.evaluation.judge import moving_contact
+    from cfplan.robot.kinematics import ee_position
+    from cfplan.scenes.motion import Mover
+
+    home = np.array(load_config().robot.home_q)
+    hand = ee_position(home)
+    world.set_obstacles(make_primitive(BOX, (3.0, 3.0, 3.0), (0.01, 0.01, 0.01)))
+    far, near = hand + [0.0, 0.6, 0.0], hand
+    mover = Mover("drop", np.full(3, 0.04), np.array([0.0, 1.0]), np.array([far, near]))
+    world.add_mover(make_primitive(BOX, far, mover.half))
+    path, times = np.array([home, home]), np.array([0.0, 0.5])
+    assert not moving_contact(world, mover, path, times)  # gone before it arrives
+    assert moving_contact(world, mover, np.array([home]), np.array([1.0]))  # there when it is
+    np.testing.assert_allclose(world.primitive_args[1][-1], far)  # put back at its start
