@@ -44,7 +44,10 @@ DEFINITIONS = (
 
 
 def report_markdown(
-    arrays: dict[str, dict[str, np.ndarray]], family: np.ndarray, command: str
+    arrays: dict[str, dict[str, np.ndarray]],
+    family: np.ndarray,
+    command: str,
+    motion: np.ndarray | None = None,
 ) -> str:
     """The report: one table over all scenes, then success by family and one table per
     family. family: (S,) the family of each scene."""
@@ -57,6 +60,9 @@ def report_markdown(
     groups = family_groups(family)
     if len(groups) > 1:
         lines += ["## Success by family", "", _success_matrix(arrays, groups), ""]
+    if motion is not None and np.any(motion != "none"):
+        moving = family_groups(np.asarray(motion))
+        lines += ["## Success by moving obstacle", "", _success_matrix(arrays, moving), ""]
     if "default" in arrays and len(arrays) > 1:
         lines += [
             "## Success against the default gains",

@@ -120,6 +120,7 @@ def evaluate(
     names = [*gain_methods] + (["rrt-connect"] if rrt_time_limit is not None else [])
     table: dict[str, list[dict[str, float]]] = {m: [] for m in names}
     families: list[str] = []
+    motions: list[str] = []
     examples: list[tuple[SceneRecord, dict[str, np.ndarray]]] = []
     with ScenesFile(scenes) as sf:
         if not sf.indices:
@@ -162,7 +163,9 @@ def evaluate(
                     "family": rec.family,
                     "straight_blocked": rec.straight_blocked,
                     "goal_clearance": rec.goal_clearance,
+                    "motion": rec.mover.kind if rec.mover is not None else "none",
                 }
+                motions.append(attrs["motion"])
                 writer.write(k, {name: r.metrics for name, r in runs.items()}, attrs)
                 shown = {e[0].family for e in examples}
                 if len(examples) < 3 or (rec.family not in shown and len(examples) < 6):
@@ -171,7 +174,8 @@ def evaluate(
         m: {k: np.array([row[k] for row in rows]) for k in METRICS} for m, rows in table.items()
     }
     family = np.array(families)
-    atomic_write_text(out / "report.md", report_markdown(arrays, family, command))
+    report = report_markdown(arrays, family, command, np.array(motions))
+    atomic_write_text(out / "report.md", report)
     from cfplan.viz.plots import plot_evaluation
 
     plot_evaluation(out, arrays, family, examples)

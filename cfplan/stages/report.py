@@ -10,7 +10,7 @@ from pathlib import Path
 from cfplan.errors import CfplanError
 from cfplan.evaluation.report import report_markdown
 from cfplan.storage.atomic import atomic_write_text
-from cfplan.storage.results import read_families, read_results
+from cfplan.storage.results import read_families, read_motions, read_results
 
 MADE_BY = re.compile(r"Made by: `(.*)`")
 
@@ -31,6 +31,7 @@ def run(folder: str | Path) -> Path:
         except UnicodeDecodeError:
             raise CfplanError(f"{report} is not a text report; move it away first") from None
         command = made.group(1) if made else ""
-    text = report_markdown(read_results(results), read_families(results), command)
+    arrays, family = read_results(results), read_families(results)
+    text = report_markdown(arrays, family, command, read_motions(results))
     atomic_write_text(report, text)
     return report

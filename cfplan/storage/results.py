@@ -77,6 +77,12 @@ def read_results(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
     return {m: {k: np.array(v) for k, v in d.items()} for m, d in out.items()}
 
 
+def read_motions(path: str | Path) -> np.ndarray:
+    """The moving obstacle's kind of each scene (S,), in file order ('none': static)."""
+    with RecordReader(path, RESULTS_KIND, RESULTS_SCHEMA) as reader:
+        return np.array([str(reader.group(i).attrs.get("motion", "none")) for i in reader.indices])
+
+
 def read_families(path: str | Path) -> np.ndarray:
     """The family of each scene (S,), in file order."""
     with RecordReader(path, RESULTS_KIND, RESULTS_SCHEMA) as reader:
