@@ -10,12 +10,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cfplan.baselines.rrt import plan_rrt_connect
+from cfplan.baselines.rrt import goal_pose, perceived_validity, plan_rrt_connect
 from cfplan.config import Config
 from cfplan.control.reactive import ReactivePlanner
 from cfplan.core.geometry import clearance
+from cfplan.evaluation.methods import scene_visibility
 from cfplan.planner.gains import default_gains
-from cfplan.robot.panda import COMMAND_RATE
+from cfplan.robot.distance import VoxelGrid
+from cfplan.robot.panda import COMMAND_RATE, PLAN_Q_LOWER, PLAN_Q_UPPER
 from cfplan.robot.timing import JointLimits, limit_problem, retime
 from cfplan.sim.camera import Camera
 from cfplan.sim.check import arm_clearance_along, judged_rollout, recheck_contact
@@ -135,6 +137,29 @@ def run_closed_loop(world: SimWorld, rec: SceneRecord, spec, cfg: Config) -> Met
     contact, _, ee = recheck_contact(world, q_path)
     claimed = status == "reached"
     return _judged(world, rec, q_path, ee, contact, cfg, wall, True, claimed, times=times)
+
+
+def run_rrt_perceived(world: SimWorld, rec: SceneRecord, spec, cfg: Config) -> MethodRun:
+    """RRT-Connect against what the camera saw (the verified methods' information): refused
+    where the start already touches the perceived voxels, where no goal pose is found on
+    that model or where the planner finds no path in its time; otherwise the path is
+    judged on the true scene, claimed safe."""
+    t0 = time.perf_counter()
+    grid = VoxelGrid.build(rec.voxels)
+    seen = scene_visibility(rec, cfg) if cfg.verify.unseen == "refuse" else None
+    valid = perceived_validity(grid, seen, cfg.verify.unseen_tolerance)
+    start = np.asarray(rec.start_q, float)
+    noise = np.random.default_rng(0).normal(0.0, 0.3, (4, 7))
+    seeds = np.clip(np.vstack([start, cfg.robot.home_q, start + noise]), PLAN_Q_LOWER, PLAN_Q_UPPER)
+    goal_q = goal_pose(rec.goal, seeds, valid, cfg.rollout) if valid(start) else None
+    if goal_q is None:
+        return refused(world, rec, cfg, time.perf_counter() - t0)
+    res = plan_rrt_connect(None, start, goal_q, spec.time_limit, valid_q=valid)
+    wall = time.perf_counter() - t0
+    if not res.solved:
+        return refused(world, rec, cfg, wall)
+    contact, _, ee = recheck_contact(world, res.q)
+    return _judged(world, rec, res.q, ee, contact, cfg, wall, True, claimed=True)
 
 
 def run_rrt(world: SimWorld, rec: SceneRecord, cfg: Config, time_limit: float) -> MethodRun:

@@ -38,6 +38,7 @@ METHOD_NAMES = (
     "oracle",
     "rrt",
     "closed-loop",
+    "rrt-perceived",
 )
 
 
@@ -91,6 +92,7 @@ def gain_sources(
     candidates: int = DEFAULT_CANDIDATES,
     pick: str = "cheapest",
     family_fixed: Path | None = None,
+    rrt_time_limit: float = 2.0,
 ) -> dict[str, np.ndarray | GainSource | Verified | ClosedLoop]:
     """The gain methods among `names`: name -> a gain vector (36,), a function of the scene
     or a Verified choice.
@@ -118,6 +120,8 @@ def gain_sources(
             sources[name] = _per_family(family_fixed, scenes, cfg)
         elif name == "closed-loop":
             sources[name] = ClosedLoop(predictor, cfg)
+        elif name == "rrt-perceived":
+            sources["rrt-connect (perceived)"] = PerceivedRRT(rrt_time_limit)
         elif name == "oracle":
             lf = stack.enter_context(LabelsFile(labels))
             with ScenesFile(scenes) as sf:
@@ -201,6 +205,15 @@ class ClosedLoop:
 
     def __init__(self, gains_fn, cfg: Config):
         self.gains_fn, self.cfg = gains_fn, cfg
+
+
+class PerceivedRRT:
+    """RRT-Connect planned against what the scene's camera saw (baselines.rrt: the arm's
+    sphere model against the perceived voxels and the unseen space, the goal pose by IK on
+    that model), judged on the true scene like the verified methods."""
+
+    def __init__(self, time_limit: float):
+        self.time_limit = time_limit
 
 
 def scene_visibility(rec: SceneRecord, cfg: Config):

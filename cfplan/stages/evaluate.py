@@ -27,9 +27,17 @@ from cfplan.evaluation.judge import (
     run_gains,
     run_planned,
     run_rrt,
+    run_rrt_perceived,
     warm_up,
 )
-from cfplan.evaluation.methods import ClosedLoop, GainSource, Verified, gain_sources, parse_methods
+from cfplan.evaluation.methods import (
+    ClosedLoop,
+    GainSource,
+    PerceivedRRT,
+    Verified,
+    gain_sources,
+    parse_methods,
+)
 from cfplan.evaluation.report import report_markdown
 from cfplan.scenes.generate import mover_box
 from cfplan.sim.verify import PICKS
@@ -100,7 +108,7 @@ def run(request: EvaluateRequest, cfg: Config) -> dict[str, dict[str, np.ndarray
     with contextlib.ExitStack() as stack:
         sources = gain_sources(
             names, cfg, Path(r.scenes), r.model, r.fixed, r.labels, stack, r.candidates, r.pick,
-            r.family_fixed,
+            r.family_fixed, r.rrt_time_limit,
         )  # fmt: skip
         rrt = r.rrt_time_limit if "rrt" in names else None
         return evaluate(Path(r.scenes), sources, cfg, r.out, rrt, r.command, r.progress)
@@ -142,6 +150,9 @@ def evaluate(
                 for name, spec in gain_methods.items():
                     if isinstance(spec, ClosedLoop):
                         runs[name] = run_closed_loop(world, rec, spec, cfg)
+                        continue
+                    if isinstance(spec, PerceivedRRT):
+                        runs[name] = run_rrt_perceived(world, rec, spec, cfg)
                         continue
                     if isinstance(spec, Verified):
                         planned, seconds, unseen = spec(rec)
