@@ -6,6 +6,7 @@ from cfplan.baselines.rrt import plan_rrt_connect
 from cfplan.config import load_config
 from cfplan.core.geometry import BOX, make_primitive
 from cfplan.robot import kinematics as kin
+from cfplan.robot.kinematics import ee_position
 from cfplan.sim.check import recheck_contact
 
 HOME = np.array(load_config().robot.home_q)
@@ -20,3 +21,21 @@ def test_a_path_round_a_box_between_the_poses(world):
     np.testing.assert_allclose(result.q[0], a) and np.testing.assert_allclose(result.q[-1], b)
     contact, _, _ = recheck_contact(world, result.q)
     assert not contact
+
+
+def test_against_what_was_seen_the_path_keeps_off_the_voxels_and_the_goal_pose_is_found():
+    from cfplan.baselines.rrt import goal_pose, perceived_validity
+    from cfplan.robot.distance import VoxelGrid, check_path
+
+    a, b = HOME.copy(), HOME.copy()
+    a[0], b[0] = -0.7, 0.7
+    hand = ee_position(HOME)  # a wall of voxel spheres where the hand passes at joint 1 = 0
+    ys, zs = np.meshgrid(np.linspace(-0.06, 0.06, 4), np.linspace(-0.06, 0.06, 4))
+    wall = np.column_stack([np.full(16, hand[0]), hand[1] + ys.ravel(), hand[2] + zs.ravel()])
+    grid = VoxelGrid.build(np.column_stack([wall, np.full(16, 0.02)]))
+    valid = perceived_validity(grid)
+    result = plan_rrt_connect(None, a, b, time_limit=5.0, seed=1, valid_q=valid)
+    assert result.solved and not check_path(result.q, grid).contact
+    target = ee_position(b)
+    q = goal_pose(target, np.array([a]), valid, load_config().rollout)
+    assert q is not None and np.linalg.norm(ee_position(q) - target) <= 0.01 and valid(q)
