@@ -63,7 +63,27 @@ def files(tmp_path_factory) -> Path:
     assert code == 0, err
     (d / "a_folder").mkdir()
     _hostile_files(d)
+    _streams(d)
     return d
+
+
+def _streams(d: Path) -> None:
+    """A small valid stream, one without its goal, one without frames, one whose times go
+    back (cfplan run --stream)."""
+    from cfplan.storage.camera import read_camera
+    from cfplan.storage.stream import write_stream
+
+    camera = read_camera(d / CAM)
+    depth = np.full((camera.height, camera.width), 1.5, np.float32)
+    q = np.array(yaml.safe_load((d / "task_0.yaml").read_text())["start_q"])
+    frames = [(0.1 * k, depth, q) for k in range(2)]
+    goal = yaml.safe_load((d / "task_0.yaml").read_text())["goal"]
+    for name in ("stream_ok", "stream_no_goal", "stream_no_frames", "stream_back"):
+        write_stream(d / name, camera, goal, frames)
+    (d / "stream_no_goal" / "task.yaml").unlink()
+    (d / "stream_no_frames" / "frames.csv").unlink()
+    csv = d / "stream_back" / "frames.csv"
+    csv.write_text(csv.read_text().replace("0.100000,", "0.000000,"))
 
 
 def _edited_scenes(d: Path, name: str, dataset: str, change) -> None:
@@ -363,10 +383,18 @@ def cases(f: Path) -> list[tuple[list[str], str]]:
           p("r_fixed")], "would write"),
         (["tune-fixed", "--scenes", p("tf/t.yaml.partial.npz"), "--out", p("tf/t.yaml"), *FAST],
          "would write"),
+        # recorded streams
+        (["run", "--stream", p("no_stream"), "--out", out_dir(f)], "is not a folder"),
+        (["run", "--stream", p("stream_no_frames"), "--out", out_dir(f)], "no frames.csv"),
+        (["run", "--stream", p("stream_back"), "--out", out_dir(f)], "must increase"),
+        (["run", "--stream", p("stream_no_goal"), "--out", out_dir(f)], "give --goal"),
+        (["run", "--stream", p("stream_ok"), "--out", p("stream_ok/frames.csv")], "not a folder"),
+        (["run", "--stream", p("stream_ok"), "--goal", "nan", "0", "0", "--out", out_dir(f)],
+         "finite"),
     ]  # fmt: skip
 
 
-N_CASES = 126  # the length of cases(): one test each
+N_CASES = 132  # the length of cases(): one test each
 
 
 def test_every_case_has_its_test(files):
