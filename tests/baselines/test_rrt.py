@@ -34,6 +34,7 @@ def test_against_what_was_seen_the_path_keeps_off_the_voxels_and_the_goal_pose_i
     wall = np.column_stack([np.full(16, hand[0]), hand[1] + ys.ravel(), hand[2] + zs.ravel()])
     grid = VoxelGrid.build(np.column_stack([wall, np.full(16, 0.02)]))
     valid = perceived_validity(grid)
+    assert valid(a) and valid(b)  # compiled here, not inside the planner's time budget
     result = plan_rrt_connect(None, a, b, time_limit=5.0, seed=1, valid_q=valid)
     assert result.solved and not check_path(result.q, grid).contact
     target = ee_position(b)
