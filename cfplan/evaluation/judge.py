@@ -73,10 +73,7 @@ def run_gains(world: SimWorld, rec: SceneRecord, gains: np.ndarray, cfg: Config)
     timed, trajectory = _timed_trajectory(r.q, r.t, cfg)
     contact = r.contact
     if rec.mover is not None and world.mover is not None:  # the robot runs it as re-timed
-        step = max(1, int(trajectory.rate / 50))
-        contact = contact or moving_contact(
-            world, rec.mover, trajectory.q[::step], trajectory.t[::step]
-        )
+        contact = contact or _mover_touches_trajectory(world, rec.mover, trajectory)
     metrics = _metrics(r.ee, r.clearance, arm, rec.goal, contact, cfg, r.wall_time)
     return MethodRun(metrics | timed, r.ee)
 
@@ -185,15 +182,19 @@ def _judged(
     arm = arm_clearance_along(world, q)
     clear = clearance(ee, rec.primitives)
     timed, trajectory = _timed_trajectory(q, None, cfg)
-    if rec.mover is not None and world.mover is not None:
+    if rec.mover is not None and world.mover is not None and not contact:
         if times is None:
-            step = max(1, int(trajectory.rate / 50))  # every 20 ms of the robot's motion
-            when, where = trajectory.t[::step], trajectory.q[::step]
+            contact = _mover_touches_trajectory(world, rec.mover, trajectory)
         else:
-            when, where = np.asarray(times, float), q
-        contact = contact or moving_contact(world, rec.mover, where, when)
+            contact = moving_contact(world, rec.mover, q, np.asarray(times, float))
     metrics = _metrics(ee, clear, arm, rec.goal, contact, cfg, wall, solved, claimed, unseen)
     return MethodRun(metrics | timed, ee)
+
+
+def _mover_touches_trajectory(world: SimWorld, mover, trajectory) -> bool:
+    """moving_contact along a re-timed trajectory, every 20 ms of the robot's motion."""
+    step = max(1, int(trajectory.rate / 50))
+    return moving_contact(world, mover, trajectory.q[::step], trajectory.t[::step])
 
 
 def moving_contact(world: SimWorld, mover, q_path: np.ndarray, times: np.ndarray) -> bool:

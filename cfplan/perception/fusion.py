@@ -80,8 +80,10 @@ class LiveMap:
         finite, how far an arm pixel's ray counts as having seen free space
         (visibility.behind_arm_depth)."""
         self._observed[...] = UNSEEN
-        no_carry = np.full(depth.shape, np.nan, np.float32) if behind_arm is None else None
-        carry = np.ascontiguousarray(behind_arm, np.float32) if behind_arm is not None else no_carry
+        if behind_arm is None:  # no arm pixel's ray carries on past the arm
+            carry = np.full(depth.shape, np.nan, np.float32)
+        else:
+            carry = np.ascontiguousarray(behind_arm, np.float32)
         depth32 = np.ascontiguousarray(depth, np.float32)
         arm = np.ascontiguousarray(arm, np.bool_)
         K, T = np.asarray(K, np.float64), np.asarray(base_T_camera, np.float64)

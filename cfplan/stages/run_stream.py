@@ -74,18 +74,17 @@ def run(request: RunStreamRequest, cfg: Config) -> StreamRun:
             break
     out = prepare_out(request.out)
     atomic_write_text(out / "commands.csv", "\n".join(rows) + "\n")
+    result = StreamRun(statuses, np.array(steps))
+    p50, p99 = result.step_percentiles()
     summary = {
         "frames": len(statuses),
         "final_status": statuses[-1],
         "statuses": {s: statuses.count(s) for s in dict.fromkeys(statuses)},
         "first_step_ms": steps[0],
-        "step_ms_p50_after_first": None,
-        "step_ms_p99_after_first": None,
+        "step_ms_p50_after_first": p50,
+        "step_ms_p99_after_first": p99,
         "goal": [float(v) for v in goal],
         "stream": str(request.stream),
     }
-    result = StreamRun(statuses, np.array(steps))
-    p50, p99 = result.step_percentiles()
-    summary["step_ms_p50_after_first"], summary["step_ms_p99_after_first"] = p50, p99
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=2))
     return result
