@@ -39,9 +39,9 @@ from cfplan.robot.panda import (
 )
 
 MAX_STRETCHES = 12  # slow-downs tried before a profile is given up as unfit
-# of them local (only round the samples that broke a limit), then uniform; measured in
-# scripts/benchmarks/bench_timing.py: 2 passes, p50 within 1.12 x the optimum in 8 ms
-LOCAL_PASSES = 2
+# of them local (only round the samples that broke a limit, compounding), then uniform;
+# measured in docs/studies/retiming.md: 3 passes, p95 within 1.34 x the optimum
+LOCAL_PASSES = 3
 
 
 @dataclass(frozen=True)
@@ -114,29 +114,45 @@ def retime(
         return Trajectory(np.zeros(1), q, zeros, zeros, rate, np.zeros((3, 7)), 0.0)
     second = _spline_second_derivatives(knots, points)
     grid = np.sort(np.r_[knots, 0.5 * (knots[1:] + knots[:-1])])
-    d1, d2 = _spline_derivatives(knots, points, second, grid)
+    d1, d2 = _path_derivatives(knots, points, second, grid)
     dt = 1.0 / COMMAND_RATE
     window = max(1, round(smoothing / dt))
+    caps = _speed_caps(d1, d2, limits.velocity, limits.acceleration)
     slower = np.ones(len(grid))  # per grid point: the share of its speed cap kept
     stretch = 1.0
     for attempt in range(MAX_STRETCHES):
-        x = _fastest_profile(grid, d1, d2, limits.velocity, limits.acceleration, slower)
+        x = _forward_backward(grid, d1, d2, limits.acceleration, caps * slower)
         s = _sample_profile(grid, np.sqrt(x) / stretch, dt, window)
-        q = _spline_values(knots, points, second, s)
-        excess = _excess(q, dt, limits)  # (N,) per sample: the slow-down it needs, >= 1
+        q = _path_values(knots, points, second, s)
+        excess, worst = _sample_excess(q, dt, limits.velocity, limits.acceleration, limits.jerk)
         if excess.max() <= 1.0:
             break
         if attempt < LOCAL_PASSES:  # first slow down where the limits are broken
-            bad = excess > 1.0
-            where = np.searchsorted(grid, s[bad])
-            keep = 1.0 / (excess[bad] * 1.01) ** 2
-            for offset in (-2, -1, 0, 1):  # the grid points round each broken sample
-                np.minimum.at(slower, np.clip(where + offset, 0, len(grid) - 1), keep)
+            slower *= _local_slowdown(grid, s, excess)
         else:  # then everywhere
             stretch *= excess.max() * 1.002
-    ratios = _ratios(q, dt, JointLimits.datasheet())
+    datasheet = JointLimits.datasheet()
+    ratios = worst / np.stack([datasheet.velocity, datasheet.acceleration, datasheet.jerk])
     t_out, q_out, qd_out, qdd_out = _resample(knots, points, second, s, dt, rate)
     return Trajectory(t_out, q_out, qd_out, qdd_out, rate, ratios, time.perf_counter() - t0)
+
+
+@kernel
+def _local_slowdown(grid, s, excess):
+    """(G,) the factor on each grid point's speed^2 cap that the samples round it ask for:
+    a sample at path position s that needs its time stretched by e lowers the caps of the
+    grid points round it by 1 / e^2 (speed^2 scales so), compounding over passes (a point
+    slowed once and still too fast is slowed again)."""
+    g = grid.shape[0]
+    need = np.ones(g)
+    for k in range(s.shape[0]):
+        if excess[k] <= 1.0:
+            continue
+        where = np.searchsorted(grid, s[k])
+        for offset in range(-2, 2):  # the grid points round each broken sample
+            i = min(max(where + offset, 0), g - 1)
+            need[i] = max(need[i], excess[k] * 1.01)
+    return 1.0 / need**2
 
 
 def finite_difference_ratios(t: np.ndarray, q: np.ndarray, limits: JointLimits) -> np.ndarray:
@@ -159,26 +175,45 @@ def _moving_waypoints(q: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndar
     return s[keep], q[keep]
 
 
-def _excess(q: np.ndarray, dt: float, limits: JointLimits) -> np.ndarray:
-    """(N,) per sample of q (N, 7): the factor by which time must stretch there for every
-    limit to hold (velocity ratio, the square root of the acceleration's, the cube root of
-    the jerk's; at least 1), finite differences at rest around."""
-    v, a, j = _differences(q, dt)
-    need = np.ones(len(q))
-    for values, limit, root in ((v, limits.velocity, 1), (a, limits.acceleration, 2)):
-        per = (np.abs(values) / limit).max(axis=1) ** (1.0 / root)
-        need = np.maximum(need, _on_samples(per, len(q)))
-    per = np.cbrt((np.abs(j) / limits.jerk).max(axis=1))
-    return np.maximum(need, _on_samples(per, len(q)))
-
-
-def _on_samples(per: np.ndarray, n: int) -> np.ndarray:
-    """A difference series (longer than n by the rest padding) mapped onto the n samples."""
-    pad = (len(per) - n) // 2
-    out = per[pad : pad + n].copy()
-    out[0] = max(out[0], per[: pad + 1].max())
-    out[-1] = max(out[-1], per[pad + n - 1 :].max())
-    return out
+@kernel(error_model="numpy")  # no zero-division checks: they stop vectorising
+def _sample_excess(q, dt, vmax, amax, jmax):
+    """need (N,) per sample of q (N, 7): the factor by which time must stretch there for
+    every limit to hold (the velocity ratio, the square root of the acceleration's, the cube
+    root of the jerk's; at least 1); and worst (3, 7): each joint's largest |velocity|,
+    |acceleration| and |jerk|. Finite differences with the robot at rest for three samples
+    before and after (as _differences takes them), each counted on the sample it ends on."""
+    n, d = q.shape
+    ratio = np.zeros((3, n))
+    worst = np.zeros((3, d))
+    held = np.empty(n + 6)
+    v, a, jerk = np.empty(n + 5), np.empty(n + 4), np.empty(n + 3)
+    inv = 1.0 / dt
+    for j in range(d):  # one joint at a time: plain loops over arrays, which vectorise
+        held[:3], held[3 : n + 3], held[n + 3 :] = q[0, j], q[:, j], q[n - 1, j]
+        for m in range(n + 5):
+            v[m] = (held[m + 1] - held[m]) * inv
+        for m in range(n + 4):
+            a[m] = (v[m + 1] - v[m]) * inv
+        for m in range(n + 3):
+            jerk[m] = abs((a[m + 1] - a[m]) * inv)
+        top_v, top_a, top_j = 0.0, 0.0, 0.0
+        for k in range(n):  # v and a from held sample k + 2 on end on sample k; jerk k + 1
+            speed, accel = abs(v[k + 2]), abs(a[k + 2])
+            ratio[0, k] = max(ratio[0, k], speed / vmax[j])
+            ratio[1, k] = max(ratio[1, k], accel / amax[j])
+            ratio[2, k] = max(ratio[2, k], jerk[k + 1] / jmax[j])
+            top_v, top_a, top_j = max(top_v, speed), max(top_a, accel), max(top_j, jerk[k + 1])
+        last = jerk[n + 1]  # the jerk of coming to rest after the last sample
+        ratio[2, n - 1] = max(ratio[2, n - 1], last / jmax[j])
+        worst[0, j], worst[1, j], worst[2, j] = top_v, top_a, max(top_j, last)
+    need = np.empty(n)
+    for k in range(n):
+        need[k] = max(1.0, ratio[0, k])
+        if ratio[1, k] > 1.0:  # the roots only where they matter (cbrt costs ~40 ns)
+            need[k] = max(need[k], np.sqrt(ratio[1, k]))
+        if ratio[2, k] > 1.0:
+            need[k] = max(need[k], np.cbrt(ratio[2, k]))
+    return need, worst
 
 
 def _differences(q: np.ndarray, dt: float):
@@ -223,17 +258,40 @@ def _sample_profile(grid: np.ndarray, sd: np.ndarray, dt: float, window: int) ->
     ds = np.diff(grid)
     seg = 2.0 * ds / np.maximum(sd[:-1] + sd[1:], 1e-12)
     starts = np.r_[0.0, np.cumsum(seg)]
-    ts = np.arange(0.0, starts[-1] + dt, dt)
-    k = np.clip(np.searchsorted(starts, ts, side="right") - 1, 0, len(seg) - 1)
-    tau = np.minimum(ts - starts[k], seg[k])
-    acc = (sd[k + 1] - sd[k]) / seg[k]
-    s = np.minimum(grid[k] + sd[k] * tau + 0.5 * acc * tau**2, grid[-1])
-    s[-1] = grid[-1]
-    box = np.ones(window) / window
-    padded = np.r_[np.full(2 * window, grid[0]), s, np.full(2 * window, grid[-1])]
-    smooth = np.convolve(np.convolve(padded, box, "valid"), box, "valid")
+    count = len(np.arange(0.0, starts[-1] + dt, dt))  # the samples np.arange would give
+    return _integrate_and_smooth(grid, sd, seg, starts, dt, count, window)
+
+
+@kernel
+def _integrate_and_smooth(grid, sd, seg, starts, dt, count, window):
+    s = np.empty(count + 4 * window)  # padded with rest: 2 windows before, 2 after
+    s[: 2 * window] = grid[0]
+    s[2 * window + count :] = grid[-1]
+    k, last = 0, seg.shape[0] - 1
+    for i in range(count):
+        t = i * dt
+        while k < last and starts[k + 1] <= t:
+            k += 1
+        tau = min(t - starts[k], seg[k])
+        acc = (sd[k + 1] - sd[k]) / seg[k]
+        s[2 * window + i] = min(grid[k] + sd[k] * tau + 0.5 * acc * tau * tau, grid[-1])
+    s[2 * window + count - 1] = grid[-1]
+    once = _box_mean(s, window)
+    smooth = _box_mean(once, window)
     smooth[0], smooth[-1] = grid[0], grid[-1]
     return smooth
+
+
+@kernel
+def _box_mean(x, window):
+    """The means of x over each run of `window` samples (np.convolve's 'valid' part)."""
+    out = np.empty(x.shape[0] - window + 1)
+    for i in range(out.shape[0]):
+        total = 0.0
+        for m in range(window):
+            total += x[i + m]
+        out[i] = total / window
+    return out
 
 
 def _resample(knots, points, second, s: np.ndarray, dt: float, rate: float):
@@ -248,8 +306,8 @@ def _resample(knots, points, second, s: np.ndarray, dt: float, rate: float):
     s_out = np.interp(t_out, t, s)
     sd_out, sdd_out = np.interp(t_out, t, sd), np.interp(t_out, t, sdd)
     sd_out[[0, -1]] = sdd_out[[0, -1]] = 0.0  # the profile is padded with rest at both ends
-    q = _spline_values(knots, points, second, s_out)
-    d1, d2 = _spline_derivatives(knots, points, second, s_out)
+    q = _path_values(knots, points, second, s_out)
+    d1, d2 = _path_derivatives(knots, points, second, s_out)
     qd = d1 * sd_out[:, None]
     qdd = d2 * sd_out[:, None] ** 2 + d1 * sdd_out[:, None]
     return t_out, q, qd, qdd
@@ -282,39 +340,74 @@ def _natural_moments(x, y):
     return m
 
 
-def _segment(x: np.ndarray, s: np.ndarray):
-    i = np.clip(np.searchsorted(x, s, side="right") - 1, 0, len(x) - 2)
-    h = x[i + 1] - x[i]
-    a, b = (x[i + 1] - s) / h, (s - x[i]) / h  # weights of the segment's two ends
-    return i, h[:, None], a[:, None], b[:, None]
+@kernel
+def _path_values(x, y, m, s):
+    """The spline (knots x (n,), values y (n, 7), moments m (n, 7)) at s (N,), walking the
+    segments along s (the sampled profile is monotone: one pass, no search)."""
+    return _walk_spline(x, y, m, s, 0)
 
 
-def _spline_values(x, y, m, s: np.ndarray) -> np.ndarray:
-    i, h, a, b = _segment(x, s)
-    return a * y[i] + b * y[i + 1] + ((a**3 - a) * m[i] + (b**3 - b) * m[i + 1]) * h**2 / 6.0
+@kernel
+def _path_derivatives(x, y, m, s):
+    """The spline's first and second derivatives (N, 7) at s (N,), as _path_values walks."""
+    return _walk_spline(x, y, m, s, 1), _walk_spline(x, y, m, s, 2)
 
 
-def _spline_derivatives(x, y, m, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """First and second derivatives (N, 7) of the spline at s (N,)."""
-    i, h, a, b = _segment(x, s)
-    d1 = (y[i + 1] - y[i]) / h + ((1 - 3 * a**2) * m[i] + (3 * b**2 - 1) * m[i + 1]) * h / 6.0
-    d2 = a * m[i] + b * m[i + 1]
-    return d1, d2
+@kernel(error_model="numpy")  # no zero-division checks: they stop vectorising
+def _walk_spline(x, y, m, s, order):
+    n_knots = x.shape[0]
+    out = np.empty((s.shape[0], y.shape[1]))
+    i = 0
+    for k in range(s.shape[0]):
+        while i < n_knots - 2 and x[i + 1] <= s[k]:
+            i += 1
+        while i > 0 and x[i] > s[k]:
+            i -= 1
+        h = x[i + 1] - x[i]
+        a, b = (x[i + 1] - s[k]) / h, (s[k] - x[i]) / h
+        for j in range(y.shape[1]):
+            if order == 0:
+                cubic = (a * a * a - a) * m[i, j] + (b * b * b - b) * m[i + 1, j]
+                out[k, j] = a * y[i, j] + b * y[i + 1, j] + cubic * (h * h) / 6.0
+            elif order == 1:
+                slope = (1 - 3 * (a * a)) * m[i, j] + (3 * (b * b) - 1) * m[i + 1, j]
+                out[k, j] = (y[i + 1, j] - y[i, j]) / h + slope * h / 6.0
+            else:
+                out[k, j] = a * m[i, j] + b * m[i + 1, j]
+    return out
 
 
-def _fastest_profile(grid, d1, d2, vmax, amax, slower=None) -> np.ndarray:
-    """x = (ds/dt)^2 (G,) at the grid: TOPP-RA's backward pass (the largest speed from which
-    the end can still be reached at rest) and forward pass (accelerate as hard as the
-    limits let while staying there), with the start and end at rest. slower (G,): a share
-    (<= 1) of each grid point's speed^2 cap to keep, where sampling found a limit broken."""
-    return _topp(
-        np.ascontiguousarray(grid),
+def _speed_caps(d1, d2, vmax, amax) -> np.ndarray:
+    """(G,) the largest speed^2 x = (ds/dt)^2 at each grid point at which the velocity
+    limits hold and some path acceleration keeps every joint within its acceleration limit;
+    d1, d2 (G, 7): the path's first and second derivatives there."""
+    return _caps(
         np.ascontiguousarray(d1),
         np.ascontiguousarray(d2),
         np.asarray(vmax, np.float64),
         np.asarray(amax, np.float64),
-        np.ones(len(grid)) if slower is None else np.ascontiguousarray(slower, np.float64),
     )
+
+
+def _forward_backward(grid, d1, d2, amax, caps) -> np.ndarray:
+    """x = (ds/dt)^2 (G,) at the grid: TOPP-RA's backward pass (the largest speed from which
+    the end can still be reached at rest) and forward pass (accelerate as hard as the
+    limits let while staying there), under the speed^2 caps (G,), at rest at both ends."""
+    return _topp(
+        np.ascontiguousarray(grid),
+        np.ascontiguousarray(d1),
+        np.ascontiguousarray(d2),
+        np.asarray(amax, np.float64),
+        np.ascontiguousarray(caps, np.float64),
+    )
+
+
+@kernel
+def _accel_line(d1j, d2j, amaxj, lower):
+    """The bound on the path acceleration u that joint j's |d1 u + d2 x| <= amax puts, as
+    alpha + beta x: the lower bound if `lower`, else the upper."""
+    top = (amaxj if (d1j > 0) != lower else -amaxj) / d1j
+    return top, -d2j / d1j
 
 
 @kernel
@@ -332,50 +425,52 @@ def _accel_bounds(x, d1, d2, amax):
 
 
 @kernel
-def _speed_cap(d1, d2, vmax, amax):
-    """The largest x at which the velocity limits hold and some path acceleration keeps
-    every joint within its acceleration limit (bisection: the feasible set is [0, cap])."""
-    cap = 1e12
-    for j in range(d1.shape[0]):
-        if abs(d1[j]) > 1e-12:
-            cap = min(cap, (vmax[j] / d1[j]) ** 2)
-        if abs(d1[j]) < 1e-9 and abs(d2[j]) > 1e-12:
-            cap = min(cap, amax[j] / abs(d2[j]))
-    lo_b, hi_b = _accel_bounds(cap, d1, d2, amax)
-    if lo_b <= hi_b:
-        return cap
-    low, high = 0.0, cap
-    for _ in range(60):
-        mid = 0.5 * (low + high)
-        lo_b, hi_b = _accel_bounds(mid, d1, d2, amax)
-        if lo_b <= hi_b:
-            low = mid
-        else:
-            high = mid
-    return low
+def _caps(d1, d2, vmax, amax):
+    g, d = d1.shape
+    caps = np.empty(g)
+    for i in range(g):
+        cap = 1e12
+        for j in range(d):
+            if abs(d1[i, j]) > 1e-12:
+                cap = min(cap, (vmax[j] / d1[i, j]) ** 2)
+            if abs(d1[i, j]) < 1e-9 and abs(d2[i, j]) > 1e-12:
+                cap = min(cap, amax[j] / abs(d2[i, j]))
+        # some u exists while every joint's lower bound stays below every joint's upper
+        # one: x = 0 always works (u = 0), so each crossing pair caps x
+        for j in range(d):
+            if abs(d1[i, j]) < 1e-9:
+                continue
+            a_lo, b_lo = _accel_line(d1[i, j], d2[i, j], amax[j], True)
+            for k in range(d):
+                if abs(d1[i, k]) < 1e-9:
+                    continue
+                a_hi, b_hi = _accel_line(d1[i, k], d2[i, k], amax[k], False)
+                if b_lo - b_hi > 0.0:
+                    cap = min(cap, (a_hi - a_lo) / (b_lo - b_hi))
+        caps[i] = max(cap, 0.0)
+    return caps
 
 
 @kernel
-def _topp(grid, d1, d2, vmax, amax, slower):
-    n = grid.shape[0]
-    cap = np.empty(n)
-    for i in range(n):
-        cap[i] = _speed_cap(d1[i], d2[i], vmax, amax) * slower[i]
+def _topp(grid, d1, d2, amax, caps):
+    n, d = d1.shape
+    cap = caps.copy()
     cap[0] = cap[n - 1] = 0.0
     reach = cap.copy()  # backward: the largest x_i from which x_{i+1} <= reach[i+1] holds
     for i in range(n - 2, -1, -1):
-        delta = grid[i + 1] - grid[i]
-        low, high = 0.0, cap[i]
-        for _ in range(60):  # x + 2 delta u_min(x) <= reach[i+1]: convex in x
-            mid = 0.5 * (low + high)
-            lo_b, hi_b = _accel_bounds(mid, d1[i], d2[i], amax)
-            if lo_b <= hi_b and mid + 2.0 * delta * lo_b <= reach[i + 1]:
-                low = mid
-            else:
-                high = mid
-        lo_b, hi_b = _accel_bounds(high, d1[i], d2[i], amax)
-        ok = lo_b <= hi_b and high + 2.0 * delta * lo_b <= reach[i + 1]
-        reach[i] = high if ok else low
+        # x + 2 delta u_min(x) <= reach[i+1] with u_min the largest of the joints' lower
+        # bounds (lines in x); x = 0 always holds, so each line with a rising left side
+        # caps x: closed form, the same set a bisection finds
+        two_delta = 2.0 * (grid[i + 1] - grid[i])
+        best = cap[i]
+        for j in range(d):
+            if abs(d1[i, j]) < 1e-9:
+                continue
+            alpha, beta = _accel_line(d1[i, j], d2[i, j], amax[j], True)
+            rise = 1.0 + two_delta * beta
+            if rise > 0.0:
+                best = min(best, (reach[i + 1] - two_delta * alpha) / rise)
+        reach[i] = max(best, 0.0)
     x = np.zeros(n)
     for i in range(n - 1):  # forward: as fast as the limits and the reachable sets allow
         delta = grid[i + 1] - grid[i]

@@ -8,8 +8,8 @@ from cfplan.robot.panda import MAX_ACCELERATION, MAX_JERK, MAX_VELOCITY
 from cfplan.robot.timing import (
     JointLimits,
     _moving_waypoints,
+    _path_values,
     _spline_second_derivatives,
-    _spline_values,
     finite_difference_ratios,
     limit_problem,
     retime,
@@ -44,7 +44,7 @@ def test_the_path_passes_through_every_waypoint():
     _, points = _moving_waypoints(q, t)
     knots = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))]
     m = _spline_second_derivatives(knots, points)
-    assert np.abs(_spline_values(knots, points, m, knots) - points).max() <= 1e-9
+    assert np.abs(_path_values(knots, points, m, knots) - points).max() <= 1e-9
 
 
 def test_the_duration_is_near_the_time_optimal_one_under_the_same_limits():
