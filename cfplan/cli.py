@@ -318,8 +318,8 @@ def run_stream(
     set_: SetOpt = None,
 ) -> None:
     """The closed loop on a recorded depth stream (camera.yaml, frames.csv with times,
-    depth images and joint angles): commands.csv and summary.json; exit 1 unless the goal
-    is reached."""
+    depth images and joint angles): commands.csv, trajectory.csv (every 1 kHz sample sent)
+    and summary.json; exit 1 unless the goal is reached by commands within the limits."""
     from cfplan.stages import run_stream as stage
 
     ask = stage.RunStreamRequest(stream=stream, out=out, goal=goal, model=model, gains=gains)
@@ -328,9 +328,11 @@ def run_stream(
     typer.echo(
         f"{result.statuses[-1]} after {len(result.statuses)} frames; step p50 "
         f"{p50:.1f} ms, p99 {p99:.1f} ms; wrote "
-        f"{out}/commands.csv, summary.json"
+        f"{out}/commands.csv, trajectory.csv, summary.json"
     )
-    if not result.reached:
+    if result.limit_problem:
+        typer.echo(f"not executable: {result.limit_problem}", err=True)
+    if not result.reached or result.limit_problem:
         raise typer.Exit(EXIT_FAILED)
 
 

@@ -7,15 +7,15 @@ distance beyond it for the whole arm against the map, and command it, or stop.
     planner.reset(goal, q)
     while True:
         command = planner.step(depth, camera, q, t)  # every frame (default 10 Hz)
-        send(command.q_path)                         # joint targets, one per control period
+        send(command.trajectory.q)                   # 1 kHz joint positions (libfranka)
         if command.status == "reached": break
 
-A stop brakes: each joint decelerates from the last command's velocity at
-robot.limit_scale x the datasheet's acceleration, along the stretch that was checked with
-that command (every command is checked together with the braking that may follow it).
-No simulator, no files. First version (issue "Plan while you look"): the agents'
-circular-field memory starts afresh each frame, and the braking keeps the acceleration
-limit, not yet the jerk limit.
+Every command passes through the online limiter (control.limiter): the commanded positions
+at 1 kHz keep robot.limit_scale x the datasheet's velocity, acceleration and jerk limits
+and continue the previous command. A stop brakes along the jerk-limited stop that was
+checked with the last command (every command is checked together with the stop that may
+follow it); "reached" brakes the same way. No simulator, no files. The agents'
+circular-field memory starts afresh each frame.
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ import numpy as np
 
 from cfplan.api import GainsFn, default_model, gains_source
 from cfplan.config import Config
+from cfplan.control.limiter import MotionLimiter, Samples
 from cfplan.core.validate import finite_vector, joint_configuration
 from cfplan.errors import CfplanError
 from cfplan.perception.depth import perceive
@@ -38,20 +39,25 @@ from cfplan.planner.gains import default_gains
 from cfplan.planner.pmaf import PMAF
 from cfplan.robot import kinematics as kin
 from cfplan.robot.distance import VoxelGrid, check_path, unseen_exposure
-from cfplan.robot.panda import MAX_ACCELERATION, PLAN_Q_LOWER, PLAN_Q_UPPER
+from cfplan.robot.panda import PLAN_Q_LOWER, PLAN_Q_UPPER
+from cfplan.robot.timing import JointLimits
 from cfplan.sim.rollout import ARM, MANIP_PROBE, NO_PRIMITIVES, ArmAwareCost, Controller
 from cfplan.storage.camera import CameraFile, checked_depth
 
 STATUSES = ("moving", "reached", "stopped-unsafe", "stopped-unseen")
 RESYNC = 0.05  # m: the planner's point restarts at the end effector when this far off it
+# rad: a measured joint state this far off the last command restarts the limiter there
+# (a robot that tracks its commands never does; a recorded stream's joint states may)
+RESYNC_JOINT = 0.01
 
 
 @dataclass(frozen=True)
 class Command:
-    """What to send for the next planning period: q_path (n, 7) joint targets, one per
-    control period (rollout.control_dt); q (7,) the last of them; dq (7,) the joint velocity
-    along them (rad/s); status (one of STATUSES); clearance (m) of the arm's sphere model to
-    the map along the checked stretch; timings (s) of the tick's parts."""
+    """What to send for the next planning period: trajectory, the commanded states at 1 kHz
+    (q, dq, ddq (n, 7), within the limits, continuing the last command); q_path (m, 7) the
+    same every control period (rollout.control_dt), the last included; q (7,) and dq (7,)
+    the state at its end; status (one of STATUSES); clearance (m) of the arm's sphere model
+    to the map along the checked stretch; timings (s) of the tick's parts."""
 
     q_path: np.ndarray
     q: np.ndarray
@@ -59,6 +65,7 @@ class Command:
     status: str
     clearance: float
     timings: dict
+    trajectory: Samples
 
 
 class ReactivePlanner:
@@ -70,8 +77,11 @@ class ReactivePlanner:
         self.map: LiveMap | None = None
         self.gains: np.ndarray | None = None
         self._x = self._v = None
-        self._last = None
-        self._braking = np.zeros((0, 7))
+        self.limiter = MotionLimiter(JointLimits.datasheet(cfg.robot.limit_scale))
+        self._per_control = max(1, int(round(cfg.rollout.control_dt / self.limiter.dt)))
+        self._braking: Samples | None = None
+        self._measured: tuple[np.ndarray, float] | None = None
+        self.resyncs = 0  # frames whose joint state was off the last command (RESYNC_JOINT)
 
     @staticmethod
     def load(
@@ -86,12 +96,12 @@ class ReactivePlanner:
     def reset(self, goal, q) -> None:
         """A new task: reach goal (3,) m from the arm at q (7,); the map starts empty."""
         self.goal = finite_vector(goal, 3, "goal")
-        self._last = joint_configuration(q, PLAN_Q_LOWER, PLAN_Q_UPPER)
+        self.limiter.reset(joint_configuration(q, PLAN_Q_LOWER, PLAN_Q_UPPER))
         pc = self.cfg.perception
         lo, hi = pc.workspace.lo, pc.workspace.hi
         self.map = LiveMap(lo, hi, pc.voxel_pitch, pc.voxel_radius, pc.max_depth, pc.ray_stride)
         self.gains, self._x, self._v = None, None, None
-        self._braking = np.zeros((0, 7))
+        self._braking, self._measured, self.resyncs = None, None, 0
 
     def step(self, depth: np.ndarray, camera: CameraFile, q, t: float) -> Command:
         """One frame (H, W) m seen with the arm at q (7,) at time t (s): the command for the
@@ -100,13 +110,14 @@ class ReactivePlanner:
             raise CfplanError("call reset(goal, q) before step()")
         q = joint_configuration(q, PLAN_Q_LOWER, PLAN_Q_UPPER)
         depth = checked_depth(depth, camera)
+        self._follow_measured(q, float(t))
         timings: dict[str, float] = {}
         t0 = time.perf_counter()
         self._fuse(depth, camera, q)
         timings["map_s"] = time.perf_counter() - t0
         ee = kin.ee_position(q)
         if np.linalg.norm(ee - self.goal) <= self.cfg.rollout.stop_distance:
-            return self._hold(q, "reached", timings)
+            return self._stop("reached", timings, np.inf)
         t0 = time.perf_counter()
         voxels = self.map.voxels()
         grid = VoxelGrid.build(voxels) if len(voxels) else None
@@ -114,15 +125,36 @@ class ReactivePlanner:
             self.gains = self._first_gains(depth, camera, q, ee)
         gains = self.gains if self.gains is not None else default_gains(self.cfg.planner)
         q_path = self._tick(q, ee, voxels, grid, gains)
+        motion = self.limiter.toward(q_path[-1], self.cfg.planner.tick)
+        after = self.limiter.stopping(motion)
         timings["plan_s"] = time.perf_counter() - t0
         t0 = time.perf_counter()
-        status, clearance = self._check(q, q_path, grid)
+        stretch = np.vstack([self.limiter.q[None], motion.every(self._per_control)])
+        status, clearance = self._check(np.vstack([stretch, after.every(self._per_control)]), grid)
         timings["check_s"] = time.perf_counter() - t0
         if status != "moving":
-            return self._stop(q, status, timings, clearance)
-        self._last, self._braking = q_path[-1], self._stopping(q_path)
-        dq = (q_path[-1] - q_path[-2]) / self.cfg.rollout.control_dt if len(q_path) > 1 else q * 0
-        return Command(q_path, q_path[-1].copy(), dq, status, clearance, timings)
+            return self._stop(status, timings, clearance)
+        self.limiter.commit(motion)
+        self._braking = after
+        return self._command(motion, status, clearance, timings)
+
+    def _follow_measured(self, q: np.ndarray, t: float) -> None:
+        """Restart the limiter at the measured state when it is off the last command (its
+        velocity from the last two measurements); the stop from there is the fallback."""
+        last, self._measured = self._measured, (q, t)
+        if np.abs(q - self.limiter.q).max() <= RESYNC_JOINT:
+            return
+        dq = None
+        if last is not None and t > last[1]:
+            dq = (q - last[0]) / (t - last[1])
+        self.limiter.reset(q, dq)
+        self._braking = self.limiter.stopping()
+        self.resyncs += 1
+
+    def _command(self, motion: Samples, status: str, clearance: float, timings) -> Command:
+        q, dq, _ = motion.last()
+        targets = motion.every(self._per_control)
+        return Command(targets, q.copy(), dq.copy(), status, clearance, timings, motion)
 
     def _fuse(self, depth, camera, q) -> None:
         arm = robot_mask(camera, q, depth)
@@ -161,11 +193,11 @@ class ReactivePlanner:
         q_path, _, _ = Controller(grid, cfg.rollout).track(q, targets, q, NO_PRIMITIVES)
         return q_path
 
-    def _check(self, q, q_path, grid) -> tuple[str, float]:
-        """The stretch (this period's targets and the stopping distance beyond them at
-        their speed) against the map: unsafe where the arm touches an occupied cell,
-        unseen where it passes deeper into unseen space than verify.unseen_tolerance."""
-        stretch = np.vstack([q[None], q_path, self._stopping(q_path)])
+    def _check(self, stretch: np.ndarray, grid) -> tuple[str, float]:
+        """The stretch (7,) per control period (from the commanded state: this period's
+        motion and the stop that may follow it) against the map: unsafe where the arm
+        touches an occupied cell, unseen where it passes deeper into unseen space than
+        verify.unseen_tolerance."""
         clearance = np.inf
         if grid is not None:
             checked = check_path(stretch, grid, fine=self.cfg.verify.fine_arm_check)
@@ -179,29 +211,9 @@ class ReactivePlanner:
                 return "stopped-unseen", clearance
         return "moving", clearance
 
-    def _stopping(self, q_path: np.ndarray) -> np.ndarray:
-        accel = self.cfg.robot.limit_scale * MAX_ACCELERATION
-        return braking(q_path, self.cfg.rollout.control_dt, accel)
-
-    def _stop(self, q, status: str, timings: dict, clearance: float) -> Command:
-        """Brake along the stretch checked with the last command, then hold."""
-        path = self._braking if len(self._braking) else np.asarray(self._last, float)[None]
-        self._last, self._braking = path[-1], np.zeros((0, 7))
-        return Command(path.copy(), path[-1].copy(), np.zeros(7), status, clearance, timings)
-
-    def _hold(self, q, status: str, timings: dict) -> Command:
-        held = np.asarray(q, float)
-        return Command(held[None].copy(), held.copy(), np.zeros(7), status, np.inf, timings)
-
-
-def braking(q_path: np.ndarray, control_dt: float, accel: np.ndarray) -> np.ndarray:
-    """Joint positions (k, 7), one per control period, past the end of q_path (n, 7) while
-    each joint brakes from its last velocity at accel (7,) rad/s^2 until all have stopped:
-    what a stop from there sweeps. k >= 1."""
-    if len(q_path) < 2:
-        return q_path[-1:].copy()
-    dq = (q_path[-1] - q_path[-2]) / control_dt
-    stop_at = np.abs(dq) / accel  # s until each joint has stopped
-    k = max(1, int(np.ceil(stop_at.max() / control_dt)))
-    taus = np.minimum(control_dt * np.arange(1, k + 1)[:, None], stop_at)
-    return q_path[-1] + dq * taus - 0.5 * np.sign(dq) * accel * taus**2
+    def _stop(self, status: str, timings: dict, clearance: float) -> Command:
+        """Brake along the stop checked with the last command (held where the arm rests)."""
+        path = self._braking if self._braking is not None else self.limiter.stopping()
+        self.limiter.commit(path)
+        self._braking = None
+        return self._command(path, status, clearance, timings)

@@ -12,6 +12,7 @@ import numpy as np
 
 from cfplan.baselines.rrt import goal_pose, perceived_validity, plan_rrt_connect
 from cfplan.config import Config
+from cfplan.control.limiter import sent_trajectory
 from cfplan.control.reactive import ReactivePlanner
 from cfplan.core.geometry import clearance
 from cfplan.evaluation.methods import scene_visibility
@@ -112,6 +113,7 @@ def run_closed_loop(world: SimWorld, rec: SceneRecord, spec, cfg: Config) -> Met
     loop.reset(rec.goal, rec.start_q)
     q, path, wall, status = np.asarray(rec.start_q, float), [], 0.0, ""
     path.append(q)
+    sent = [loop.limiter.stopping()]  # the 1 kHz commands, from the start at rest
     times = [0.0]
     moving = rec.mover is not None and world.mover is not None
     for k in range(int(np.ceil(cfg.rollout.time_limit / cfg.planner.tick))):
@@ -123,6 +125,7 @@ def run_closed_loop(world: SimWorld, rec: SceneRecord, spec, cfg: Config) -> Met
         command = loop.step(depth, frames, q, k * cfg.planner.tick)
         wall += time.perf_counter() - t0
         path.extend(command.q_path)
+        sent.append(command.trajectory)
         dt = cfg.rollout.control_dt
         times.extend(k * cfg.planner.tick + dt * (1 + np.arange(len(command.q_path))))
         q, status = command.q, command.status
@@ -133,7 +136,11 @@ def run_closed_loop(world: SimWorld, rec: SceneRecord, spec, cfg: Config) -> Met
     q_path = np.array(path)
     contact, _, ee = recheck_contact(world, q_path)
     claimed = status == "reached"
-    return _judged(world, rec, q_path, ee, contact, cfg, wall, True, claimed, times=times)
+    motion = sent_trajectory(sent)  # what the robot ran: its limits and its time to the goal
+    timed = {"within_limits": float(not limit_problem(motion)), "duration": motion.duration}
+    return _judged(
+        world, rec, q_path, ee, contact, cfg, wall, True, claimed, times=times, timed=timed
+    )
 
 
 def run_rrt_perceived(world: SimWorld, rec: SceneRecord, spec, cfg: Config) -> MethodRun:
@@ -174,14 +181,17 @@ def run_joint_path(
 
 def _judged(
     world, rec, q, ee, contact: bool, cfg, wall: float, solved: bool, claimed=None, unseen=False,
-    times=None,
+    times=None, timed=None,
 ):  # fmt: skip
     """The metrics of a joint path q (T, 7) with its end-effector path ee (N, 3). With a
     moving obstacle the path is also checked against it where it is at each instant: the
-    robot runs q at `times` (T,) s, or as re-timed by robot.timing when times is None."""
+    robot runs q at `times` (T,) s, or as re-timed by robot.timing when times is None.
+    timed: within_limits and duration when the method timed its motion itself at `times`
+    (else q is re-timed as plan --depth re-times it)."""
     arm = arm_clearance_along(world, q)
     clear = clearance(ee, rec.primitives)
-    timed, trajectory = _timed_trajectory(q, None, cfg)
+    if timed is None:
+        timed, trajectory = _timed_trajectory(q, None, cfg)
     if rec.mover is not None and world.mover is not None and not contact:
         if times is None:
             contact = _mover_touches_trajectory(world, rec.mover, trajectory)

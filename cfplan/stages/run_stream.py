@@ -1,5 +1,6 @@
 """`cfplan run --stream DIR`: the closed loop on a recorded stream, frame by frame, as a
-robot program would call it; writes the commands, the per-tick timings and statuses."""
+robot program would call it; writes the commands (per frame, and every 1 kHz sample sent,
+which `cfplan check-trajectory` checks), the per-tick timings and statuses."""
 
 from __future__ import annotations
 
@@ -10,14 +11,16 @@ from pathlib import Path
 import numpy as np
 
 from cfplan.config import Config
+from cfplan.control.limiter import sent_trajectory
 from cfplan.control.reactive import ReactivePlanner
 from cfplan.errors import CfplanError
+from cfplan.robot.timing import ee_path, limit_problem
 from cfplan.storage.atomic import atomic_write_text
 from cfplan.storage.guard import FOLDER, check_output
-from cfplan.storage.run_outputs import prepare_out
+from cfplan.storage.run_outputs import prepare_out, write_trajectory_csv
 from cfplan.storage.stream import read_stream
 
-STREAM_FILES = ("commands.csv", "summary.json")
+STREAM_FILES = ("commands.csv", "trajectory.csv", "summary.json")
 COMMAND_COLUMNS = (
     ["t", "status", "clearance", "map_ms", "plan_ms", "check_ms", "step_ms"]
     + [f"q{i}" for i in range(1, 8)]
@@ -39,8 +42,12 @@ class RunStreamRequest:
 
 @dataclass(frozen=True)
 class StreamRun:
+    """Per frame its status and planner time (ms); limit_problem: why a robot would refuse
+    the commands sent ('' if it would not)."""
+
     statuses: list[str]
     step_ms: np.ndarray
+    limit_problem: str = ""
 
     def step_percentiles(self) -> tuple[float, float]:
         """(p50, p99) of the ticks' planner time (ms) after the first, which loads the
@@ -63,8 +70,10 @@ def run(request: RunStreamRequest, cfg: Config) -> StreamRun:
     loop = ReactivePlanner.load(request.model, request.gains, cfg)
     loop.reset(goal, stream.q[0])
     rows, statuses, steps = [",".join(COMMAND_COLUMNS)], [], []
+    sent = [loop.limiter.stopping()]  # the state it starts from, at rest
     for t, depth, q in stream.frames():
         c = loop.step(depth, stream.camera, q, t)
+        sent.append(c.trajectory)
         ms = {k: 1e3 * c.timings.get(f"{k}_s", 0.0) for k in ("map", "plan", "check")}
         steps.append(sum(ms.values()))
         statuses.append(c.status)
@@ -74,7 +83,12 @@ def run(request: RunStreamRequest, cfg: Config) -> StreamRun:
             break
     out = prepare_out(request.out)
     atomic_write_text(out / "commands.csv", "\n".join(rows) + "\n")
-    result = StreamRun(statuses, np.array(steps))
+    sent_motion = sent_trajectory(sent, float(stream.t[0]))
+    write_trajectory_csv(out / "trajectory.csv", sent_motion, ee_path(sent_motion.q))
+    problem = limit_problem(sent_motion)
+    if problem and loop.resyncs:
+        problem += f" (the stream's joint states were off the commands at {loop.resyncs} frames)"
+    result = StreamRun(statuses, np.array(steps), problem)
     p50, p99 = result.step_percentiles()
     summary = {
         "frames": len(statuses),
@@ -84,6 +98,9 @@ def run(request: RunStreamRequest, cfg: Config) -> StreamRun:
         "step_ms_p50_after_first": p50,
         "step_ms_p99_after_first": p99,
         "goal": [float(v) for v in goal],
+        "sent_samples": len(sent_motion.t),
+        "worst_limit_ratio": sent_motion.worst_ratio,
+        "resyncs": loop.resyncs,
         "stream": str(request.stream),
     }
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=2))

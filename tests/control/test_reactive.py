@@ -80,18 +80,28 @@ def test_the_loop_needs_no_simulator():
     )
 
 
-def test_braking_keeps_the_acceleration_and_ends_at_rest():
-    from cfplan.control.reactive import braking
-    from cfplan.robot.panda import MAX_ACCELERATION
+def test_what_the_loop_commands_keeps_the_limits_at_1_khz_and_ends_at_rest(world):
+    """The 1 kHz trajectories of all commands, sent one after the other, are one motion a
+    Panda accepts: within robot.limit_scale x the datasheet, no jump between commands,
+    starting and ending at rest (the stop after "reached" included)."""
+    from cfplan.robot.timing import JointLimits, finite_difference_ratios
 
-    dt, accel = 0.02, 0.8 * MAX_ACCELERATION
-    dq = np.array([1.0, -0.5, 0.3, 2.0, 0.0, -1.5, 0.7])  # rad/s at the end of the stretch
-    path = np.array([HOME - dq * dt, HOME])
-    brake = braking(path, dt, accel)
-    q = np.vstack([path, brake])
-    v = np.diff(q, axis=0) / dt
-    a = np.diff(v, axis=0) / dt
-    assert np.all(np.abs(a) <= accel + 1e-6)
-    np.testing.assert_allclose(v[-1], 0.0, atol=1e-9)  # stopped
-    stop = dq**2 / (2 * accel)
-    np.testing.assert_allclose(np.abs(brake[-1] - HOME), stop, atol=1e-9)
+    world.set_obstacles(make_primitive(BOX, (0.55, 0.05, 0.30), (0.05, 0.12, 0.08)))
+    camera = Camera.from_config(CFG.camera)
+    cam = CameraFile(camera.width, camera.height, camera.K, 0.001, camera.base_T_camera)
+    loop = planner()
+    loop.reset(GOAL, HOME)
+    q, sent = HOME.copy(), [HOME[None]]
+    for k in range(80):
+        world.set_q(q)
+        command = loop.step(camera.render(world).depth, cam, q, k * CFG.planner.tick)
+        sent.append(command.trajectory.q)
+        np.testing.assert_array_equal(command.q_path[-1], command.trajectory.q[-1])
+        q = command.q
+        if command.status == "reached":
+            break
+    assert command.status == "reached" and np.abs(command.dq).max() == 0.0
+    q_sent = np.vstack(sent)
+    times = np.arange(len(q_sent)) * 1e-3
+    ratios = finite_difference_ratios(times, q_sent, JointLimits.datasheet())
+    assert ratios.max() <= CFG.robot.limit_scale + 1e-6

@@ -53,6 +53,8 @@ def test_the_closed_loop_is_judged_on_the_path_it_executed(smoke_scenes, smoke_c
     assert m["refused"] == 0.0 and not np.isnan(m["false_success"])
     assert m["false_success"] <= m["contact"] and m["wall_time"] > 0
     assert np.allclose(run.ee[0], rec.start_ee, atol=1e-6)
+    # what it commanded at 1 kHz keeps the limits: its duration is the time it ran
+    assert m["within_limits"] == 1.0 and m["duration"] > 0
 
 
 def test_a_path_is_checked_against_a_moving_box_where_it_is(world):
