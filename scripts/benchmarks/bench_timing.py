@@ -129,8 +129,8 @@ def main() -> None:
     over = sum(r > 1.0 for r in rows["planner worst ratio"])
     print(f"planner's own paths over a datasheet limit (50 Hz, from rest): {over}")
     print(f"re-timed over: {sum(r > 1.0 for r in rows['re-timed worst ratio'])}")
-    slowest = max(rows["timing [ms]"])
-    print(f"slowest re-timing: {slowest:.1f} ms; over 20 ms: {sum(m > 20 for m in rows['timing [ms]'])}")
+    ms = rows["timing [ms]"]
+    print(f"slowest re-timing: {max(ms):.1f} ms; over 20 ms: {sum(m > 20 for m in ms)}")
     print(f"largest duration / optimum: {max(rows['duration / optimum']):.3f}")
     for module in ("toppra", "ruckig"):
         print(f"import {module} after plan --depth's modules: {import_seconds(module):.2f} s")
