@@ -44,7 +44,8 @@ from cfplan.robot.timing import JointLimits
 from cfplan.sim.rollout import ARM, MANIP_PROBE, NO_PRIMITIVES, ArmAwareCost, Controller
 from cfplan.storage.camera import CameraFile, checked_depth
 
-STATUSES = ("moving", "reached", "stopped-unsafe", "stopped-unseen")
+# "stopped": brake() was called (the program gives up, e.g. at its time limit)
+STATUSES = ("moving", "reached", "stopped-unsafe", "stopped-unseen", "stopped")
 RESYNC = 0.05  # m: the planner's point restarts at the end effector when this far off it
 # rad: a measured joint state this far off the last command restarts the limiter there
 # (a robot that tracks its commands never does; a recorded stream's joint states may)
@@ -137,6 +138,11 @@ class ReactivePlanner:
         self.limiter.commit(motion)
         self._braking = after
         return self._command(motion, status, clearance, timings)
+
+    def brake(self) -> Command:
+        """The stop checked with the last command, to rest (the state itself when at rest):
+        what to send when the program stops calling step()."""
+        return self._stop("stopped", {}, np.inf)
 
     def _follow_measured(self, q: np.ndarray, t: float) -> None:
         """Restart the limiter at the measured state when it is off the last command (its

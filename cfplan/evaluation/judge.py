@@ -131,6 +131,12 @@ def run_closed_loop(world: SimWorld, rec: SceneRecord, spec, cfg: Config) -> Met
         q, status = command.q, command.status
         if status == "reached":
             break
+    else:  # out of time: the arm brakes to rest, as a robot program would stop it
+        command = loop.brake()
+        path.extend(command.q_path)
+        sent.append(command.trajectory)
+        end = times[-1]
+        times.extend(end + cfg.rollout.control_dt * (1 + np.arange(len(command.q_path))))
     if moving:
         world.move_obstacle(world.mover, rec.mover.position_at(0.0))
     q_path = np.array(path)

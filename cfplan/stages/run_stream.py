@@ -81,6 +81,8 @@ def run(request: RunStreamRequest, cfg: Config) -> StreamRun:
         rows.append(",".join([*values, f"{steps[-1]:.2f}", *(f"{v:.9f}" for v in (*c.q, *c.dq))]))
         if c.status == "reached":
             break
+    if not statuses or statuses[-1] != "reached":  # the stream ended: the arm brakes to rest
+        sent.append(loop.brake().trajectory)
     out = prepare_out(request.out)
     atomic_write_text(out / "commands.csv", "\n".join(rows) + "\n")
     sent_motion = sent_trajectory(sent, float(stream.t[0]))

@@ -105,3 +105,29 @@ def test_what_the_loop_commands_keeps_the_limits_at_1_khz_and_ends_at_rest(world
     times = np.arange(len(q_sent)) * 1e-3
     ratios = finite_difference_ratios(times, q_sent, JointLimits.datasheet())
     assert ratios.max() <= CFG.robot.limit_scale + 1e-6
+
+
+def test_brake_stops_a_moving_arm_within_the_limits_and_then_holds(world):
+    """A program that gives up mid-motion (its time limit) sends brake(): the stop checked
+    with the last command, to rest; a second brake() holds there."""
+    from cfplan.robot.timing import JointLimits, finite_difference_ratios
+
+    camera = Camera.from_config(CFG.camera)
+    cam = CameraFile(camera.width, camera.height, camera.K, 0.001, camera.base_T_camera)
+    loop = planner()
+    loop.reset(GOAL, HOME)
+    q, sent = HOME.copy(), [HOME[None]]
+    for k in range(4):
+        world.set_q(q)
+        command = loop.step(camera.render(world).depth, cam, q, k * CFG.planner.tick)
+        sent.append(command.trajectory.q)
+        q = command.q
+    assert command.status == "moving" and np.abs(command.dq).max() > 0.05
+    stop = loop.brake()
+    assert stop.status == "stopped" and np.abs(stop.dq).max() == 0.0
+    sent.append(stop.trajectory.q)
+    q_sent = np.vstack(sent)
+    times = np.arange(len(q_sent)) * 1e-3
+    assert finite_difference_ratios(times, q_sent, JointLimits.datasheet()).max() <= 0.8 + 1e-6
+    again = loop.brake()
+    np.testing.assert_array_equal(again.q_path, stop.q[None])
