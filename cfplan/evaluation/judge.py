@@ -25,7 +25,7 @@ from cfplan.sim.check import arm_clearance_along, judged_rollout, recheck_contac
 from cfplan.sim.rollout import Rollout, path_cost, run_rollout
 from cfplan.sim.world import SimWorld
 from cfplan.storage.camera import CameraFile
-from cfplan.storage.results import METRICS
+from cfplan.storage.results import METRICS, NO_TICKS
 from cfplan.storage.scenes import SceneRecord
 
 
@@ -76,7 +76,7 @@ def run_gains(world: SimWorld, rec: SceneRecord, gains: np.ndarray, cfg: Config)
     if rec.mover is not None and world.mover is not None:  # the robot runs it as re-timed
         contact = contact or _mover_touches_trajectory(world, rec.mover, trajectory)
     metrics = _metrics(r.ee, r.clearance, arm, rec.goal, contact, cfg, r.wall_time)
-    return MethodRun(metrics | timed, r.ee)
+    return MethodRun(metrics | timed | NO_TICKS, r.ee)
 
 
 def run_planned(
@@ -111,7 +111,7 @@ def run_closed_loop(world: SimWorld, rec: SceneRecord, spec, cfg: Config) -> Met
     frames = CameraFile(width, height, K, 0.001, T)
     loop = ReactivePlanner(spec.gains_fn, cfg)
     loop.reset(rec.goal, rec.start_q)
-    q, path, wall, status = np.asarray(rec.start_q, float), [], 0.0, ""
+    q, path, status, tick_walls, stops = np.asarray(rec.start_q, float), [], "", [], 0
     path.append(q)
     sent = [loop.limiter.stopping()]  # the 1 kHz commands, from the start at rest
     times = [0.0]
@@ -123,7 +123,8 @@ def run_closed_loop(world: SimWorld, rec: SceneRecord, spec, cfg: Config) -> Met
         depth = camera.render(world).depth
         t0 = time.perf_counter()
         command = loop.step(depth, frames, q, k * cfg.planner.tick)
-        wall += time.perf_counter() - t0
+        tick_walls.append(time.perf_counter() - t0)
+        stops += command.status.startswith("stopped")
         path.extend(command.q_path)
         sent.append(command.trajectory)
         dt = cfg.rollout.control_dt
@@ -144,9 +145,11 @@ def run_closed_loop(world: SimWorld, rec: SceneRecord, spec, cfg: Config) -> Met
     claimed = status == "reached"
     motion = sent_trajectory(sent)  # what the robot ran: its limits and its time to the goal
     timed = {"within_limits": float(not limit_problem(motion)), "duration": motion.duration}
-    return _judged(
-        world, rec, q_path, ee, contact, cfg, wall, True, claimed, times=times, timed=timed
-    )
+    ticks = {"stops": float(stops), "tick_p50": float(np.median(tick_walls))}
+    ticks["tick_p99"] = float(np.percentile(tick_walls, 99))
+    wall = float(np.sum(tick_walls))
+    timing = {"times": times, "timed": timed, "ticks": ticks}
+    return _judged(world, rec, q_path, ee, contact, cfg, wall, True, claimed, **timing)
 
 
 def run_rrt_perceived(world: SimWorld, rec: SceneRecord, spec, cfg: Config) -> MethodRun:
@@ -187,13 +190,13 @@ def run_joint_path(
 
 def _judged(
     world, rec, q, ee, contact: bool, cfg, wall: float, solved: bool, claimed=None, unseen=False,
-    times=None, timed=None,
+    times=None, timed=None, ticks=None,
 ):  # fmt: skip
     """The metrics of a joint path q (T, 7) with its end-effector path ee (N, 3). With a
     moving obstacle the path is also checked against it where it is at each instant: the
     robot runs q at `times` (T,) s, or as re-timed by robot.timing when times is None.
     timed: within_limits and duration when the method timed its motion itself at `times`
-    (else q is re-timed as plan --depth re-times it)."""
+    (else q is re-timed as plan --depth re-times it); ticks: a closed loop's (NO_TICKS)."""
     arm = arm_clearance_along(world, q)
     clear = clearance(ee, rec.primitives)
     if timed is None:
@@ -204,7 +207,7 @@ def _judged(
         else:
             contact = moving_contact(world, rec.mover, q, np.asarray(times, float))
     metrics = _metrics(ee, clear, arm, rec.goal, contact, cfg, wall, solved, claimed, unseen)
-    return MethodRun(metrics | timed, ee)
+    return MethodRun(metrics | timed | (NO_TICKS if ticks is None else ticks), ee)
 
 
 def _mover_touches_trajectory(world: SimWorld, mover, trajectory) -> bool:

@@ -106,6 +106,7 @@ def report_markdown(
             _difference_table(arrays, groups, verified, fixed),
             "",
         ]
+    lines += _loop_section(arrays)
     for group, mask in groups.items():
         title = "All scenes" if group == "all" else f"Family: {group}"
         lines += [f"## {title} ({int(mask.sum())})", "", _method_table(arrays, mask), ""]
@@ -146,6 +147,33 @@ def _success_matrix(arrays: dict, groups: dict[str, np.ndarray]) -> str:
         cells = [f"{a['success'][m].mean():.0%}" for m in groups.values()]
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def _loop_section(arrays: dict) -> list[str]:
+    """The closed-loop methods' ticks: stops, planner time per tick, time to the goal."""
+    loops = {n: a for n, a in arrays.items() if not np.all(np.isnan(a["tick_p50"]))}
+    if not loops:
+        return []
+    lines = [
+        "## Closed loop: ticks",
+        "",
+        "Stops: ticks whose command stopped the arm (unsafe or unseen), per scene. Tick: the "
+        "planner's time per tick (perception, map, plan, check; rendering excluded), the median "
+        "over scenes of each scene's median and the largest scene's 99th percentile. Time to "
+        "goal: the commanded motion's duration where it succeeded.",
+        "",
+        "| method | stops p50 | stops max | tick p50 [ms] | tick p99 [ms] | time to goal p50 [s] |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for name, a in loops.items():
+        done = a["duration"][a["success"] > 0]
+        to_goal = f"{np.median(done):.2f}" if len(done) else "-"
+        lines.append(
+            f"| {name} | {np.median(a['stops']):.0f} | {a['stops'].max():.0f} "
+            f"| {1e3 * np.median(a['tick_p50']):.1f} | {1e3 * a['tick_p99'].max():.1f} "
+            f"| {to_goal} |"
+        )
+    return [*lines, ""]
 
 
 def _false_successes(values: np.ndarray) -> str:

@@ -9,8 +9,9 @@ import numpy as np
 
 from cfplan.storage.records import RecordReader, RecordWriter
 
-# 3: each scene's family; 4: refused; 5: false successes and unseen refusals
-RESULTS_KIND, RESULTS_SCHEMA = "cfplan.results", 5
+# 3: each scene's family; 4: refused; 5: false successes and unseen refusals; 6: the
+# closed loop's ticks
+RESULTS_KIND, RESULTS_SCHEMA = "cfplan.results", 6
 METRICS = (
     "success",
     "refused",  # 1: the method handed the robot no path (it stays at the start)
@@ -30,7 +31,13 @@ METRICS = (
     # datasheet limit at 1 kHz, and its duration (s); a refused method's stays at rest
     "within_limits",
     "duration",
+    # a closed loop's: its ticks that stopped the arm (unsafe or unseen), and the median and
+    # 99th percentile of its ticks' planner time (s); NaN for a method planned once
+    "stops",
+    "tick_p50",
+    "tick_p99",
 )
+NO_TICKS = {"stops": float("nan"), "tick_p50": float("nan"), "tick_p99": float("nan")}
 
 
 def method_key(name: str) -> str:

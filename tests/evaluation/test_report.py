@@ -54,11 +54,28 @@ def test_the_report_sets_verified_methods_against_the_fixed_baselines():
 
 def method(success: list[int]) -> dict[str, np.ndarray]:
     """One method's metrics over len(success) scenes: zeros but the successes given."""
-    from cfplan.storage.results import METRICS
+    from cfplan.storage.results import METRICS, NO_TICKS
 
     values = {k: np.zeros(len(success)) for k in METRICS}
+    values |= {k: np.full(len(success), v) for k, v in NO_TICKS.items()}  # planned once
     values["success"] = np.array(success, float)
     return values
+
+
+def test_a_closed_loop_gets_its_ticks_reported_and_methods_planned_once_do_not():
+    from cfplan.evaluation.report import report_markdown
+
+    loop = method([1, 1, 0, 1])
+    loop |= {"stops": np.array([0.0, 2, 5, 1]), "duration": np.array([3.0, 4, 12, 5])}
+    loop |= {"tick_p50": np.array([0.02, 0.022, 0.018, 0.03]), "tick_p99": np.full(4, 0.031)}
+    loop["tick_p99"][2] = 0.055
+    text = report_markdown(
+        {"default": method([1, 0, 1, 1]), "closed-loop": loop}, np.array(["shelf"] * 4), ""
+    )
+    section = text.split("## Closed loop: ticks")[1].split("\n## ")[0]
+    rows = [line for line in section.splitlines() if line.startswith("| ") and "---" not in line]
+    assert rows[1:] == ["| closed-loop | 2 | 5 | 21.0 | 55.0 | 4.00 |"]  # the default: none
+    assert "## Closed loop" not in report_markdown({"default": method([1])}, np.array(["bin"]), "")
 
 
 def test_each_methods_success_carries_its_bootstrap_interval():
