@@ -122,11 +122,10 @@ class ReactivePlanner:
         t0 = time.perf_counter()
         voxels = self.map.voxels()
         grid = VoxelGrid.build(voxels) if len(voxels) else None
-        if self.gains is None:
-            self.gains = self._first_gains(depth, camera, q, ee)
-        gains = self.gains if self.gains is not None else default_gains(self.cfg.planner)
-        q_path = self._tick(q, ee, voxels, grid, gains)
-        motion = self.limiter.toward(q_path[-1], self.cfg.planner.tick)
+        target = self._target(depth, camera, q, ee, voxels, grid)
+        if target is None:  # no way from here on this map
+            return self._stop("stopped-unsafe", timings, np.inf)
+        motion = self.limiter.toward(target, self.cfg.planner.tick)
         after = self.limiter.stopping(motion)
         timings["plan_s"] = time.perf_counter() - t0
         t0 = time.perf_counter()
@@ -138,6 +137,14 @@ class ReactivePlanner:
         self.limiter.commit(motion)
         self._braking = after
         return self._command(motion, status, clearance, timings)
+
+    def _target(self, depth, camera, q, ee, voxels, grid) -> np.ndarray | None:
+        """The joint target (7,) of this planning period (None: no motion found): the end of
+        PMAF's stretch among the voxels seen so far, with the task's gains."""
+        if self.gains is None:
+            self.gains = self._first_gains(depth, camera, q, ee)
+        gains = self.gains if self.gains is not None else default_gains(self.cfg.planner)
+        return self._tick(q, ee, voxels, grid, gains)[-1]
 
     def brake(self) -> Command:
         """The stop checked with the last command, to rest (the state itself when at rest):

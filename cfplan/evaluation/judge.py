@@ -13,7 +13,6 @@ import numpy as np
 from cfplan.baselines.rrt import goal_pose, perceived_validity, plan_rrt_connect
 from cfplan.config import Config
 from cfplan.control.limiter import sent_trajectory
-from cfplan.control.reactive import ReactivePlanner
 from cfplan.core.geometry import clearance
 from cfplan.evaluation.methods import scene_visibility
 from cfplan.planner.gains import default_gains
@@ -109,7 +108,7 @@ def run_closed_loop(world: SimWorld, rec: SceneRecord, spec, cfg: Config) -> Met
     K, T = rec.intrinsics, rec.base_T_camera
     camera = Camera.from_record(width, height, K, T, cfg.camera.near, cfg.camera.far)
     frames = CameraFile(width, height, K, 0.001, T)
-    loop = ReactivePlanner(spec.gains_fn, cfg)
+    loop = spec.make_loop()
     loop.reset(rec.goal, rec.start_q)
     q, path, status, tick_walls, stops = np.asarray(rec.start_q, float), [], "", [], 0
     path.append(q)

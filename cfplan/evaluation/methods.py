@@ -39,6 +39,7 @@ METHOD_NAMES = (
     "rrt",
     "closed-loop",
     "rrt-perceived",
+    "rrt-replan",
 )
 
 
@@ -122,6 +123,8 @@ def gain_sources(
             sources[name] = ClosedLoop(predictor, cfg)
         elif name == "rrt-perceived":
             sources["rrt-connect (perceived)"] = PerceivedRRT(rrt_time_limit)
+        elif name == "rrt-replan":
+            sources["rrt-connect (re-planned on the map)"] = _replanning(cfg, rrt_time_limit)
         elif name == "oracle":
             lf = stack.enter_context(LabelsFile(labels))
             with ScenesFile(scenes) as sf:
@@ -199,12 +202,21 @@ class Verified:
 
 
 class ClosedLoop:
-    """The reactive planner (control.reactive) driven in the simulator as a robot program
-    drives it: every planning period a depth frame rendered from the scene's camera with the
-    arm where it is, one step, the commanded targets executed (evaluation.judge)."""
+    """A closed loop (control.reactive's interface) driven in the simulator as a robot
+    program drives it: every planning period a depth frame rendered from the scene's camera
+    with the arm where it is, one step, the commanded targets executed (evaluation.judge).
+    The reactive planner with gains_fn, or make_loop's loop (baselines.replan)."""
 
-    def __init__(self, gains_fn, cfg: Config):
+    def __init__(self, gains_fn, cfg: Config, make_loop=None):
         self.gains_fn, self.cfg = gains_fn, cfg
+        self._make_loop = make_loop
+
+    def make_loop(self):
+        if self._make_loop is not None:
+            return self._make_loop()
+        from cfplan.control.reactive import ReactivePlanner
+
+        return ReactivePlanner(self.gains_fn, self.cfg)
 
 
 class PerceivedRRT:
@@ -214,6 +226,12 @@ class PerceivedRRT:
 
     def __init__(self, time_limit: float):
         self.time_limit = time_limit
+
+
+def _replanning(cfg: Config, time_limit: float) -> ClosedLoop:
+    from cfplan.baselines.replan import ReplanningRRT
+
+    return ClosedLoop(None, cfg, lambda: ReplanningRRT(cfg, time_limit))
 
 
 def scene_visibility(rec: SceneRecord, cfg: Config):
