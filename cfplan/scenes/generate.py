@@ -63,27 +63,36 @@ def generate_one(
     camera: the fixed camera, or None where each scene draws its own."""
     rng = scene_rng(seed, index)
     sc = cfg.scenes
+    # its own stream: static scenes stay as they were; drawn on across the scene's attempts
+    mover_rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(index, 2)))
     family = families.draw_family(rng, sc)  # once per scene: rejections do not bias the mix
     for attempt in range(1, sc.max_attempts + 1):
         if family == "paper":
             found = _try_scene(world, rng, cfg, seed, index)
         else:
             found = _try_cell(world, rng, cfg, family, seed, index)
-        if found is not None:
-            scene, view = found
-            scene = dataclasses.replace(scene, attempts=attempt)
-            break
+        if found is None:
+            continue
+        scene, view = found
+        world.set_obstacles(scene.primitives)
+        world.set_q(scene.start_q)
+        start_ee = world.ee_position()
+        if sc.motion != "none":
+            mover = _draw_mover(sc, mover_rng, scene, start_ee)
+            if mover is None:  # no motion of that kind fits this scene: another scene
+                continue
+            scene = dataclasses.replace(scene, mover=mover)
+            world.add_mover(mover_box(mover, 0.0))  # where the first frame sees it
+        scene = dataclasses.replace(scene, attempts=attempt)
+        break
     else:
-        raise CfplanError(
-            f"scene {index} ({family}): no valid scene in {sc.max_attempts} attempts; widen the "
-            f"ranges in the 'scenes' config section (scenes.{family} for a workcell)"
+        moving = (
+            f" with a {sc.motion} motion clear of the arm's start" if sc.motion != "none" else ""
         )
-    world.set_obstacles(scene.primitives)
-    world.set_q(scene.start_q)
-    start_ee = world.ee_position()
-    if sc.motion != "none":  # its own stream too: static scenes stay as they were
-        scene = dataclasses.replace(scene, mover=_draw_mover(sc, seed, index, scene, start_ee))
-        world.add_mover(mover_box(scene.mover, 0.0))  # where the first frame sees it
+        raise CfplanError(
+            f"scene {index} ({family}): no valid scene{moving} in {sc.max_attempts} attempts; "
+            f"widen the ranges in the 'scenes' config section (scenes.{family} for a workcell)"
+        )
     if camera is None:  # its own stream: the scene's draws stay as they are
         camera = scene_camera(cfg, camera_rng(seed, index), view, scene.goal)
     image = camera.render(world)
@@ -100,10 +109,10 @@ def mover_box(mover: Mover, t: float) -> Primitives:
     return make_primitive(BOX, mover.position_at(t), mover.half)
 
 
-def _draw_mover(sc: ScenesConfig, seed: int, index: int, scene: Scene, start_ee) -> Mover:
+def _draw_mover(sc: ScenesConfig, rng, scene: Scene, start_ee) -> Mover | None:
     """A mover of scenes.motion that never touches the arm at its start pose (a robot that
-    stays at rest is not hit) and, where it stops, keeps STAY_CLEAR off goal and start."""
-    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(index, 2)))
+    stays at rest is not hit) and, where it stops, keeps STAY_CLEAR off goal and start; None
+    when MOVER_ATTEMPTS draws find none."""
     arm = arm_spheres(scene.start_q)
     for _ in range(MOVER_ATTEMPTS):
         kind = sc.motion if sc.motion != "mixed" else str(rng.choice(MOTIONS))
@@ -114,10 +123,7 @@ def _draw_mover(sc: ScenesConfig, seed: int, index: int, scene: Scene, start_ee)
         stays_clear = min(np.linalg.norm(rest - scene.goal), np.linalg.norm(rest - start_ee))
         if clear > 0.02 and (kind == "cross" or stays_clear >= STAY_CLEAR):
             return mover
-    raise CfplanError(
-        f"scene {index}: no {sc.motion} motion clear of the arm's start in {MOVER_ATTEMPTS} "
-        "draws; try another scenes.motion"
-    )
+    return None
 
 
 def _try_scene(world: SimWorld, rng: np.random.Generator, cfg: Config, seed: int, index: int):

@@ -23,3 +23,16 @@ def test_the_start_is_clear_and_the_goal_reached_by_its_pose(world, smoke_cfg):
     world.set_obstacles(made.scene.primitives)
     assert not world.contact_at(made.scene.start_q)
     assert np.linalg.norm(ee_position(made.scene.goal_q) - made.scene.goal) <= 0.01
+
+
+def test_a_scene_no_motion_fits_is_drawn_again_instead_of_failing_the_run(world):
+    """Seed 7500, scene 2 (mixed family, mixed motions): its first scene leaves no room for a
+    mover clear of the arm's start (the run used to stop there); another scene is drawn."""
+    from cfplan.config import load_config
+
+    cfg = load_config(None, ["scenes.family=mixed", "scenes.motion=mixed"])
+    made = generate_one(world, fixed_camera(cfg), cfg, 7500, 2)
+    assert made.scene.mover is not None and made.scene.attempts >= 2
+    world.set_obstacles(made.scene.primitives)
+    world.set_q(made.scene.start_q)
+    assert world.arm_min_distance(0.5) > 0.0
