@@ -29,6 +29,7 @@ from cfplan.config.planning import (
 from cfplan.config.scenes import (
     FAMILIES,
     BinConfig,
+    BoardsConfig,
     BoxRegion,
     CageConfig,
     CubbyConfig,
@@ -62,6 +63,7 @@ __all__ = [
     "ScenesConfig",
     "ShelfConfig",
     "TableConfig",
+    "BoardsConfig",
     "TrainConfig",
     "VerifyConfig",
     "config_from_yaml",

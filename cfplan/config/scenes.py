@@ -16,10 +16,8 @@ from cfplan.config.checks import (
     _within,
 )
 
-FAMILIES = ("paper", "shelf", "cubby", "cage", "bin", "table")
-Family = Literal["paper", "shelf", "cubby", "cage", "bin", "table", "mixed"]
-
-
+FAMILIES = ("paper", "shelf", "cubby", "cage", "bin", "table", "boards")
+Family = Literal["paper", "shelf", "cubby", "cage", "bin", "table", "boards", "mixed"]
 
 
 def _placement_problems(obj: Any, out: Problems) -> None:
@@ -170,6 +168,40 @@ class TableConfig:
 
 
 @dataclass(frozen=True)
+class BoardsConfig:
+    """Boards: upright boards standing side by side on a table top, running away from the
+    robot, a back board behind them; goals between two boards, part of the way in (reached
+    from the open side facing the robot or from above: the field's agents stall in front)."""
+
+    top: Range = (0.0, 0.2)  # z of the table top, base frame
+    length: Range = (0.3, 0.45)  # radial: the boards' length
+    height: Range = (0.3, 0.45)
+    gap: Range = (0.16, 0.26)  # between two neighbouring boards
+    boards: tuple[int, int] = (2, 4)
+    thickness: Range = (0.01, 0.02)
+    goal_depth: Range = (0.35, 0.8)  # how far in, as a share of the length from the open side
+    azimuth_deg: Range = (-50.0, 50.0)
+    distance: Range = (0.35, 0.5)  # base z axis to the boards' open side
+    yaw_jitter_deg: float = 10.0
+
+    def problems(self) -> Problems:
+        out: Problems = []
+        _ordered(self, out, "length", "height", "gap", "boards", "thickness", "goal_depth")
+        _ordered(self, out, "top", low=None)
+        _check(out, self.thickness[0] > 0, "thickness", "must be positive")
+        _check(out, self.boards[0] >= 2, "boards", "needs at least 2 boards (one gap)")
+        _check(
+            out,
+            0 <= self.goal_depth[0] and self.goal_depth[1] <= 1,
+            "goal_depth",
+            "must lie in [0, 1]",
+        )
+        _non_negative(self, out, "yaw_jitter_deg")
+        _placement_problems(self, out)
+        return out
+
+
+@dataclass(frozen=True)
 class MixedConfig:
     """Weights of the families in `mixed` (each scene draws one; need not sum to 1)."""
 
@@ -179,6 +211,7 @@ class MixedConfig:
     cage: float = 1.0
     bin: float = 1.0
     table: float = 1.0
+    boards: float = 0.0  # 0: mixed scenes of earlier datasets regenerate as they were made
 
     def weights(self) -> tuple[float, ...]:
         return tuple(getattr(self, name) for name in FAMILIES)
@@ -231,6 +264,7 @@ class ScenesConfig:
     cage: CageConfig = field(default_factory=CageConfig)
     bin: BinConfig = field(default_factory=BinConfig)
     table: TableConfig = field(default_factory=TableConfig)
+    boards: BoardsConfig = field(default_factory=BoardsConfig)
     mixed: MixedConfig = field(default_factory=MixedConfig)
     # An obstacle that moves during the task (scenes.motion, drawn from its own random
     # stream, so static scenes stay as they were): none, one kind, or each kind in turn.

@@ -1,4 +1,4 @@
-"""Workcell scene families (numpy only): shelves, cubbies, cages, bins and tables.
+"""Workcell scene families (numpy only): shelves, cubbies, cages, bins, tables and boards.
 
 Each family draws a `Layout` from a seeded Generator: the cell's fixed primitives, the
 regions where its goals are drawn (inside cells, between boards, above a bin floor, above and
@@ -19,6 +19,7 @@ import numpy as np
 from cfplan.config import (
     FAMILIES,
     BinConfig,
+    BoardsConfig,
     CageConfig,
     CubbyConfig,
     ScenesConfig,
@@ -298,6 +299,27 @@ def table(rng: np.random.Generator, cfg: TableConfig) -> Layout:
     return frame.layout("table", (length / 2, 0, 0.1))
 
 
+def boards(rng: np.random.Generator, cfg: BoardsConfig) -> Layout:
+    """Upright boards side by side on a table top, running away from the robot, a back board
+    behind them; goals between two neighbouring boards, part of the way in."""
+    top, length = _u(rng, cfg.top), _u(rng, cfg.length)
+    height, t = _u(rng, cfg.height), _u(rng, cfg.thickness)
+    gaps = [_u(rng, cfg.gap) for _ in range(_i(rng, cfg.boards) - 1)]
+    frame = _placed_frame(rng, cfg, top)  # origin: the open side, on the table top
+    width = sum(gaps) + t * (len(gaps) + 1)
+    frame.box((length / 2 + 0.05, 0, -0.015), (length / 2 + 0.1, width / 2 + 0.1, 0.015))
+    frame.box((length + t / 2, 0, height / 2), (t / 2, width / 2, height / 2))  # the back
+    y = -width / 2 + t / 2
+    lo_in, hi_in = cfg.goal_depth[0] * length, cfg.goal_depth[1] * length
+    for k in range(len(gaps) + 1):
+        frame.box((length / 2, y, height / 2), (length / 2, t / 2, height / 2))
+        if k < len(gaps):  # the slot to the next board, a hand's clearance off each side
+            inner = y + t / 2
+            frame.region((lo_in, inner + 0.05, 0.06), (hi_in, inner + gaps[k] - 0.05, 0.5 * height))
+            y += gaps[k] + t
+    return frame.layout("boards", (length / 2, 0, height / 2))
+
+
 def sample_layout(family: str, rng: np.random.Generator, cfg: ScenesConfig) -> Layout:
     """The layout of one workcell of `family` (not 'paper' or 'mixed')."""
     builders = {
@@ -306,6 +328,7 @@ def sample_layout(family: str, rng: np.random.Generator, cfg: ScenesConfig) -> L
         "cage": (cage, cfg.cage),
         "bin": (open_bin, cfg.bin),
         "table": (table, cfg.table),
+        "boards": (boards, cfg.boards),
     }
     build, section = builders[family]
     return build(rng, section)

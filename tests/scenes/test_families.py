@@ -65,6 +65,24 @@ def test_mixed_draws_families_by_weight():
     mixed = load_config(None, ["scenes.family=mixed", "scenes.mixed.cage=0"]).scenes
     drawn = [families.draw_family(rng, mixed) for _ in range(600)]
     assert "cage" not in drawn
-    assert set(drawn) == set(FAMILIES) - {"cage"}
+    assert set(drawn) == set(FAMILIES) - {"cage", "boards"}  # boards: weight 0 unless set
     shelf = load_config(None, ["scenes.family=shelf"]).scenes
     assert families.draw_family(rng, shelf) == "shelf"
+
+
+def test_boards_goals_lie_in_a_slot_between_two_boards_below_their_tops():
+    """In each board's own frame (the unit turned by its yaw): a goal sample has a board on
+    either side within the slot's width, and lies below the boards' top."""
+    for layout in layouts("boards", 8, seed=4):
+        rng = np.random.default_rng(0)
+        thin = layout.primitives.size[:, 1] < 0.011  # the boards: half thickness <= 1 cm
+        boards = layout.primitives.position[thin]
+        tops = boards[:, 2] + layout.primitives.size[thin, 2]
+        assert len(boards) >= 2
+        for _ in range(20):
+            goal = layout.sample_goal(rng)
+            assert goal[2] < tops.min()
+            region = layout.regions[0]
+            c, s_ = np.cos(region.yaw), np.sin(region.yaw)
+            across = -s_ * (boards[:, 0] - goal[0]) + c * (boards[:, 1] - goal[1])
+            assert (across > 0.04).any() and (across < -0.04).any()  # a board on each side
