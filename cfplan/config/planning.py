@@ -196,9 +196,14 @@ class VerifyConfig:
     # arm's pixels go on to the nearest surface seen round the arm's outline (that space
     # counts as seen free)
     behind_arm: Literal["unseen", "continue"] = "continue"
+    # The closed loop (control.reactive) commands a stretch only where the arm's sphere model
+    # keeps this clearance (m) to the map's voxel spheres: they stand for the surfaces seen
+    # (their cells' centroids), not for the edges between them or the sides never seen.
+    loop_margin: float = 0.0
 
     def problems(self) -> Problems:
         out: Problems = []
         _non_negative(self, out, "give_way_time")
         _within(self, out, "unseen_tolerance", 0.0, 1.0)
+        _within(self, out, "loop_margin", 0.0, 0.2)
         return out

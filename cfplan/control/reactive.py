@@ -215,7 +215,7 @@ class ReactivePlanner:
         if grid is not None:
             checked = check_path(stretch, grid, fine=self.cfg.verify.fine_arm_check)
             clearance = checked.clearance_min
-            if checked.contact:
+            if checked.contact or clearance < self.cfg.verify.loop_margin:
                 return "stopped-unsafe", clearance
         if self.cfg.verify.unseen == "refuse":
             times = np.arange(len(stretch), dtype=float)
