@@ -131,3 +131,24 @@ def test_brake_stops_a_moving_arm_within_the_limits_and_then_holds(world):
     assert finite_difference_ratios(times, q_sent, JointLimits.datasheet()).max() <= 0.8 + 1e-6
     again = loop.brake()
     np.testing.assert_array_equal(again.q_path, stop.q[None])
+
+
+def test_a_loop_margin_stops_the_arm_where_it_would_pass_closer_than_that(world):
+    """verify.loop_margin: a stretch that keeps less clearance to the map is not commanded."""
+    from cfplan.api import fixed_gains
+    from cfplan.config import replace_section
+
+    world.set_obstacles(make_primitive(BOX, (0.55, 0.05, 0.30), (0.05, 0.12, 0.08)))
+    camera = Camera.from_config(CFG.camera)
+    cam = CameraFile(camera.width, camera.height, camera.K, 0.001, camera.base_T_camera)
+    world.set_q(HOME)
+    depth = camera.render(world).depth
+    statuses = {}
+    for margin in (0.0, 0.19):
+        cfg = replace_section(CFG, "verify", loop_margin=margin)
+        loop = ReactivePlanner(fixed_gains(default_gains(cfg.planner)), cfg)
+        loop.reset(GOAL, HOME)
+        command = loop.step(depth, cam, HOME, 0.0)
+        statuses[margin] = (command.status, command.clearance)
+    assert statuses[0.0][0] == "moving" and statuses[0.0][1] < 0.19
+    assert statuses[0.19][0] == "stopped-unsafe"
