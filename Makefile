@@ -19,7 +19,7 @@ $(STAMP): requirements.txt requirements-dev.txt pyproject.toml
 
 test: setup
 	$(VENV)/bin/ruff check cfplan tests scripts examples
-	$(VENV)/bin/pytest -q -m "not slow"
+	$(VENV)/bin/pytest -q -m "not slow" -n 2
 
 test-slow: setup
 	$(VENV)/bin/pytest -q -m slow
