@@ -314,21 +314,25 @@ def run_stream(
     ] = None,
     model: Annotated[Path | None, typer.Option("--model", help="Trained checkpoint.")] = None,
     gains: Annotated[str | None, typer.Option("--gains", help="'default' or a gains YAML.")] = None,
+    gif: Annotated[bool, typer.Option("--gif", help="Also map.gif: map, arm, path.")] = False,
     config: ConfigOpt = None,
     set_: SetOpt = None,
 ) -> None:
     """The closed loop on a recorded depth stream (camera.yaml, frames.csv with times,
     depth images and joint angles): commands.csv, trajectory.csv (every 1 kHz sample sent)
-    and summary.json; exit 1 unless the goal is reached by commands within the limits."""
+    and summary.json (and map.gif with --gif); exit 1 unless the goal is reached by commands
+    within the limits."""
     from cfplan.stages import run_stream as stage
 
-    ask = stage.RunStreamRequest(stream=stream, out=out, goal=goal, model=model, gains=gains)
+    ask = stage.RunStreamRequest(
+        stream=stream, out=out, goal=goal, model=model, gains=gains, gif=gif
+    )
     result = stage.run(ask, _config(config, set_))
     p50, p99 = result.step_percentiles()
     typer.echo(
         f"{result.statuses[-1]} after {len(result.statuses)} frames; step p50 "
         f"{p50:.1f} ms, p99 {p99:.1f} ms; wrote "
-        f"{out}/commands.csv, trajectory.csv, summary.json"
+        f"{out}/commands.csv, trajectory.csv, summary.json{', map.gif' if gif else ''}"
     )
     if result.limit_problem:
         typer.echo(f"not executable: {result.limit_problem}", err=True)

@@ -14,13 +14,15 @@ from cfplan.config import Config
 from cfplan.control.limiter import sent_trajectory
 from cfplan.control.reactive import ReactivePlanner
 from cfplan.errors import CfplanError
+from cfplan.robot.kinematics import arm_spheres, ee_position
 from cfplan.robot.timing import ee_path, limit_problem
 from cfplan.storage.atomic import atomic_write_text
 from cfplan.storage.guard import FOLDER, check_output
 from cfplan.storage.run_outputs import prepare_out, write_trajectory_csv
 from cfplan.storage.stream import read_stream
+from cfplan.viz.stream import Snapshot, write_stream_gif
 
-STREAM_FILES = ("commands.csv", "trajectory.csv", "summary.json")
+STREAM_FILES = ("commands.csv", "trajectory.csv", "summary.json", "map.gif")
 COMMAND_COLUMNS = (
     ["t", "status", "clearance", "map_ms", "plan_ms", "check_ms", "step_ms"]
     + [f"q{i}" for i in range(1, 8)]
@@ -38,6 +40,7 @@ class RunStreamRequest:
     goal: tuple[float, float, float] | None = None  # None: the stream's task.yaml
     model: Path | None = None
     gains: str | None = None
+    gif: bool = False  # also map.gif: the map, the arm and the path, a frame per tick
 
 
 @dataclass(frozen=True)
@@ -71,9 +74,14 @@ def run(request: RunStreamRequest, cfg: Config) -> StreamRun:
     loop.reset(goal, stream.q[0])
     rows, statuses, steps = [",".join(COMMAND_COLUMNS)], [], []
     sent = [loop.limiter.stopping()]  # the state it starts from, at rest
+    snapshots: list[Snapshot] = []
     for t, depth, q in stream.frames():
         c = loop.step(depth, stream.camera, q, t)
         sent.append(c.trajectory)
+        if request.gif:
+            snapshots.append(
+                Snapshot(t, c.status, loop.map.voxels(), arm_spheres(c.q), ee_position(c.q))
+            )
         ms = {k: 1e3 * c.timings.get(f"{k}_s", 0.0) for k in ("map", "plan", "check")}
         steps.append(sum(ms.values()))
         statuses.append(c.status)
@@ -87,6 +95,8 @@ def run(request: RunStreamRequest, cfg: Config) -> StreamRun:
     atomic_write_text(out / "commands.csv", "\n".join(rows) + "\n")
     sent_motion = sent_trajectory(sent, float(stream.t[0]))
     write_trajectory_csv(out / "trajectory.csv", sent_motion, ee_path(sent_motion.q))
+    if request.gif:
+        write_stream_gif(out / "map.gif", snapshots, np.asarray(goal, float), cfg.planner.tick)
     problem = limit_problem(sent_motion)
     if problem and loop.resyncs:
         problem += f" (the stream's joint states were off the commands at {loop.resyncs} frames)"

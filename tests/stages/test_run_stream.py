@@ -28,3 +28,21 @@ def test_the_example_stream_is_replayed_to_its_goal(tmp_path, smoke_cfg):
     assert np.linalg.norm(ee_position(last_q) - goal) <= cfg.rollout.stop_distance + 1e-6
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert summary["final_status"] == "reached" and summary["frames"] == len(result.statuses)
+
+
+def test_gif_writes_one_frame_per_tick_and_the_commands_keep_the_limits(tmp_path):
+    """With the shipped model (which recorded the stream) the loop commands what the stream's
+    joint states followed: no resync, every sample within the limits."""
+    from PIL import Image
+
+    from cfplan.config import load_config
+    from cfplan.stages.run_stream import RunStreamRequest
+
+    cfg = load_config(None, ["camera.width=320", "camera.height=240"])
+    out = tmp_path / "run"
+    result = run(RunStreamRequest(stream=STREAM, out=out, gif=True), cfg)
+    with Image.open(out / "map.gif") as gif:
+        assert gif.n_frames == len(result.statuses)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["worst_limit_ratio"] <= 0.8 + 1e-6 and summary["resyncs"] == 0
+    assert not result.limit_problem
