@@ -133,7 +133,7 @@ def retime(
             stretch *= excess.max() * 1.002
     datasheet = JointLimits.datasheet()
     ratios = worst / np.stack([datasheet.velocity, datasheet.acceleration, datasheet.jerk])
-    t_out, q_out, qd_out, qdd_out = _resample(knots, points, second, s, dt, rate)
+    t_out, q_out, qd_out, qdd_out = _resample(knots, points, second, s, dt, rate, q)
     return Trajectory(t_out, q_out, qd_out, qdd_out, rate, ratios, time.perf_counter() - t0)
 
 
@@ -294,19 +294,24 @@ def _box_mean(x, window):
     return out
 
 
-def _resample(knots, points, second, s: np.ndarray, dt: float, rate: float):
-    """t, q, qd, qdd at `rate` Hz from the 1 kHz path parameter s; derivatives by the
-    chain rule from s's own finite differences."""
+def _resample(knots, points, second, s: np.ndarray, dt: float, rate: float, q_s=None):
+    """t, q, qd, qdd at `rate` Hz from the 1 kHz path parameter s (q_s (N, 7): the path
+    there, if already known); derivatives by the chain rule from s's own finite
+    differences."""
     t = np.arange(len(s)) * dt
     sd = np.gradient(s, dt)
     sdd = np.gradient(sd, dt)
     sd[0] = sd[-1] = sdd[0] = sdd[-1] = 0.0
     # whole periods of the output rate, at rest at the end once the profile has arrived
     t_out = np.arange(int(np.ceil(t[-1] * rate - 1e-9)) + 1) / rate
-    s_out = np.interp(t_out, t, s)
-    sd_out, sdd_out = np.interp(t_out, t, sd), np.interp(t_out, t, sdd)
+    same = q_s is not None and len(t_out) == len(t) and np.allclose(t_out, t, rtol=0, atol=1e-12)
+    if same:  # the output rate is the command rate: the samples are the ones checked
+        s_out, sd_out, sdd_out = s, sd.copy(), sdd.copy()
+    else:
+        s_out = np.interp(t_out, t, s)
+        sd_out, sdd_out = np.interp(t_out, t, sd), np.interp(t_out, t, sdd)
     sd_out[[0, -1]] = sdd_out[[0, -1]] = 0.0  # the profile is padded with rest at both ends
-    q = _path_values(knots, points, second, s_out)
+    q = q_s.copy() if same else _path_values(knots, points, second, s_out)
     d1, d2 = _path_derivatives(knots, points, second, s_out)
     qd = d1 * sd_out[:, None]
     qdd = d2 * sd_out[:, None] ** 2 + d1 * sdd_out[:, None]
