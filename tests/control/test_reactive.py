@@ -152,3 +152,27 @@ def test_a_loop_margin_stops_the_arm_where_it_would_pass_closer_than_that(world)
         statuses[margin] = (command.status, command.clearance)
     assert statuses[0.0][0] == "moving" and statuses[0.0][1] < 0.19
     assert statuses[0.19][0] == "stopped-unsafe"
+
+
+def test_steps_allocate_nothing_that_grows_with_time(world):
+    """Ticks of a loop on its way: the memory held after tick 10 and after tick 25 differs
+    by less than 256 KiB (traced from tick 5 on: the first ticks load the kernels)."""
+    import tracemalloc
+
+    world.set_obstacles(make_primitive(BOX, (0.55, 0.05, 0.30), (0.05, 0.12, 0.08)))
+    camera = Camera.from_config(CFG.camera)
+    cam = CameraFile(camera.width, camera.height, camera.K, 0.001, camera.base_T_camera)
+    loop = planner()
+    loop.reset(np.array([0.3, -0.45, 0.6]), HOME)  # far off: it keeps going
+    q, held = HOME.copy(), {}
+    for k in range(26):
+        if k == 5:
+            tracemalloc.start()
+        world.set_q(q)
+        command = loop.step(camera.render(world).depth, cam, q, k * CFG.planner.tick)
+        q = command.q
+        if k in (10, 25):
+            held[k] = tracemalloc.get_traced_memory()[0]
+    tracemalloc.stop()
+    assert command.status != "reached"
+    assert held[25] - held[10] < 256 * 1024
