@@ -38,7 +38,8 @@ SMOKE := --config configs/smoke.yaml
 EX := cfplan/assets/examples
 
 demo: setup
-	mkdir -p $(DEMO)
+	# afresh each time: an earlier demo's files, made with other settings, would be refused
+	rm -rf $(DEMO) && mkdir -p $(DEMO)
 	$(CF) gen-scenes --n 8 --seed 0 --out $(DEMO)/train.h5 $(SMOKE)
 	$(CF) gen-scenes --n 3 --seed 1 --out $(DEMO)/test.h5 $(SMOKE)
 	$(CF) show-scene $(DEMO)/train.h5 --index 0 --out $(DEMO)/scene_0.png
@@ -53,7 +54,7 @@ demo: setup
 	  --start-q $$($(PY) -c "import yaml; print(*yaml.safe_load(open('$(EX)/task_0.yaml'))['start_q'])") \
 	  || [ $$? -eq 1 ]  # 1: planned, but unsafe or short of the goal (the line above says which)
 	# the closed loop on the shipped recorded stream (examples/stream, scripts/tools/make_stream.py)
-	$(CF) run --stream examples/stream --out $(DEMO)/stream_run
+	$(CF) run --stream examples/stream --gif --out $(DEMO)/stream_run
 	@echo
 	@echo "demo outputs in $(DEMO)/:"
 	@echo "  scenes      train.h5, test.h5 (picture: scene_0.png)"
@@ -61,7 +62,7 @@ demo: setup
 	@echo "  checkpoint  model.pt (last epoch: model.last.pt); best fixed gains: fixed.yaml"
 	@echo "  report      report/report.md, report/results.h5, report/*.png"
 	@echo "  trajectory  plan_depth_0/trajectory.csv, summary.json, trajectory.png"
-	@echo "  closed loop stream_run/commands.csv, summary.json"
+	@echo "  closed loop stream_run/commands.csv, trajectory.csv, summary.json, map.gif"
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache

@@ -102,3 +102,27 @@ def no_process_left(session: int, within: float) -> bool:
             return False
         time.sleep(0.1)
     return True
+
+
+def drive_loop(world, loop, cfg, ticks: int, on_tick=None):
+    """Drive a closed loop (control.reactive's step interface, already reset) in the
+    simulator as a robot program does: each tick a frame rendered from cfg's camera with the
+    arm where it is, one step, the arm moved to the command's end, until "reached". Returns
+    (the commands, whether any commanded target touched the scene as it was then)."""
+    from cfplan.sim.camera import Camera
+    from cfplan.storage.camera import CameraFile
+
+    camera = Camera.from_config(cfg.camera)
+    frames = CameraFile(camera.width, camera.height, camera.K, 0.001, camera.base_T_camera)
+    q, commands, touched = loop.limiter.q.copy(), [], False
+    for k in range(ticks):
+        if on_tick is not None:
+            on_tick(k)
+        world.set_q(q)
+        command = loop.step(camera.render(world).depth, frames, q, k * cfg.planner.tick)
+        commands.append(command)
+        touched |= any(world.contact_at(target) for target in command.q_path)
+        q = command.q
+        if command.status == "reached":
+            break
+    return commands, touched

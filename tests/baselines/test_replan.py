@@ -7,8 +7,7 @@ from cfplan.baselines.replan import PATH_STEP, ReplanningRRT, _resampled
 from cfplan.config import load_config
 from cfplan.core.geometry import BOX, make_primitive
 from cfplan.robot.kinematics import ee_position
-from cfplan.sim.camera import Camera
-from cfplan.storage.camera import CameraFile
+from tests.conftest import drive_loop
 
 CFG = load_config(None, ["camera.width=320", "camera.height=240"])
 HOME = np.array(CFG.robot.home_q)
@@ -17,22 +16,10 @@ GOAL = np.array([0.45, 0.35, 0.35])
 
 def run(world, ticks: int, on_tick=None):
     """(the loop, its statuses, whether a command touched the true scene, the last q)."""
-    camera = Camera.from_config(CFG.camera)
-    cam = CameraFile(camera.width, camera.height, camera.K, 0.001, camera.base_T_camera)
     loop = ReplanningRRT(CFG, time_limit=2.0)
     loop.reset(GOAL, HOME)
-    q, statuses, touched = HOME.copy(), [], False
-    for k in range(ticks):
-        if on_tick is not None:
-            on_tick(k)
-        world.set_q(q)
-        command = loop.step(camera.render(world).depth, cam, q, k * CFG.planner.tick)
-        statuses.append(command.status)
-        touched |= any(world.contact_at(target) for target in command.q_path)
-        q = command.q
-        if command.status == "reached":
-            break
-    return loop, statuses, touched, q
+    commands, touched = drive_loop(world, loop, CFG, ticks, on_tick)
+    return loop, [c.status for c in commands], touched, commands[-1].q
 
 
 def test_it_reaches_the_goal_round_a_box_it_sees_planning_once(world):

@@ -13,7 +13,7 @@ from cfplan.planner.gains import default_gains
 from cfplan.robot.kinematics import ee_position
 from cfplan.sim.camera import Camera
 from cfplan.storage.camera import CameraFile
-from tests.conftest import run_python
+from tests.conftest import drive_loop, run_python
 
 CFG = load_config(None, ["camera.width=320", "camera.height=240"])
 HOME = np.array(CFG.robot.home_q)
@@ -28,21 +28,10 @@ def planner() -> ReactivePlanner:
 
 def closed_loop(world, camera: Camera, ticks: int, on_tick=None):
     """Run the loop; (statuses, whether any commanded target touched the true scene, q)."""
-    cam = CameraFile(camera.width, camera.height, camera.K, 0.001, camera.base_T_camera)
     loop = planner()
     loop.reset(GOAL, HOME)
-    q, statuses, touched = HOME.copy(), [], False
-    for k in range(ticks):
-        if on_tick is not None:
-            on_tick(k)
-        world.set_q(q)
-        command = loop.step(camera.render(world).depth, cam, q, k * CFG.planner.tick)
-        statuses.append(command.status)
-        touched |= any(world.contact_at(target) for target in command.q_path)
-        q = command.q
-        if command.status == "reached":
-            break
-    return statuses, touched, q
+    commands, touched = drive_loop(world, loop, CFG, ticks, on_tick)
+    return [c.status for c in commands], touched, commands[-1].q
 
 
 def test_the_loop_reaches_the_goal_round_a_box_it_sees(world):
@@ -87,19 +76,12 @@ def test_what_the_loop_commands_keeps_the_limits_at_1_khz_and_ends_at_rest(world
     from cfplan.robot.timing import JointLimits, finite_difference_ratios
 
     world.set_obstacles(make_primitive(BOX, (0.55, 0.05, 0.30), (0.05, 0.12, 0.08)))
-    camera = Camera.from_config(CFG.camera)
-    cam = CameraFile(camera.width, camera.height, camera.K, 0.001, camera.base_T_camera)
     loop = planner()
     loop.reset(GOAL, HOME)
-    q, sent = HOME.copy(), [HOME[None]]
-    for k in range(80):
-        world.set_q(q)
-        command = loop.step(camera.render(world).depth, cam, q, k * CFG.planner.tick)
-        sent.append(command.trajectory.q)
+    commands, _ = drive_loop(world, loop, CFG, 80)
+    for command in commands:
         np.testing.assert_array_equal(command.q_path[-1], command.trajectory.q[-1])
-        q = command.q
-        if command.status == "reached":
-            break
+    sent = [HOME[None]] + [command.trajectory.q for command in commands]
     assert command.status == "reached" and np.abs(command.dq).max() == 0.0
     q_sent = np.vstack(sent)
     times = np.arange(len(q_sent)) * 1e-3
@@ -112,16 +94,11 @@ def test_brake_stops_a_moving_arm_within_the_limits_and_then_holds(world):
     with the last command, to rest; a second brake() holds there."""
     from cfplan.robot.timing import JointLimits, finite_difference_ratios
 
-    camera = Camera.from_config(CFG.camera)
-    cam = CameraFile(camera.width, camera.height, camera.K, 0.001, camera.base_T_camera)
     loop = planner()
     loop.reset(GOAL, HOME)
-    q, sent = HOME.copy(), [HOME[None]]
-    for k in range(4):
-        world.set_q(q)
-        command = loop.step(camera.render(world).depth, cam, q, k * CFG.planner.tick)
-        sent.append(command.trajectory.q)
-        q = command.q
+    commands, _ = drive_loop(world, loop, CFG, 4)
+    command = commands[-1]
+    sent = [HOME[None]] + [c.trajectory.q for c in commands]
     assert command.status == "moving" and np.abs(command.dq).max() > 0.05
     stop = loop.brake()
     assert stop.status == "stopped" and np.abs(stop.dq).max() == 0.0
