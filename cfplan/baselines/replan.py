@@ -15,8 +15,9 @@ import numpy as np
 from cfplan.baselines.rrt import goal_pose, perceived_validity, plan_rrt_connect
 from cfplan.config import Config
 from cfplan.control.reactive import ReactivePlanner
-from cfplan.robot.distance import VoxelGrid, check_path
+from cfplan.robot.distance import check_path
 from cfplan.robot.panda import PLAN_Q_LOWER, PLAN_Q_UPPER
+from cfplan.sim.rollout import NO_VOXELS
 
 PATH_SPEED = 1.0  # rad/s: how fast the target moves along the path (joint-space length)
 PATH_STEP = 0.02  # rad: the followed path is sampled this finely
@@ -48,7 +49,7 @@ class ReplanningRRT(ReactivePlanner):
         return command
 
     def _target(self, depth, camera, q, ee, voxels, grid) -> np.ndarray | None:
-        grid = grid if grid is not None else VoxelGrid.build(np.zeros((0, 4)))
+        grid = grid if grid is not None else NO_VOXELS  # nothing seen yet
         if self._path is None or self._blocked(grid):
             self._path = self._plan(self.limiter.q, grid)
             self._at = 0.0

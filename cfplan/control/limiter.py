@@ -66,7 +66,7 @@ class MotionLimiter:
 
     @property
     def moving(self) -> bool:
-        return bool(np.abs(self.dq).max() > 1e-9 or np.abs(self.ddq).max() > 1e-9)
+        return not _at_rest(self.dq, self.ddq)
 
     def toward(self, target: np.ndarray, duration: float) -> Samples:
         """The first `duration` s of the time-optimal motion from the commanded state to
@@ -79,7 +79,7 @@ class MotionLimiter:
         """The shortest jerk-limited stop from the commanded state (or from the last of
         `after`), until at rest (one sample, the state itself, if it is at rest)."""
         q, dq, ddq = (self.q, self.dq, self.ddq) if after is None else after.last()
-        if np.abs(dq).max() <= 1e-9 and np.abs(ddq).max() <= 1e-9:
+        if _at_rest(dq, ddq):
             return Samples(q[None].copy(), np.zeros((1, DOF)), np.zeros((1, DOF)))
         inp = self._input(q, dq, ddq)
         inp.control_interface = ControlInterface.Velocity
@@ -117,6 +117,10 @@ class MotionLimiter:
         if (count * self.dt) >= trajectory.duration:  # arrived: exactly at rest there
             out[1:, -1] = 0.0
         return Samples(out[0], out[1], out[2])
+
+
+def _at_rest(dq: np.ndarray, ddq: np.ndarray) -> bool:
+    return bool(np.abs(dq).max() <= 1e-9 and np.abs(ddq).max() <= 1e-9)
 
 
 def sent_trajectory(sent: list[Samples], t0: float = 0.0) -> Trajectory:
