@@ -8,14 +8,13 @@ the nearest sphere of a *different* such cluster.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
 
-from cfplan.core.grid import grid_of
+from cfplan.core.grid import cells_within, grid_of
+from cfplan.core.jit import kernel
 
 
 @dataclass(frozen=True)
@@ -91,18 +90,55 @@ def sphere_topology(centres: np.ndarray, radii: np.ndarray, agent_radius: float)
 
 
 def cluster_labels(centres: np.ndarray, radii: np.ndarray, gap: float) -> np.ndarray:
-    """Cluster id (N,) per sphere: spheres whose surfaces are closer than `gap` share one."""
-    n = len(centres)
-    if n == 0:
+    """Cluster id (N,) per sphere: spheres whose surfaces are closer than `gap` share one.
+    Ids count from 0 in the order of each cluster's first sphere."""
+    if len(centres) == 0:
         return np.zeros(0, np.int64)
-    tree = cKDTree(centres)
-    pairs = tree.query_pairs(2.0 * float(radii.max()) + gap, output_type="ndarray")
-    if len(pairs):
-        surface = np.linalg.norm(centres[pairs[:, 0]] - centres[pairs[:, 1]], axis=1)
-        surface -= radii[pairs[:, 0]] + radii[pairs[:, 1]]
-        pairs = pairs[surface < gap]
-    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-    return connected_components(graph, directed=False)[1].astype(np.int64)
+    reach = 2.0 * float(radii.max()) + gap  # the farthest two centres can be and touch
+    start, order, lo, dims = grid_of(centres, reach)
+    return _connected(centres, radii, gap, reach, start, order, lo, dims)
+
+
+@kernel
+def _root(parent, i):
+    while parent[i] != i:
+        parent[i] = parent[parent[i]]  # path halving
+        i = parent[i]
+    return i
+
+
+@kernel
+def _connected(centres, radii, gap, reach, cell_start, cell_order, grid_lo, dims):
+    """Union-find over the pairs closer than gap (surface to surface), found in the grid."""
+    n = centres.shape[0]
+    parent = np.arange(n)
+    for i in range(n):
+        lo0, lo1, lo2, hi0, hi1, hi2 = cells_within(centres[i], reach, grid_lo, dims, reach)
+        for ix in range(lo0, hi0 + 1):
+            for iy in range(lo1, hi1 + 1):
+                for iz in range(lo2, hi2 + 1):
+                    cell = (ix * dims[1] + iy) * dims[2] + iz
+                    for k in range(cell_start[cell], cell_start[cell + 1]):
+                        j = cell_order[k]
+                        if j <= i:
+                            continue
+                        dx = centres[i, 0] - centres[j, 0]
+                        dy = centres[i, 1] - centres[j, 1]
+                        dz = centres[i, 2] - centres[j, 2]
+                        if math.sqrt(dx * dx + dy * dy + dz * dz) - radii[i] - radii[j] < gap:
+                            a, b = _root(parent, i), _root(parent, j)
+                            if a != b:
+                                parent[max(a, b)] = min(a, b)
+    labels = np.empty(n, np.int64)
+    ids = np.full(n, -1)
+    count = 0
+    for i in range(n):
+        r = _root(parent, i)
+        if ids[r] < 0:
+            ids[r] = count
+            count += 1
+        labels[i] = ids[r]
+    return labels
 
 
 def cluster_centroids(centres: np.ndarray, labels: np.ndarray) -> np.ndarray:
@@ -115,17 +151,58 @@ def cluster_centroids(centres: np.ndarray, labels: np.ndarray) -> np.ndarray:
 
 
 def neighbour_vectors(centres: np.ndarray, labels: np.ndarray) -> np.ndarray:
-    """(N, 3): from each sphere centre to the nearest centre of another cluster (0 if none)."""
-    out = np.zeros_like(centres)
-    for lab in np.unique(labels):
-        inside, outside = labels == lab, labels != lab
-        if not outside.any():
-            continue
-        others = centres[outside]
-        _, idx = cKDTree(others).query(centres[inside])
-        out[inside] = others[idx] - centres[inside]
+    """(N, 3): from each sphere centre to the nearest centre of another cluster (0 if none);
+    of equally near centres, the one listed first. labels: ids 0..C-1 as cluster_labels."""
+    if len(centres) == 0:
+        return np.zeros((0, 3))
+    return _nearest_of_other_clusters(np.ascontiguousarray(centres, np.float64), labels)
+
+
+@kernel
+def _nearest_of_other_clusters(centres, labels):
+    """A cluster's spheres are scanned only where its bounding box is nearer than the best
+    so far; starting from the cluster that held the previous sphere's answer (neighbouring
+    spheres mostly share it) prunes most of them."""
+    n = centres.shape[0]
+    n_clusters = labels.max() + 1
+    box_lo = np.full((n_clusters, 3), np.inf)
+    box_hi = np.full((n_clusters, 3), -np.inf)
+    first = np.zeros(n_clusters + 1, np.int64)
+    for i in range(n):
+        first[labels[i] + 1] += 1
+        for a in range(3):
+            box_lo[labels[i], a] = min(box_lo[labels[i], a], centres[i, a])
+            box_hi[labels[i], a] = max(box_hi[labels[i], a], centres[i, a])
+    first = np.cumsum(first)
+    members = np.empty(n, np.int64)
+    fill = first[:-1].copy()
+    for i in range(n):  # members of each cluster in index order
+        members[fill[labels[i]]] = i
+        fill[labels[i]] += 1
+    out = np.zeros((n, 3))
+    hint = 0
+    for i in range(n):
+        best, best_j = np.inf, -1
+        for step in range(n_clusters + 1):
+            c = hint if step == 0 else step - 1
+            if c == labels[i] or (step > 0 and c == hint):
+                continue
+            gap2 = 0.0
+            for a in range(3):
+                d = max(box_lo[c, a] - centres[i, a], 0.0, centres[i, a] - box_hi[c, a])
+                gap2 += d * d
+            if gap2 > best:
+                continue
+            for k in range(first[c], first[c + 1]):
+                j = members[k]
+                dx = centres[j, 0] - centres[i, 0]
+                dy = centres[j, 1] - centres[i, 1]
+                dz = centres[j, 2] - centres[i, 2]
+                d2 = dx * dx + dy * dy + dz * dz
+                if d2 < best or (d2 == best and j < best_j):
+                    best, best_j = d2, j
+        if best_j >= 0:
+            hint = labels[best_j]
+            for a in range(3):
+                out[i, a] = centres[best_j, a] - centres[i, a]
     return out
-
-
-
-
