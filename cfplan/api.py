@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cfplan.baselines.rrt import check_guide_available, map_guide
 from cfplan.config import BoxRegion, Config
 from cfplan.constants import DEFAULT_CANDIDATES, MAX_CANDIDATES
 from cfplan.core.validate import finite_vector, joint_configuration
@@ -287,6 +288,7 @@ def plan_from_depth(
     start_q = joint_configuration(q0, PLAN_Q_LOWER, PLAN_Q_UPPER)
     depth = checked_depth(depth, camera)
     check_choices(request.seed, request.candidates, request.pick)
+    check_guide_available(cfg)
     rate = output_rate(request.rate, cfg.rollout.control_dt)
     timings: dict[str, float] = {}
     scene = _perceived(depth, camera, start_q, goal, cfg, request.seed, timings)
@@ -298,6 +300,7 @@ def plan_from_depth(
     best, tried = verify_candidates(
         options, scene.seen.voxels, start_q, goal, cfg, request.seed, scene.grid,
         request.pick, scene.visibility,
+        map_guide(scene.grid, scene.visibility, start_q, goal, cfg, timings),
     )  # fmt: skip
     timings["planning_s"] = sum(v.rollout.wall_time for v in tried)
     timings["check_s"] = sum(v.check_seconds for v in tried)
@@ -309,7 +312,7 @@ def plan_from_depth(
         chosen.check,
         timings,
         cfg.cost.success_distance,
-        _candidate_table(tried) if len(options) > 1 else (),
+        _candidate_table(tried) if len(options) > 1 or any(v.guided for v in tried) else (),
         chosen.exposure,
         cfg.verify.unseen_tolerance if cfg.verify.unseen == "refuse" else None,
         scene.visibility.unseen_share(),
@@ -327,7 +330,9 @@ def _perceived(depth, camera, start_q, goal, cfg: Config, seed: int, timings: di
     start_ee = world.ee_position()
     rng = np.random.default_rng(seed)
     try:
-        seen = perceive(depth, camera.K, camera.base_T_camera, cfg.perception, rng, ~arm_pixels)
+        seen = perceive(
+            depth, camera.K, camera.base_T_camera, cfg.perception, rng, ~arm_pixels, goal
+        )
     except ValueError as exc:
         raise CfplanError(f"perception failed: {exc}") from None
     timings["perception_s"] = time.perf_counter() - t0
@@ -350,6 +355,8 @@ def _candidate_table(tried) -> tuple[dict, ...]:
             "safe_success": v.safe_success,
             "arm_contact": v.check.contact,
             "gave_way": v.rollout.stalled,  # stalled with another candidate behind it
+            "guided": v.guided,  # it followed the guide (verify.guide)
+            "guide_path": v.guide_path,  # the guide's own path, where following it failed
         }
         for v in tried
     )

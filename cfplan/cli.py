@@ -236,9 +236,10 @@ def evaluate_cmd(
         str | None,
         typer.Option(
             "--methods",
-            help="Comma-separated: default, learned, learned+verify, bank+verify, mean "
-            "label, best fixed, fixed per family, oracle, rrt (default: every method whose "
-            "input is given; the verified ones only when named).",
+            help="Comma-separated: default, learned, learned+verify, learned+verify+guide, "
+            "bank+verify, mean label, best fixed, fixed per family, oracle, rrt, closed-loop, "
+            "rrt-perceived, rrt-replan (default: every method whose input is given; the "
+            "verified ones only when named).",
         ),
     ] = None,
     rrt_time: Annotated[

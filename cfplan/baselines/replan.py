@@ -69,7 +69,7 @@ class ReplanningRRT(ReactivePlanner):
         goal_q = goal_pose(self.goal, self._seeds, valid, self.cfg.rollout)
         if goal_q is None:
             return None
-        result = plan_rrt_connect(None, q, goal_q, self.time_limit, valid_q=valid)
+        result = plan_rrt_connect(valid, q, goal_q, self.time_limit)
         return _resampled(result.q, PATH_STEP) if result.solved else None
 
     def _blocked(self, grid) -> bool:

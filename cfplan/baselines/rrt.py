@@ -1,6 +1,7 @@
-"""The classical baseline: OMPL's RRT-Connect in joint space. Against the true scene:
-collisions checked with PyBullet's link meshes against the true primitives, the goal pose
-the scene's IK solution. Against what the camera saw (the same information as cfplan's
+"""The classical baseline: OMPL's RRT-Connect in joint space, and the guide it makes for
+the field (planner.guide). Against the true scene (sim.world.world_validity): collisions
+checked with PyBullet's link meshes against the true primitives, the goal pose the scene's
+IK solution. Against what the camera saw (the same information as cfplan's
 planner): the whole-arm sphere model against the perceived voxel spheres and, with
 verify.unseen refuse, no sphere centre deeper in unseen space than verify.unseen_tolerance;
 the goal pose by damped least squares from several seeds on that same model."""
@@ -8,6 +9,7 @@ the goal pose by damped least squares from several seeds on that same model."""
 from __future__ import annotations
 
 import atexit
+import importlib.util
 import os
 import time
 from collections.abc import Callable
@@ -15,11 +17,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cfplan.config import Config
+from cfplan.errors import CfplanError
+from cfplan.planner.guide import Guide, densified
 from cfplan.robot.distance import check_path
 from cfplan.robot.kinematics import arm_spheres, ee_position
 from cfplan.robot.panda import PLAN_Q_LOWER, PLAN_Q_UPPER
 from cfplan.sim.rollout import Controller
-from cfplan.sim.world import SimWorld, arm_in_contact
 
 
 @dataclass(frozen=True)
@@ -59,17 +63,17 @@ def _setup_once(ou, seed: int) -> None:
 
 
 def plan_rrt_connect(
-    world: SimWorld | None,
+    valid_q: Callable[[np.ndarray], bool],
     start_q: np.ndarray,
     goal_q: np.ndarray,
     time_limit: float = 2.0,
     resolution: float = 0.002,
     seed: int = 0,
-    valid_q: Callable[[np.ndarray], bool] | None = None,
 ) -> RRTResult:
-    """Plan from start_q to goal_q (7,) in the world's current obstacles, or where valid_q
-    (joint angles (7,) -> bool) says (world None). `resolution`: OMPL's motion-check step
-    as a fraction of the joint-space extent."""
+    """Plan from start_q to goal_q (7,) where valid_q (joint angles (7,) -> bool) says:
+    sim.world.world_validity on the true scene, perceived_validity on a map. `resolution`:
+    OMPL's motion-check step as a fraction of the joint-space extent. OMPL is imported
+    here, where it is first needed (the [baselines] extra)."""
     from ompl import base as ob
     from ompl import geometric as og
     from ompl import util as ou
@@ -84,11 +88,7 @@ def plan_rrt_connect(
     ss = og.SimpleSetup(space)
 
     def valid(state) -> bool:
-        q = np.array([state[i] for i in range(7)])
-        if valid_q is not None:
-            return valid_q(q)
-        world.set_q(q)
-        return not arm_in_contact(world)
+        return valid_q(np.array([state[i] for i in range(7)]))
 
     ss.setStateValidityChecker(valid)
     ss.getSpaceInformation().setStateValidityCheckingResolution(resolution)
@@ -126,17 +126,84 @@ def perceived_validity(grid, visibility=None, unseen_tolerance: float = np.inf):
     return valid
 
 
-def goal_pose(goal: np.ndarray, seeds: np.ndarray, valid_q, rollout_cfg, tolerance=0.01):
+def goal_pose(
+    goal: np.ndarray, seeds: np.ndarray, valid_q, rollout_cfg, tolerance=0.01, grid=None
+):
     """A joint pose (7,) whose end effector is within tolerance of goal (3,) and that
-    valid_q accepts: damped least squares (the rollout's controller without dampers) from
-    each seed (S, 7) in turn; None where none converges to a valid pose."""
-    step = Controller(None, rollout_cfg, null_gain=0.0)
-    for seed in seeds:
-        q = np.asarray(seed, float)
-        for _ in range(300):
-            q = step.step(q, goal, q)
-            if np.linalg.norm(ee_position(q) - goal) <= tolerance:
-                break
-        if np.linalg.norm(ee_position(q) - goal) <= tolerance and valid_q(q):
-            return q
+    valid_q accepts: damped least squares (the rollout's controller) from each seed (S, 7)
+    in turn, first without the arm's dampers, then (grid: a robot.distance.VoxelGrid) with
+    them against the grid's spheres, which keep the links off the voxels on the way in
+    (a hand between two boards); None where no seed converges to a valid pose."""
+    passes = [(Controller(None, rollout_cfg, null_gain=0.0), IK_STEPS)]
+    if grid is not None:
+        passes.append((Controller(grid, rollout_cfg, null_gain=0.0), 2 * IK_STEPS))
+    for step, iterations in passes:
+        for seed in seeds:
+            q = np.asarray(seed, float)
+            for _ in range(iterations):
+                q = step.step(q, goal, q)
+                if np.linalg.norm(ee_position(q) - goal) <= tolerance:
+                    break
+            if np.linalg.norm(ee_position(q) - goal) <= tolerance and valid_q(q):
+                return q
     return None
+
+
+IK_STEPS = 300  # control steps of the goal pose's IK from one seed (twice that with dampers)
+IK_SEEDS = 4  # random seeds (beside the start and home poses) of the goal pose's IK
+IK_SEED_SPREAD = 0.3  # rad, their spread round the start
+
+
+def plan_on_map(grid, visibility, start_q, goal, cfg, time_limit: float) -> RRTResult | None:
+    """RRT-Connect against what the camera saw (perceived_validity with `visibility` where
+    verify.unseen refuses unseen space, else None), to a goal pose by IK from the start,
+    the home pose and IK_SEEDS poses round the start. None where the start already touches
+    the map or no valid goal pose is found; else the planner's result (solved or not)."""
+    valid = perceived_validity(grid, visibility, cfg.verify.unseen_tolerance)
+    start = np.asarray(start_q, float)
+    if not valid(start):
+        return None
+    noise = np.random.default_rng(0).normal(0.0, IK_SEED_SPREAD, (IK_SEEDS, 7))
+    seeds = np.clip(np.vstack([start, cfg.robot.home_q, start + noise]), PLAN_Q_LOWER, PLAN_Q_UPPER)
+    goal_q = goal_pose(np.asarray(goal, float), seeds, valid, cfg.rollout, grid=grid)
+    if goal_q is None:
+        return None
+    return plan_rrt_connect(valid, start, goal_q, time_limit)
+
+
+GUIDE_JOINT_STEP = 0.02  # rad between a guide's poses (~1 cm of end-effector travel at most)
+
+
+def guide_of(q: np.ndarray) -> Guide:
+    """The guide (planner.guide) along a joint path q (T, 7): densified, with the end
+    effector's points from the arm model."""
+    dense = densified(q, GUIDE_JOINT_STEP)
+    return Guide(dense, np.array([ee_position(p) for p in dense]))
+
+
+def map_guide(grid, visibility, start_q, goal, cfg, timings: dict | None = None):
+    """The guide sim.verify asks for (verify.guide), as a function of nothing: RRT-Connect
+    on the perceived voxels (grid) and, with verify.unseen refuse, the unseen space
+    (visibility), within verify.guide_time; it returns the Guide, or None where none is
+    found. None where verify.guide is off. The planner's time goes to timings["guide_s"]."""
+    if cfg.verify.guide == "off":
+        return None
+    seen = visibility if cfg.verify.unseen == "refuse" else None
+
+    def plan() -> Guide | None:
+        t0 = time.perf_counter()
+        res = plan_on_map(grid, seen, start_q, goal, cfg, cfg.verify.guide_time)
+        if timings is not None:
+            timings["guide_s"] = time.perf_counter() - t0
+        return guide_of(res.q) if res is not None and res.solved else None
+
+    return plan
+
+
+def check_guide_available(cfg: Config) -> None:
+    """verify.guide plans with OMPL, an optional dependency: asked for without it, one line."""
+    if cfg.verify.guide != "off" and importlib.util.find_spec("ompl") is None:
+        raise CfplanError(
+            f"verify.guide {cfg.verify.guide} plans the guide with OMPL, which is not "
+            "installed: pip install 'cfplan[baselines]', or --set verify.guide=off"
+        )

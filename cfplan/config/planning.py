@@ -200,10 +200,17 @@ class VerifyConfig:
     # keeps this clearance (m) to the map's voxel spheres: they stand for the surfaces seen
     # (their cells' centroids), not for the edges between them or the sides never seen.
     loop_margin: float = 0.0
+    # One more candidate follows a guide (planner.guide): a path RRT-Connect finds on the
+    # same map and unseen space (baselines.rrt, OMPL: the [baselines] extra). off: none;
+    # fallback: only where no unguided candidate is a safe success; always: the guide is
+    # planned first and its candidate tried first. guide_time: RRT-Connect's limit (s).
+    guide: Literal["off", "fallback", "always"] = "off"
+    guide_time: float = 1.0
 
     def problems(self) -> Problems:
         out: Problems = []
         _non_negative(self, out, "give_way_time")
         _within(self, out, "unseen_tolerance", 0.0, 1.0)
         _within(self, out, "loop_margin", 0.0, 0.2)
+        _within(self, out, "guide_time", 0.01, 60.0)
         return out

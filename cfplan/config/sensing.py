@@ -120,6 +120,11 @@ class PerceptionConfig:
     # out of cubbies and shelves (why 2 cm: docs/studies/settings.md).
     voxel_radius: float = 0.02
     min_points_per_voxel: int = 3
+    # Within focus_radius (m) of the goal the voxels are focus_pitch cells (radius scaled
+    # by focus_pitch / voxel_pitch, min_points_per_voxel by its square, at least 1): a slot
+    # between boards is narrowed by half as much. 0: one pitch everywhere.
+    focus_radius: float = 0.0
+    focus_pitch: float = 0.02
     occlusion_depth: float = 0.0  # m of assumed-occupied space behind each seen voxel
     # plan --depth refuses an image whose pixels inside the workspace are fewer than this
     # share of the image: a near-empty image is no empty world (docs/studies/settings.md)
@@ -143,6 +148,8 @@ class PerceptionConfig:
         _within(self, out, "downsample_pitch", 0.002, 1.0)
         _within(self, out, "voxel_pitch", 0.005, 1.0)
         _within(self, out, "voxel_radius", 0.0, 0.5)
+        _within(self, out, "focus_radius", 0.0, 2.0)
+        _within(self, out, "focus_pitch", 0.005, 1.0)
         _within(self, out, "occlusion_depth", 0.0, 2.0)
         _within(self, out, "min_valid_share", 0.0, 1.0)
         _within(self, out, "visibility_pitch", 0.01, 0.5)

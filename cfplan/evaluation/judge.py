@@ -10,19 +10,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cfplan.baselines.rrt import goal_pose, perceived_validity, plan_rrt_connect
+from cfplan.baselines.rrt import plan_on_map, plan_rrt_connect
 from cfplan.config import Config
 from cfplan.control.limiter import sent_trajectory
 from cfplan.core.geometry import clearance
 from cfplan.evaluation.methods import scene_visibility
 from cfplan.planner.gains import default_gains
 from cfplan.robot.distance import VoxelGrid
-from cfplan.robot.panda import COMMAND_RATE, PLAN_Q_LOWER, PLAN_Q_UPPER
+from cfplan.robot.panda import COMMAND_RATE
 from cfplan.robot.timing import JointLimits, limit_problem, retime
 from cfplan.sim.camera import Camera
 from cfplan.sim.check import arm_clearance_along, judged_rollout, recheck_contact
 from cfplan.sim.rollout import Rollout, path_cost, run_rollout
-from cfplan.sim.world import SimWorld
+from cfplan.sim.world import SimWorld, world_validity
 from cfplan.storage.camera import CameraFile
 from cfplan.storage.results import METRICS, NO_TICKS
 from cfplan.storage.scenes import SceneRecord
@@ -157,25 +157,18 @@ def run_rrt_perceived(world: SimWorld, rec: SceneRecord, spec, cfg: Config) -> M
     that model or where the planner finds no path in its time; otherwise the path is
     judged on the true scene, claimed safe."""
     t0 = time.perf_counter()
-    grid = VoxelGrid.build(rec.voxels)
     seen = scene_visibility(rec, cfg) if cfg.verify.unseen == "refuse" else None
-    valid = perceived_validity(grid, seen, cfg.verify.unseen_tolerance)
-    start = np.asarray(rec.start_q, float)
-    noise = np.random.default_rng(0).normal(0.0, 0.3, (4, 7))
-    seeds = np.clip(np.vstack([start, cfg.robot.home_q, start + noise]), PLAN_Q_LOWER, PLAN_Q_UPPER)
-    goal_q = goal_pose(rec.goal, seeds, valid, cfg.rollout) if valid(start) else None
-    if goal_q is None:
-        return refused(world, rec, cfg, time.perf_counter() - t0)
-    res = plan_rrt_connect(None, start, goal_q, spec.time_limit, valid_q=valid)
+    grid = VoxelGrid.build(rec.voxels)
+    res = plan_on_map(grid, seen, rec.start_q, rec.goal, cfg, spec.time_limit)
     wall = time.perf_counter() - t0
-    if not res.solved:
+    if res is None or not res.solved:
         return refused(world, rec, cfg, wall)
     contact, _, ee = recheck_contact(world, res.q)
     return _judged(world, rec, res.q, ee, contact, cfg, wall, True, claimed=True)
 
 
 def run_rrt(world: SimWorld, rec: SceneRecord, cfg: Config, time_limit: float) -> MethodRun:
-    res = plan_rrt_connect(world, rec.start_q, rec.goal_q, time_limit=time_limit)
+    res = plan_rrt_connect(world_validity(world), rec.start_q, rec.goal_q, time_limit)
     return run_joint_path(world, rec, res.q, cfg, res.wall_time, res.solved)
 
 

@@ -7,16 +7,19 @@ from __future__ import annotations
 import contextlib
 import time
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
+from cfplan.baselines.rrt import check_guide_available, map_guide
 from cfplan.config import Config
 from cfplan.constants import DEFAULT_CANDIDATES
 from cfplan.errors import CfplanError
 from cfplan.evaluation.report import ORACLE
 from cfplan.perception.robot_mask import robot_mask, see
 from cfplan.planner.gains import default_gains
+from cfplan.robot.distance import VoxelGrid
 from cfplan.sim.rollout import Rollout
 from cfplan.sim.verify import verify_candidates
 from cfplan.storage.camera import CameraFile
@@ -31,6 +34,7 @@ METHOD_NAMES = (
     "default",
     "learned",
     "learned+verify",
+    "learned+verify+guide",
     "bank+verify",
     "mean label",
     "best fixed",
@@ -41,6 +45,11 @@ METHOD_NAMES = (
     "rrt-perceived",
     "rrt-replan",
 )
+# the methods that need --model
+MODEL_METHODS = (
+    "learned", "learned+verify", "learned+verify+guide", "bank+verify", "mean label",
+    "closed-loop",
+)  # fmt: skip
 
 
 def parse_methods(
@@ -69,6 +78,7 @@ def parse_methods(
     needs = {
         "learned": (have_model, "--model"),
         "learned+verify": (have_model, "--model"),
+        "learned+verify+guide": (have_model, "--model"),
         "bank+verify": (have_model, "--model"),
         "mean label": (have_model, "--model"),
         "best fixed": (have_fixed, "--fixed"),
@@ -100,7 +110,7 @@ def gain_sources(
     Files opened here are closed by `stack`."""
     sources: dict[str, np.ndarray | GainSource | Verified | ClosedLoop] = {}
     predictor = None
-    if {"learned", "mean label", "learned+verify", "bank+verify", "closed-loop"} & set(names):
+    if set(MODEL_METHODS) & set(names):
         from cfplan.learn.models import load_model
 
         predictor = load_model(model)
@@ -113,6 +123,10 @@ def gain_sources(
             propose = _proposals(predictor, candidates, with_prediction=name == "learned+verify")
             label = f"K={candidates}" + (", first safe" if pick == "first" else "")
             sources[f"{name} ({label})"] = Verified(propose, cfg, pick)
+        elif name == "learned+verify+guide":
+            propose = _proposals(predictor, candidates, with_prediction=True)
+            label = f"K={candidates}" + (", first safe" if pick == "first" else "")
+            sources[f"learned+verify ({label}) + guide"] = Verified(propose, guided(cfg), pick)
         elif name == "mean label":
             sources[name] = predictor.mean_label()
         elif name == "best fixed":
@@ -181,20 +195,24 @@ class Verified:
     candidate is safe: the method refuses."""
 
     def __init__(self, propose, cfg: Config, pick: str = "cheapest"):
+        check_guide_available(cfg)
         self.propose, self.cfg, self.pick = propose, cfg, pick
 
     def __call__(self, rec: SceneRecord) -> tuple[Rollout | None, float, bool]:
         """(the plan or None, seconds, refused for unseen space)."""
         t0 = time.perf_counter()
         visibility = scene_visibility(rec, self.cfg)
+        grid = VoxelGrid.build(rec.voxels)
         best, tried = verify_candidates(
             self.propose(rec),
             rec.voxels,
             rec.start_q,
             rec.goal,
             self.cfg,
+            grid=grid,
             pick=self.pick,
             visibility=visibility,
+            guide=map_guide(grid, visibility, rec.start_q, rec.goal, self.cfg),
         )
         seconds = time.perf_counter() - t0
         chosen = tried[best]
@@ -226,6 +244,12 @@ class PerceivedRRT:
 
     def __init__(self, time_limit: float):
         self.time_limit = time_limit
+
+
+def guided(cfg: Config) -> Config:
+    """cfg with verify.guide on: as configured where it is, else fallback."""
+    policy = cfg.verify.guide if cfg.verify.guide != "off" else "fallback"
+    return replace(cfg, verify=replace(cfg.verify, guide=policy))
 
 
 def _replanning(cfg: Config, time_limit: float) -> ClosedLoop:

@@ -33,11 +33,13 @@ def perceive(
     cfg: PerceptionConfig,
     rng: np.random.Generator,
     keep: np.ndarray | None = None,
+    focus: np.ndarray | None = None,
 ) -> Perception:
     """Run the whole perception chain on one depth image (H, W) in metres.
 
     `keep` (H, W) bool masks out pixels (the robot's own); zero, NaN and far pixels are
-    dropped. Raises ValueError if no point of the image lies in the workspace.
+    dropped; focus (3,): the goal, round which the voxels are finer (cfg.focus_radius).
+    Raises ValueError if no point of the image lies in the workspace.
     """
     cloud = depth_to_points(depth, K, base_T_camera, cfg, keep)
     if cloud.shape[0] == 0:
@@ -50,7 +52,22 @@ def perceive(
     if cfg.occlusion_depth > 0:
         centres = fill_behind(centres, base_T_camera[:3, 3], cfg)
     voxels = np.hstack([centres, np.full((centres.shape[0], 1), cfg.voxel_radius)])
+    if focus is not None and cfg.focus_radius > 0:
+        voxels = focused(voxels, cloud, np.asarray(focus, float), cfg)
     return Perception(points, voxels, cloud.shape[0])
+
+
+def focused(voxels: np.ndarray, cloud: np.ndarray, focus: np.ndarray, cfg) -> np.ndarray:
+    """The voxels (N, 4) with those whose centre lies within cfg.focus_radius of focus (3,)
+    replaced by finer ones (cfg.focus_pitch cells) from the cloud's points (P, 3) there."""
+    ratio = cfg.focus_pitch / cfg.voxel_pitch
+    near = np.linalg.norm(cloud - focus, axis=1) <= cfg.focus_radius
+    min_count = max(1, int(np.ceil(cfg.min_points_per_voxel * ratio**2)))
+    ws = cfg.workspace
+    fine = cell_centroids(cloud[near], ws.lo, ws.hi, cfg.focus_pitch, min_count)
+    far = np.linalg.norm(voxels[:, :3] - focus, axis=1) > cfg.focus_radius
+    fine_voxels = np.hstack([fine, np.full((len(fine), 1), cfg.voxel_radius * ratio)])
+    return np.vstack([voxels[far], fine_voxels])
 
 
 def fill_behind(centres: np.ndarray, camera: np.ndarray, cfg: PerceptionConfig) -> np.ndarray:

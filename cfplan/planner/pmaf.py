@@ -158,6 +158,11 @@ class PMAF:
         self.mem_has[:] = False
         self.leader = 0
 
+    def retarget(self, goal: np.ndarray) -> None:
+        """Attract the agents to goal (3,) from now on (a guide's sub-goal, planner.guide);
+        the goal radius and the workspace stay those of the goal the planner was made for."""
+        self.goal = np.asarray(goal, float)
+
     def predict(self, manip: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Costs (7,) and paths (7, steps + 1, 3) of all agents from the real state."""
         A = G.N_AGENTS

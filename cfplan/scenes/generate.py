@@ -97,7 +97,8 @@ def generate_one(
         camera = scene_camera(cfg, camera_rng(seed, index), view, scene.goal)
     image = camera.render(world)
     keep = image.body != world.robot
-    perception = perceive(image.depth, camera.K, camera.base_T_camera, cfg.perception, rng, keep)
+    K, T = camera.K, camera.base_T_camera
+    perception = perceive(image.depth, K, T, cfg.perception, rng, keep, scene.goal)
     return GeneratedScene(scene, start_ee, camera, image, perception)
 
 

@@ -15,6 +15,7 @@ from cfplan.config import Config, RolloutConfig
 from cfplan.core.cost import CostTerms, trajectory_cost
 from cfplan.core.geometry import Primitives, clearance
 from cfplan.planner.field import approach_fade
+from cfplan.planner.guide import Guide
 from cfplan.planner.pmaf import PMAF
 from cfplan.robot import kinematics as kin
 from cfplan.robot.clearance import CONTACT_SCREEN, primitive_args
@@ -229,13 +230,18 @@ def run_rollout(
     gains: np.ndarray,
     cfg: Config,
     seed: int = 0,
+    guide: Guide | None = None,
 ) -> Rollout:
     """Roll out PMAF with `gains` on one scene. The world must hold `primitives` as its
     obstacles (the truth the arm is checked against); `spheres` (N, 4) are what the
     planner sees (voxels). The arm moves in the numba model (robot.kinematics, PyBullet's
     frames to 1e-6 m); a world that holds obstacles is asked about contact at every control
     step where the arm's spheres come within CONTACT_SCREEN of one, and is left at the
-    final joint angles. Deterministic in (scene, gains, seed, cfg)."""
+    final joint angles. Deterministic in (scene, gains, seed, cfg, guide).
+
+    guide (planner.guide): the agents are attracted to its sub-goal and the arm's null
+    space to its posture, tick by tick; the stall watch then measures the way still to go
+    along it (a path round a board first leads away from the goal)."""
     pc, rc = cfg.planner, cfg.rollout
     wall0 = time.perf_counter()
     planner = PMAF(spheres, goal, gains, pc, seed)
@@ -251,13 +257,18 @@ def run_rollout(
     ts, qs, ees, agents, leaders = [0.0], [q.copy()], [ee], [ee.copy()], [0]
     contact = reached = stalled = False
     t = 0.0
-    best, best_t = np.linalg.norm(ee - goal), 0.0  # the stall watch
+    follower = guide.follower(goal, pc.approach_distance) if guide is not None else None
+    rest = np.asarray(start_q, float)  # the posture the null space is pulled to
+    best, best_t = np.linalg.norm(ee - goal) if guide is None else np.inf, 0.0  # stall watch
     n_ticks = int(np.ceil(rc.time_limit / pc.tick))
     for _ in range(n_ticks):
+        if follower is not None:
+            sub_goal, rest, to_go = follower.step(ee)
+            planner.retarget(sub_goal)
         manip = kin.manipulability_force(q, pc.manip_sigma, MANIP_PROBE, ARM)
         tick = planner.tick(manip, arm_cost.for_configuration(q))
         targets = tick.positions[per_control - 1 :: per_control]
-        step_q, step_ee, near = controller.track(q, targets, start_q, truth)
+        step_q, step_ee, near = controller.track(q, targets, rest, truth)
         for i, target in enumerate(targets):
             q, ee = step_q[i], step_ee[i]
             t += rc.control_dt
@@ -275,8 +286,9 @@ def run_rollout(
             if distance <= rc.stop_distance:
                 reached = True
                 break
-            if distance < best - rc.stall_progress:
-                best, best_t = distance, t
+            progress = distance if follower is None else to_go
+            if progress < best - rc.stall_progress:
+                best, best_t = progress, t
             elif rc.stall_time > 0 and t - best_t >= rc.stall_time:
                 stalled = True
                 break
@@ -298,4 +310,29 @@ def run_rollout(
         cost=cost,
         wall_time=time.perf_counter() - wall0,
         stalled=stalled,
+    )
+
+
+def joint_path_rollout(
+    q: np.ndarray, goal: np.ndarray, primitives: Primitives, cfg: Config
+) -> Rollout:
+    """A joint path q (T, 7) that no planner rolled out (a guide's own path) as a Rollout:
+    each step timed for the fastest joint at rollout.max_joint_speed, the end effector's
+    clearance to `primitives`, reached where it ends within rollout.stop_distance of goal
+    (3,). It touches nothing by construction of its maker; the caller checks it."""
+    q = np.asarray(q, float)
+    ee = np.array([kin.ee_position(p) for p in q])
+    steps = np.abs(np.diff(q, axis=0)).max(axis=1) / cfg.rollout.max_joint_speed
+    clear = clearance(ee, primitives)
+    return Rollout(
+        t=np.concatenate([[0.0], np.cumsum(steps)]),
+        q=q,
+        ee=ee,
+        agent=ee.copy(),
+        clearance=clear,
+        leader=np.zeros(len(q), np.int64),
+        contact=False,
+        reached=bool(np.linalg.norm(ee[-1] - goal) <= cfg.rollout.stop_distance),
+        cost=path_cost(ee, clear, goal, False, cfg),
+        wall_time=0.0,
     )

@@ -6,6 +6,7 @@ sees the true scene."""
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -13,9 +14,10 @@ import numpy as np
 from cfplan.config import Config
 from cfplan.core.geometry import SPHERE, Primitives
 from cfplan.perception.visibility import VisibilityMap
+from cfplan.planner.guide import Guide
 from cfplan.robot.arm import KinematicArm
 from cfplan.robot.distance import PathCheck, UnseenExposure, VoxelGrid, check_path, unseen_exposure
-from cfplan.sim.rollout import Rollout, run_rollout
+from cfplan.sim.rollout import Rollout, joint_path_rollout, run_rollout
 
 PICKS = ("cheapest", "first")
 
@@ -31,6 +33,8 @@ class Verified:
     check_seconds: float
     exposure: UnseenExposure | None = None  # through unseen space (with a visibility map)
     reached: bool = False  # within cost.success_distance of the goal
+    guided: bool = False  # it followed the guide (verify.guide)
+    guide_path: bool = False  # the guide's own path (tried where following it failed)
 
     @property
     def clear_of_seen(self) -> bool:
@@ -62,6 +66,7 @@ def verify_candidates(
     grid: VoxelGrid | None = None,
     pick: str = "cheapest",
     visibility: VisibilityMap | None = None,
+    guide: Callable[[], Guide | None] | None = None,
 ) -> tuple[int, list[Verified]]:
     """Plan with each gain vector (36,) against the voxels (N, 4), check each path densely;
     returns the index of the chosen plan and the result of every candidate tried.
@@ -77,35 +82,77 @@ def verify_candidates(
 
     visibility: what the camera saw (perception.visibility); each path's passage through unseen
     space is measured, and with verify.unseen refuse a path deeper in it than
-    verify.unseen_tolerance is no safe success."""
+    verify.unseen_tolerance is no safe success.
+
+    guide() -> Guide or None: the guide one more candidate (the first gain vector's)
+    follows, planned when verify.guide asks for it (fallback: after the others, where none
+    is a safe success; always: before them); None where no guide is found."""
     if pick not in PICKS:
         raise ValueError(f"pick must be one of {', '.join(PICKS)}, got {pick!r}")
-    arm = KinematicArm()
+    policy = cfg.verify.guide if guide is not None else "off"
     grid = grid if grid is not None else VoxelGrid.build(voxels)
-    obstacles = spheres_as_primitives(voxels)
-    results = []
-    impatient = giving_way(cfg)
+    plan = _Candidates(voxels, start_q, goal, cfg, seed, grid, visibility)
+    results: list[Verified] = []
+
+    def guided() -> None:
+        path = guide()
+        if path is None:
+            return
+        results.append(plan.verified(options[0], last=True, guide=path))
+        if not results[-1].safe_success:  # the sampler's path itself, checked the same way
+            own = joint_path_rollout(path.q, goal, plan.obstacles, cfg)
+            results.append(plan.checked(own, options[0], guided=True, guide_path=True))
+
+    if policy == "always":
+        guided()
     for i, gains in enumerate(options):
-        last = i == len(options) - 1
+        if pick == "first" and any(v.safe_success for v in results):
+            break
+        last = i == len(options) - 1 and policy != "fallback"
+        results.append(plan.verified(gains, last))
+    if policy == "fallback" and not any(v.safe_success for v in results):
+        guided()
+    order = sorted(range(len(results)), key=lambda i: (not results[i].safe_success, _j(results[i])))
+    return order[0], results
+
+
+class _Candidates:
+    """Plans and checks one candidate at a time against the same perceived scene."""
+
+    def __init__(self, voxels, start_q, goal, cfg: Config, seed, grid, visibility):
+        self.voxels, self.start_q, self.goal, self.cfg, self.seed = voxels, start_q, goal, cfg, seed
+        self.grid, self.visibility = grid, visibility
+        self.arm = KinematicArm()
+        self.obstacles = spheres_as_primitives(voxels)
+        self.impatient = giving_way(cfg)
+
+    def verified(self, gains, last: bool, guide: Guide | None = None) -> Verified:
+        """The rollout of gains (the last candidate runs to the time limit, the others give
+        way at a stall) and its whole-arm check."""
+        cfg = self.cfg
         r = run_rollout(
-            arm, obstacles, voxels, start_q, goal, gains, cfg if last else impatient, seed
-        )
+            self.arm, self.obstacles, self.voxels, self.start_q, self.goal, gains,
+            cfg if last else self.impatient, self.seed, guide,
+        )  # fmt: skip
+        return self.checked(r, gains, guide is not None)
+
+    def checked(self, r: Rollout, gains, guided: bool, guide_path: bool = False) -> Verified:
+        """A rollout's whole-arm check. guide_path: r is the guide's own path (gains: those of
+        the guided candidate it stands in for)."""
+        cfg = self.cfg
         t0 = time.perf_counter()
-        check = check_path(r.q, grid, fine=cfg.verify.fine_arm_check)
+        check = check_path(r.q, self.grid, fine=cfg.verify.fine_arm_check)
         reached = r.cost.goal_distance <= cfg.cost.success_distance
         safe = reached and not (check.contact or r.contact)
         exposure = None
-        if visibility is not None:
-            exposure = unseen_exposure(r.q, r.t, visibility, cfg.verify.unseen_tolerance)
-            if cfg.verify.unseen == "refuse" and exposure.exceeds(cfg.verify.unseen_tolerance):
+        if self.visibility is not None:
+            tolerance = cfg.verify.unseen_tolerance
+            exposure = unseen_exposure(r.q, r.t, self.visibility, tolerance)
+            if cfg.verify.unseen == "refuse" and exposure.exceeds(tolerance):
                 safe = False
         seconds = time.perf_counter() - t0
-        v = Verified(np.asarray(gains, float), r, check, safe, seconds, exposure, reached)
-        results.append(v)
-        if safe and pick == "first":
-            break
-    order = sorted(range(len(results)), key=lambda i: (not results[i].safe_success, _j(results[i])))
-    return order[0], results
+        gains = np.asarray(gains, float)
+        return Verified(gains, r, check, safe, seconds, exposure, reached, guided, guide_path)
 
 
 def giving_way(cfg: Config) -> Config:

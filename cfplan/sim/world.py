@@ -251,3 +251,14 @@ def arm_in_contact(world: SimWorld) -> bool:
     c.performCollisionDetection()
     obstacles = set(world.obstacles)
     return any(pt[2] in obstacles and pt[8] <= 0.0 for pt in c.getContactPoints(bodyA=world.robot))
+
+
+def world_validity(world: SimWorld):
+    """valid_q for baselines.rrt.plan_rrt_connect on the true scene: the arm at q (7,) in
+    the world touches none of its obstacles (link meshes, arm_in_contact)."""
+
+    def valid(q: np.ndarray) -> bool:
+        world.set_q(q)
+        return not arm_in_contact(world)
+
+    return valid

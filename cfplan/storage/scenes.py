@@ -46,9 +46,11 @@ class SceneRecord:
 
     def with_voxel_radius(self, radius: float) -> SceneRecord:
         """The scene as perception with voxel spheres of `radius` (m) sees it: the same
-        centres (a cell's centroid does not depend on the radius)."""
+        centres (a cell's centroid does not depend on the radius); finer voxels round the
+        goal (perception.focus_radius) keep their share of it."""
         voxels = np.array(self.voxels, float, copy=True)
-        voxels[:, 3] = radius
+        if len(voxels):
+            voxels[:, 3] = radius * (voxels[:, 3] / voxels[:, 3].max())
         return replace(self, voxels=voxels)
 
 

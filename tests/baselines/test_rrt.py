@@ -8,6 +8,7 @@ from cfplan.core.geometry import BOX, make_primitive
 from cfplan.robot import kinematics as kin
 from cfplan.robot.kinematics import ee_position
 from cfplan.sim.check import recheck_contact
+from cfplan.sim.world import world_validity
 
 HOME = np.array(load_config().robot.home_q)
 
@@ -16,7 +17,7 @@ def test_a_path_round_a_box_between_the_poses(world):
     a, b = HOME.copy(), HOME.copy()
     a[0], b[0] = -0.7, 0.7
     world.set_obstacles(make_primitive(BOX, kin.ee_position(HOME), (0.04, 0.04, 0.04)))
-    result = plan_rrt_connect(world, a, b, time_limit=5.0, seed=1)
+    result = plan_rrt_connect(world_validity(world), a, b, time_limit=5.0, seed=1)
     assert result.solved
     np.testing.assert_allclose(result.q[0], a) and np.testing.assert_allclose(result.q[-1], b)
     contact, _, _ = recheck_contact(world, result.q)
@@ -35,7 +36,7 @@ def test_against_what_was_seen_the_path_keeps_off_the_voxels_and_the_goal_pose_i
     grid = VoxelGrid.build(np.column_stack([wall, np.full(16, 0.02)]))
     valid = perceived_validity(grid)
     assert valid(a) and valid(b)  # compiled here, not inside the planner's time budget
-    result = plan_rrt_connect(None, a, b, time_limit=5.0, seed=1, valid_q=valid)
+    result = plan_rrt_connect(valid, a, b, time_limit=5.0, seed=1)
     assert result.solved and not check_path(result.q, grid).contact
     target = ee_position(b)
     q = goal_pose(target, np.array([a]), valid, load_config().rollout)

@@ -1,3 +1,5 @@
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -7,6 +9,7 @@ from cfplan.perception.depth import (
     cell_centroids,
     depth_to_points,
     farthest_point_indices,
+    focused,
     perceive,
     sample_points,
 )
@@ -147,3 +150,33 @@ def test_image_filters_equal_scipys():
     np.testing.assert_array_equal(dilate_cross(mask, 4), binary_dilation(mask, iterations=4))
     image = np.where(rng.random((37, 53)) < 0.1, rng.uniform(0.5, 2.0, (37, 53)), np.inf)
     np.testing.assert_array_equal(minimum_filter_square(image, 9), minimum_filter(image, size=9))
+
+
+def test_round_the_goal_the_voxels_are_finer_and_smaller_elsewhere_unchanged():
+    cfg = dataclasses.replace(CFG, focus_radius=0.2, focus_pitch=0.02)
+    ys, zs = np.meshgrid(np.arange(-0.5, 0.5, 0.005), np.arange(0.0, 0.4, 0.005))
+    wall = np.column_stack([np.full(ys.size, 0.6), ys.ravel(), zs.ravel()])  # a dense wall
+    coarse_centres = cell_centroids(wall, cfg.workspace.lo, cfg.workspace.hi, 0.04, 3)
+    coarse = np.column_stack([coarse_centres, np.full(len(coarse_centres), cfg.voxel_radius)])
+    focus = np.array([0.55, 0.0, 0.2])
+    out = focused(coarse, wall, focus, cfg)
+    near = np.linalg.norm(out[:, :3] - focus, axis=1) <= cfg.focus_radius
+    assert np.all(out[near, 3] == pytest.approx(cfg.voxel_radius * 0.5))  # the finer ones
+    far = np.linalg.norm(coarse[:, :3] - focus, axis=1) > cfg.focus_radius
+    np.testing.assert_array_equal(out[out[:, 3] == cfg.voxel_radius], coarse[far])
+    # about four fine voxels per coarse one replaced: the wall's area, at half the pitch
+    assert 3.0 < near.sum() / (~far).sum() < 5.0
+
+
+def test_perceive_focuses_only_when_asked():
+    T = look_at((1.5, 0.4, 1.2), (0.3, 0.0, 0.0), (0, 0, 1))
+    depth = plane_depth(T, (0, 0, 1), 0.05)
+    goal = np.array([0.3, 0.0, 0.15])
+    cfg = dataclasses.replace(load_config().perception, focus_radius=0.2)
+    plain = perceive(depth, K, T, cfg, np.random.default_rng(5)).voxels
+    focus = perceive(depth, K, T, cfg, np.random.default_rng(5), None, goal).voxels
+    assert np.all(plain[:, 3] == cfg.voxel_radius) and len(focus) > len(plain)
+    assert (focus[:, 3] < cfg.voxel_radius).any()
+    off = dataclasses.replace(cfg, focus_radius=0.0)
+    unfocused = perceive(depth, K, T, off, np.random.default_rng(5), None, goal).voxels
+    np.testing.assert_array_equal(unfocused, plain)

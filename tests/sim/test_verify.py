@@ -88,3 +88,55 @@ def test_giving_way_leaves_a_successful_plan_unchanged():
     _, slow = verify_candidates([good, good.copy()], voxels, START, goal, patient)
     assert quick[0].safe_success
     np.testing.assert_array_equal(quick[0].rollout.q, slow[0].rollout.q)
+
+
+def _guide_over_the_top(goal):
+    """A guide from START up over a point 0.3 m above the straight line, then to goal."""
+    from cfplan.baselines.rrt import guide_of
+    from cfplan.robot.kinematics import ee_position
+    from cfplan.robot.panda import PLAN_Q_LOWER, PLAN_Q_UPPER
+    from cfplan.sim.rollout import Controller
+
+    ik = Controller(None, CFG.rollout, null_gain=0.0)
+    poses, q = [START], START.copy()
+    for target in (0.5 * (ee_position(START) + goal) + [0.0, 0.0, 0.3], goal):
+        for _ in range(400):
+            q = np.clip(ik.step(q, target, q), PLAN_Q_LOWER, PLAN_Q_UPPER)
+        poses.append(q.copy())
+    return guide_of(np.array(poses))
+
+
+def test_the_guide_is_planned_only_as_the_policy_says_and_its_candidate_follows_it():
+    from cfplan.robot.kinematics import ee_position
+
+    voxels = np.array([[0.2, 0.45, 0.9, 0.03]])
+    goal = np.array([0.45, 0.25, 0.4])
+    good = default_gains(CFG.planner)
+    lazy = good.copy()
+    lazy[:7] = 0.02  # never reaches the goal in time
+    asked = []
+
+    def guide():
+        asked.append(True)
+        return _guide_over_the_top(goal)
+
+    def policy(name):
+        return replace_section(CFG, "verify", guide=name)
+
+    _, tried = verify_candidates([good], voxels, START, goal, policy("fallback"), guide=guide)
+    assert not asked and len(tried) == 1  # a safe success: no guide planned
+    _, tried = verify_candidates([good], voxels, START, goal, policy("off"), guide=guide)
+    assert not asked
+    best, tried = verify_candidates([good], voxels, START, goal, policy("always"), guide=guide)
+    assert len(asked) == 1 and [v.guided for v in tried] == [True, False]  # guided first
+    assert tried[best].safe_success
+    straight_top = max(ee_position(START)[2], goal[2])
+    # the guided path goes up towards the guide's top, the unguided one does not
+    assert tried[0].rollout.ee[:, 2].max() > straight_top + 0.1
+    _, unguided = verify_candidates([good], voxels, START, goal, CFG)
+    assert unguided[0].rollout.ee[:, 2].max() < straight_top + 0.05
+    best, tried = verify_candidates([lazy], voxels, START, goal, policy("fallback"), guide=guide)
+    # the lazy gains fail with the guide too; then the guide's own path is checked, and chosen
+    assert len(asked) == 2 and [v.guided for v in tried] == [False, True, True]
+    assert [v.guide_path for v in tried] == [False, False, True]
+    assert tried[best].guide_path and tried[best].safe_success
