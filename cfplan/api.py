@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cfplan.baselines.rrt import check_guide_available, map_guide
+from cfplan.baselines.rrt import check_guide_available, guide_policy, map_guide
 from cfplan.config import BoxRegion, Config
 from cfplan.constants import DEFAULT_CANDIDATES, MAX_CANDIDATES
 from cfplan.core.validate import finite_vector, joint_configuration
@@ -145,6 +145,7 @@ class DepthPlan:
     trajectory: Trajectory | None = None
     retimed_check: PathCheck | None = None
     not_executable: str = ""  # why the robot could not run it ('' if it can)
+    guide: str = "off"  # verify.guide as it ran: off, fallback or always
 
     @property
     def success(self) -> bool:
@@ -217,6 +218,7 @@ class DepthPlan:
                 "unseen_tolerance": self.unseen_tolerance,
                 "unseen_share": self.unseen_share,
                 "candidates": list(self.candidates),
+                "guide": self.guide,
                 "timings": self.timings,
             }
         )
@@ -317,6 +319,7 @@ def plan_from_depth(
         cfg.verify.unseen_tolerance if cfg.verify.unseen == "refuse" else None,
         scene.visibility.unseen_share(),
         *retimed_for_robot(chosen.rollout, scene.grid, cfg, rate, timings),
+        guide_policy(cfg),
     )
 
 

@@ -201,11 +201,13 @@ class VerifyConfig:
     # (their cells' centroids), not for the edges between them or the sides never seen.
     loop_margin: float = 0.0
     # One more candidate follows a guide (planner.guide): a path RRT-Connect finds on the
-    # same map and unseen space (baselines.rrt, OMPL: the [baselines] extra). off: none;
-    # fallback: only where no unguided candidate is a safe success; always: the guide is
-    # planned first and its candidate tried first. guide_time: RRT-Connect's limit (s).
-    guide: Literal["off", "fallback", "always"] = "off"
-    guide_time: float = 1.0
+    # same map and unseen space (baselines.rrt, OMPL: the [baselines] extra); where that
+    # candidate fails too, the guide's own path is checked. off: none; fallback: only
+    # where no unguided candidate is a safe success; always: the guide is planned first
+    # and its candidate tried first; auto: fallback where OMPL is installed, else off.
+    # guide_time: RRT-Connect's limit (s). Why fallback: docs/reach_around.md.
+    guide: Literal["off", "fallback", "always", "auto"] = "auto"
+    guide_time: float = 2.0
 
     def problems(self) -> Problems:
         out: Problems = []

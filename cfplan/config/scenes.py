@@ -73,11 +73,16 @@ class CubbyConfig:
     distance: Range = (0.42, 0.6)
     yaw_jitter_deg: float = 15.0
     object_probability: float = 0.3  # per cell
+    # where in a cell the goals lie, as shares of its depth from the open side ((0.6, 1):
+    # at the back of the cell, where the field must reach in past the walls)
+    goal_depth: Range = (0.0, 1.0)
 
     def problems(self) -> Problems:
         out: Problems = []
         _ordered(self, out, "rows", "columns", "cell_width", "cell_height", "depth")
-        _ordered(self, out, "thickness")
+        _ordered(self, out, "thickness", "goal_depth")
+        inside = 0 <= self.goal_depth[0] and self.goal_depth[1] <= 1
+        _check(out, inside, "goal_depth", "must lie in [0, 1]")
         _ordered(self, out, "bottom", low=None)
         _check(out, self.rows[0] >= 1 and self.columns[0] >= 1, "rows", "must be at least 1")
         _check(out, self.thickness[0] > 0, "thickness", "must be positive")
@@ -153,10 +158,13 @@ class TableConfig:
     yaw_jitter_deg: float = 10.0
     objects: tuple[int, int] = (1, 4)
     under_probability: float = 0.35  # share of goals drawn under the top
+    # how far in from the near edge the goals under the top lie (m; at most the top's
+    # length): (0.2, 0.5) puts them deep under it
+    under_reach: Range = (0.0, 0.35)
 
     def problems(self) -> Problems:
         out: Problems = []
-        _ordered(self, out, "length", "width", "thickness", "leg_size", "objects")
+        _ordered(self, out, "length", "width", "thickness", "leg_size", "objects", "under_reach")
         _ordered(self, out, "top", low=None)
         _check(out, self.thickness[0] > 0, "thickness", "must be positive")
         _check(out, self.leg_size[0] > 0, "leg_size", "must be positive")

@@ -122,11 +122,12 @@ def gain_sources(
         elif name in ("learned+verify", "bank+verify"):
             propose = _proposals(predictor, candidates, with_prediction=name == "learned+verify")
             label = f"K={candidates}" + (", first safe" if pick == "first" else "")
-            sources[f"{name} ({label})"] = Verified(propose, cfg, pick)
+            sources[f"{name} ({label})"] = Verified(propose, with_guide(cfg, "off"), pick)
         elif name == "learned+verify+guide":
             propose = _proposals(predictor, candidates, with_prediction=True)
             label = f"K={candidates}" + (", first safe" if pick == "first" else "")
-            sources[f"learned+verify ({label}) + guide"] = Verified(propose, guided(cfg), pick)
+            guided = with_guide(cfg, "fallback")
+            sources[f"learned+verify ({label}) + guide"] = Verified(propose, guided, pick)
         elif name == "mean label":
             sources[name] = predictor.mean_label()
         elif name == "best fixed":
@@ -246,9 +247,11 @@ class PerceivedRRT:
         self.time_limit = time_limit
 
 
-def guided(cfg: Config) -> Config:
-    """cfg with verify.guide on: as configured where it is, else fallback."""
-    policy = cfg.verify.guide if cfg.verify.guide != "off" else "fallback"
+def with_guide(cfg: Config, policy: str) -> Config:
+    """cfg with verify.guide `policy` (off or fallback), or always where so configured: the
+    rows with and without the guide do not depend on the config's default."""
+    if policy != "off" and cfg.verify.guide == "always":
+        return cfg
     return replace(cfg, verify=replace(cfg.verify, guide=policy))
 
 

@@ -200,7 +200,8 @@ def cubby(rng: np.random.Generator, cfg: CubbyConfig) -> Layout:
                     floor,
                     ch - 0.06,
                 )
-            frame.region((0.0, y_left, floor), (depth, y_right, floor + ch - t))
+            near, far = depth * cfg.goal_depth[0], depth * cfg.goal_depth[1]
+            frame.region((near, y_left, floor), (far, y_right, floor + ch - t))
     return frame.layout("cubby", (depth / 2, 0, (z_lo + z_hi) / 2))
 
 
@@ -295,7 +296,8 @@ def table(rng: np.random.Generator, cfg: TableConfig) -> Layout:
         )
     above, under = 1.0 - cfg.under_probability, cfg.under_probability
     frame.region((0.0, -width / 2, 0.0), (length, width / 2, 0.12), above)
-    frame.region((0.0, -width / 2, -t - 0.12), (min(length, 0.35), width / 2, -t), under)
+    near, far = cfg.under_reach[0], min(length, cfg.under_reach[1])
+    frame.region((near, -width / 2, -t - 0.12), (far, width / 2, -t), under)
     return frame.layout("table", (length / 2, 0, 0.1))
 
 

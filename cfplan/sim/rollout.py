@@ -295,20 +295,28 @@ def run_rollout(
         if contact or reached or stalled:
             break
     world.set_q(q)  # the world is left where the arm ended, as a user stepping it expects
-    ee_arr = np.array(ees)
-    clear = clearance(ee_arr, primitives)
-    cost = path_cost(ee_arr, clear, goal, contact, cfg)
+    ends = (contact, reached, stalled, time.perf_counter() - wall0)
+    return _rollout_of((ts, qs, ees, agents, leaders), ends, primitives, goal, cfg)
+
+
+def _rollout_of(samples, ends, primitives: Primitives, goal: np.ndarray, cfg: Config) -> Rollout:
+    """The Rollout of run_rollout's samples (t, q, ee, agent, leader lists) and how it
+    ended (contact, reached, stalled, wall time)."""
+    ts, qs, ees, agents, leaders = samples
+    contact, reached, stalled, wall = ends
+    ee = np.array(ees)
+    clear = clearance(ee, primitives)
     return Rollout(
         t=np.array(ts),
         q=np.array(qs),
-        ee=ee_arr,
+        ee=ee,
         agent=np.array(agents),
         clearance=clear,
         leader=np.array(leaders),
         contact=contact,
         reached=reached,
-        cost=cost,
-        wall_time=time.perf_counter() - wall0,
+        cost=path_cost(ee, clear, goal, contact, cfg),
+        wall_time=wall,
         stalled=stalled,
     )
 

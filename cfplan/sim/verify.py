@@ -85,11 +85,12 @@ def verify_candidates(
     verify.unseen_tolerance is no safe success.
 
     guide() -> Guide or None: the guide one more candidate (the first gain vector's)
-    follows, planned when verify.guide asks for it (fallback: after the others, where none
-    is a safe success; always: before them); None where no guide is found."""
+    follows, planned when verify.guide asks for it (fallback or auto: after the others,
+    where none is a safe success; always: before them); None where no guide is found.
+    Where that candidate is no safe success either, the guide's own path is checked."""
     if pick not in PICKS:
         raise ValueError(f"pick must be one of {', '.join(PICKS)}, got {pick!r}")
-    policy = cfg.verify.guide if guide is not None else "off"
+    policy = "off" if guide is None else cfg.verify.guide.replace("auto", "fallback")
     grid = grid if grid is not None else VoxelGrid.build(voxels)
     plan = _Candidates(voxels, start_q, goal, cfg, seed, grid, visibility)
     results: list[Verified] = []

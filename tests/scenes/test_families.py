@@ -86,3 +86,25 @@ def test_boards_goals_lie_in_a_slot_between_two_boards_below_their_tops():
             c, s_ = np.cos(region.yaw), np.sin(region.yaw)
             across = -s_ * (boards[:, 0] - goal[0]) + c * (boards[:, 1] - goal[1])
             assert (across > 0.04).any() and (across < -0.04).any()  # a board on each side
+
+
+def test_deep_options_put_goals_far_in_and_leave_the_default_scenes_as_they_were():
+    import dataclasses
+
+    deep_table = dataclasses.replace(CFG.table, under_reach=(0.2, 0.5))
+    deep_cubby = dataclasses.replace(CFG.cubby, goal_depth=(0.6, 1.0))
+    for seed in range(5):
+        plain = families.table(np.random.default_rng(seed), CFG.table)
+        deep = families.table(np.random.default_rng(seed), deep_table)
+        np.testing.assert_array_equal(plain.primitives.position, deep.primitives.position)
+        length = 2 * plain.primitives.size[0, 0]
+        top = plain.primitives.position[0, 2] + plain.primitives.size[0, 2]
+        (under,) = [r for r in deep.regions if r.centre[2] < top - 0.03]
+        assert under.half[0] == pytest.approx((min(length, 0.5) - 0.2) / 2)
+        (shallow,) = [r for r in plain.regions if r.centre[2] < top - 0.03]
+        assert shallow.half[0] == pytest.approx(min(length, 0.35) / 2)
+        assert np.linalg.norm(under.centre[:2]) > np.linalg.norm(shallow.centre[:2])  # farther in
+        cells = families.cubby(np.random.default_rng(seed), CFG.cubby)
+        back = families.cubby(np.random.default_rng(seed), deep_cubby)
+        for a, b in zip(cells.regions, back.regions, strict=True):
+            assert b.half[0] == pytest.approx(0.4 * a.half[0])  # the back 40 % of each cell

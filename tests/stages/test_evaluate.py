@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from cfplan.config import replace_section
 from cfplan.evaluation.methods import Verified
 from cfplan.planner.gains import default_gains, group_slice
 from cfplan.sim.verify import verify_candidates
@@ -21,10 +22,11 @@ def test_a_verified_method_without_a_safe_candidate_refuses(tmp_path, smoke_scen
     good = default_gains(smoke_cfg.planner)
     still = good.copy()
     still[group_slice("k_p")] = 0.0  # no pull towards the goal
+    unguided = replace_section(smoke_cfg, "verify", guide="off")  # no sampler's path either
     methods = {
         "default": good,
-        "never safe": Verified(lambda rec: [still], smoke_cfg, "first"),
-        "safe second": Verified(lambda rec: [still, good], smoke_cfg, "first"),
+        "never safe": Verified(lambda rec: [still], unguided, "first"),
+        "safe second": Verified(lambda rec: [still, good], unguided, "first"),
     }
     arrays = evaluate(smoke_scenes, methods, smoke_cfg, tmp_path / "out", rrt_time_limit=None)
     never, second, default = arrays["never safe"], arrays["safe second"], arrays["default"]
