@@ -145,7 +145,7 @@ class DepthPlan:
     trajectory: Trajectory | None = None
     retimed_check: PathCheck | None = None
     not_executable: str = ""  # why the robot could not run it ('' if it can)
-    guide: str = "off"  # verify.guide as it ran: off, fallback or always
+    guide: str = "never"  # verify.guide as it ran: never, fallback or always
 
     @property
     def success(self) -> bool:

@@ -185,9 +185,9 @@ def map_guide(grid, visibility, start_q, goal, cfg, timings: dict | None = None)
     """The guide sim.verify asks for (verify.guide), as a function of nothing: RRT-Connect
     on the perceived voxels (grid) and, with verify.unseen refuse, the unseen space
     (visibility), within verify.guide_time; it returns the Guide, or None where none is
-    found. None where verify.guide is off (or auto without OMPL). The planner's time goes
+    found. None where verify.guide is never (or auto without OMPL). The planner's time goes
     to timings["guide_s"]."""
-    if guide_policy(cfg) == "off":
+    if guide_policy(cfg) == "never":
         return None
     seen = visibility if cfg.verify.unseen == "refuse" else None
 
@@ -202,9 +202,9 @@ def map_guide(grid, visibility, start_q, goal, cfg, timings: dict | None = None)
 
 
 def guide_policy(cfg: Config) -> str:
-    """verify.guide resolved: off, fallback or always (auto: fallback where OMPL is there)."""
+    """verify.guide resolved: never, fallback or always (auto: fallback where OMPL is there)."""
     if cfg.verify.guide == "auto":
-        return "fallback" if importlib.util.find_spec("ompl") is not None else "off"
+        return "fallback" if importlib.util.find_spec("ompl") is not None else "never"
     return cfg.verify.guide
 
 
@@ -213,5 +213,5 @@ def check_guide_available(cfg: Config) -> None:
     if cfg.verify.guide in ("fallback", "always") and importlib.util.find_spec("ompl") is None:
         raise CfplanError(
             f"verify.guide {cfg.verify.guide} plans the guide with OMPL, which is not "
-            "installed: pip install 'cfplan[baselines]', or --set verify.guide=off"
+            "installed: pip install 'cfplan[baselines]', or --set verify.guide=never"
         )

@@ -202,11 +202,11 @@ class VerifyConfig:
     loop_margin: float = 0.0
     # One more candidate follows a guide (planner.guide): a path RRT-Connect finds on the
     # same map and unseen space (baselines.rrt, OMPL: the [baselines] extra); where that
-    # candidate fails too, the guide's own path is checked. off: none; fallback: only
+    # candidate fails too, the guide's own path is checked. never: no guide; fallback: only
     # where no unguided candidate is a safe success; always: the guide is planned first
-    # and its candidate tried first; auto: fallback where OMPL is installed, else off.
+    # and its candidate tried first; auto: fallback where OMPL is installed, else never.
     # guide_time: RRT-Connect's limit (s). Why fallback: docs/reach_around.md.
-    guide: Literal["off", "fallback", "always", "auto"] = "auto"
+    guide: Literal["never", "fallback", "always", "auto"] = "auto"
     guide_time: float = 2.0
 
     def problems(self) -> Problems:

@@ -122,7 +122,7 @@ def gain_sources(
         elif name in ("learned+verify", "bank+verify"):
             propose = _proposals(predictor, candidates, with_prediction=name == "learned+verify")
             label = f"K={candidates}" + (", first safe" if pick == "first" else "")
-            sources[f"{name} ({label})"] = Verified(propose, with_guide(cfg, "off"), pick)
+            sources[f"{name} ({label})"] = Verified(propose, with_guide(cfg, "never"), pick)
         elif name == "learned+verify+guide":
             propose = _proposals(predictor, candidates, with_prediction=True)
             label = f"K={candidates}" + (", first safe" if pick == "first" else "")
@@ -248,9 +248,9 @@ class PerceivedRRT:
 
 
 def with_guide(cfg: Config, policy: str) -> Config:
-    """cfg with verify.guide `policy` (off or fallback), or always where so configured: the
+    """cfg with verify.guide `policy` (never or fallback), or always where so configured: the
     rows with and without the guide do not depend on the config's default."""
-    if policy != "off" and cfg.verify.guide == "always":
+    if policy != "never" and cfg.verify.guide == "always":
         return cfg
     return replace(cfg, verify=replace(cfg.verify, guide=policy))
 

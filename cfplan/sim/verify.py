@@ -90,7 +90,7 @@ def verify_candidates(
     Where that candidate is no safe success either, the guide's own path is checked."""
     if pick not in PICKS:
         raise ValueError(f"pick must be one of {', '.join(PICKS)}, got {pick!r}")
-    policy = "off" if guide is None else cfg.verify.guide.replace("auto", "fallback")
+    policy = "never" if guide is None else cfg.verify.guide.replace("auto", "fallback")
     grid = grid if grid is not None else VoxelGrid.build(voxels)
     plan = _Candidates(voxels, start_q, goal, cfg, seed, grid, visibility)
     results: list[Verified] = []

@@ -41,3 +41,24 @@ def test_against_what_was_seen_the_path_keeps_off_the_voxels_and_the_goal_pose_i
     target = ee_position(b)
     q = goal_pose(target, np.array([a]), valid, load_config().rollout)
     assert q is not None and np.linalg.norm(ee_position(q) - target) <= 0.01 and valid(q)
+
+
+def test_the_guide_policy_follows_whether_ompl_is_there(monkeypatch):
+    import importlib.util
+
+    import pytest
+
+    from cfplan.baselines import rrt
+    from cfplan.config import replace_section
+    from cfplan.errors import CfplanError
+
+    cfg = load_config()
+    assert cfg.verify.guide == "auto" and rrt.guide_policy(cfg) == "fallback"  # OMPL here
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda n: None if n == "ompl" else real(n))
+    assert rrt.guide_policy(cfg) == "never"
+    assert rrt.map_guide(None, None, HOME, HOME[:3], cfg) is None
+    rrt.check_guide_available(cfg)  # auto without OMPL: no guide, no error
+    for asked in ("fallback", "always"):
+        with pytest.raises(CfplanError, match="pip install 'cfplan\\[baselines\\]'"):
+            rrt.check_guide_available(replace_section(cfg, "verify", guide=asked))

@@ -125,7 +125,7 @@ def test_the_guide_is_planned_only_as_the_policy_says_and_its_candidate_follows_
 
     _, tried = verify_candidates([good], voxels, START, goal, policy("fallback"), guide=guide)
     assert not asked and len(tried) == 1  # a safe success: no guide planned
-    _, tried = verify_candidates([good], voxels, START, goal, policy("off"), guide=guide)
+    _, tried = verify_candidates([good], voxels, START, goal, policy("never"), guide=guide)
     assert not asked
     best, tried = verify_candidates([good], voxels, START, goal, policy("always"), guide=guide)
     assert len(asked) == 1 and [v.guided for v in tried] == [True, False]  # guided first

@@ -22,7 +22,7 @@ def test_a_verified_method_without_a_safe_candidate_refuses(tmp_path, smoke_scen
     good = default_gains(smoke_cfg.planner)
     still = good.copy()
     still[group_slice("k_p")] = 0.0  # no pull towards the goal
-    unguided = replace_section(smoke_cfg, "verify", guide="off")  # no sampler's path either
+    unguided = replace_section(smoke_cfg, "verify", guide="never")  # no sampler's path either
     methods = {
         "default": good,
         "never safe": Verified(lambda rec: [still], unguided, "first"),

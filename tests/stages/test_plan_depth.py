@@ -154,6 +154,7 @@ def test_plan_depth_exits_1_when_the_arm_would_touch_what_it_sees(tmp_path):
     depth, cam, task = post_in_the_forearms_sweep(tmp_path)
     point_only = ["--gains", "default", *ONLY_THE_POST]
     point_only += ["--set", "planner.arm_aware=false", "--set", "rollout.arm_avoidance=false"]
+    point_only += ["--set", "verify.guide=never"]  # no sampler's path to fall back on
     out = tmp_path / "point"
     proc = run_cli(
         "plan", "--depth", str(depth), "--camera", str(cam), *task, "--out", str(out), *point_only
