@@ -198,3 +198,27 @@ def test_without_model_or_gains_the_shipped_model_plans(tmp_path):
     # pick first: planning stopped at the first safe candidate
     safe = [c["safe_success"] for c in summary["candidates"]]
     assert safe.count(True) <= 1 and (not any(safe) or safe[-1])
+
+
+@pytest.mark.slow
+def test_where_the_fields_plan_touches_the_guides_path_is_checked_and_handed_on(tmp_path):
+    """verify.guide (auto: fallback, OMPL installed): the point-only field's path touches the
+    post, so RRT-Connect plans a guide on the same map; following it without the arm's
+    dampers touches too, and the guide's own path, checked like any candidate, is handed
+    on. One plan per process: the same guide, the same trajectory, every run."""
+    depth, cam, task = post_in_the_forearms_sweep(tmp_path)
+    point_only = ["--gains", "default", *ONLY_THE_POST, "--no-picture"]
+    point_only += ["--set", "planner.arm_aware=false", "--set", "rollout.arm_avoidance=false"]
+    runs = []
+    for name in ("first", "again"):
+        out = tmp_path / name
+        args = ["--depth", str(depth), "--camera", str(cam), *task, "--out", str(out)]
+        proc = run_cli("plan", *args, *point_only)
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+        summary = json.loads((out / "summary.json").read_text())
+        assert summary["guide"] == "fallback" and summary["success"] is True
+        tried = [(c["guided"], c["guide_path"], c["safe_success"]) for c in summary["candidates"]]
+        assert tried[0] == (False, False, False) and tried[-1] == (True, True, True)
+        assert summary["timings"]["guide_s"] > 0
+        runs.append((out / "trajectory.csv").read_text())
+    assert runs[0] == runs[1]
