@@ -26,6 +26,8 @@ PATH_STEP = 0.02  # rad: the followed path is sampled this finely
 class ReplanningRRT(ReactivePlanner):
     """reset(goal, q) per task; step(depth, camera, q, t) per frame, as ReactivePlanner."""
 
+    follows_guides = False  # it is a sampler's path itself
+
     def __init__(self, cfg: Config, time_limit: float = 1.0):
         super().__init__(None, cfg)
         self.time_limit = time_limit

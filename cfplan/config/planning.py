@@ -208,6 +208,9 @@ class VerifyConfig:
     # guide_time: RRT-Connect's limit (s). Why fallback: docs/reach_around.md.
     guide: Literal["never", "fallback", "always", "auto"] = "auto"
     guide_time: float = 2.0
+    # The closed loop asks for a guide where it stalls (control.guidance: RRT-Connect on the
+    # living map in a worker process, taken up guide_time + 0.5 s later; needs OMPL).
+    loop_guide: bool = False
 
     def problems(self) -> Problems:
         out: Problems = []

@@ -28,6 +28,7 @@ import numpy as np
 
 from cfplan.api import GainsFn, default_model, gains_source
 from cfplan.config import Config
+from cfplan.control.guidance import LoopGuide
 from cfplan.control.limiter import MotionLimiter, Samples
 from cfplan.core.validate import finite_vector, joint_configuration
 from cfplan.errors import CfplanError
@@ -72,6 +73,8 @@ class Command:
 class ReactivePlanner:
     """Load once; reset(goal, q) per task; step(depth, camera, q, t) per frame."""
 
+    follows_guides = True  # verify.loop_guide: where the loop stalls, a sampler's guide
+
     def __init__(self, gains_fn: GainsFn, cfg: Config):
         self.gains_fn, self.cfg = gains_fn, cfg
         self.goal = np.zeros(3)
@@ -83,6 +86,8 @@ class ReactivePlanner:
         self._braking: Samples | None = None
         self._measured: tuple[np.ndarray, float] | None = None
         self.resyncs = 0  # frames whose joint state was off the last command (RESYNC_JOINT)
+        self.guide: LoopGuide | None = None
+        self._ticks = 0
 
     @staticmethod
     def load(
@@ -103,6 +108,9 @@ class ReactivePlanner:
         self.map = LiveMap(lo, hi, pc.voxel_pitch, pc.voxel_radius, pc.max_depth, pc.ray_stride)
         self.gains, self._x, self._v = None, None, None
         self._braking, self._measured, self.resyncs = None, None, 0
+        self._ticks = 0
+        on = self.follows_guides and self.cfg.verify.loop_guide
+        self.guide = LoopGuide(self.cfg, self.goal, self.limiter.q) if on else None
 
     def step(self, depth: np.ndarray, camera: CameraFile, q, t: float) -> Command:
         """One frame (H, W) m seen with the arm at q (7,) at time t (s): the command for the
@@ -122,6 +130,9 @@ class ReactivePlanner:
         t0 = time.perf_counter()
         voxels = self.map.voxels()
         grid = VoxelGrid.build(voxels) if len(voxels) else None
+        if self.guide is not None:
+            self.guide.update(self._ticks, float(t), ee, voxels, q)
+        self._ticks += 1
         target = self._target(depth, camera, q, ee, voxels, grid)
         if target is None:  # no way from here on this map
             return self._stop("stopped-unsafe", timings, np.inf)
@@ -194,6 +205,10 @@ class ReactivePlanner:
         leader tracked by the rollout's controller."""
         cfg = self.cfg
         planner = PMAF(voxels, self.goal, gains, cfg.planner)
+        posture = q  # the null space's pull: where the arm is, or the guide's pose
+        if self.guide is not None:
+            sub_goal, posture = self.guide.sub_goal(ee, q)
+            planner.retarget(sub_goal)
         if self._x is None or np.linalg.norm(self._x - ee) > RESYNC:
             self._x, self._v = ee.copy(), np.zeros(3)
         planner.reset(self._x)
@@ -203,7 +218,7 @@ class ReactivePlanner:
         self._x, self._v = planner.x.copy(), planner.v.copy()
         per_control = int(round(cfg.rollout.control_dt / cfg.planner.dt))
         targets = tick.positions[per_control - 1 :: per_control]
-        q_path, _, _ = Controller(grid, cfg.rollout).track(q, targets, q, NO_PRIMITIVES)
+        q_path, _, _ = Controller(grid, cfg.rollout).track(q, targets, posture, NO_PRIMITIVES)
         return q_path
 
     def _check(self, stretch: np.ndarray, grid) -> tuple[str, float]:

@@ -115,5 +115,8 @@ def run(request: RunStreamRequest, cfg: Config) -> StreamRun:
         "resyncs": loop.resyncs,
         "stream": str(request.stream),
     }
+    if loop.guide is not None:  # verify.loop_guide: how the guides went
+        g = loop.guide
+        summary["guides"] = {"asked": g.asked, "found": g.found, "waited_s": g.waited_s}
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=2))
     return result
