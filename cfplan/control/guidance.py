@@ -59,21 +59,24 @@ class LoopGuide:
         self.cfg, self.goal = cfg, np.asarray(goal, float)
         self.due = math.ceil((cfg.verify.guide_time + ANSWER_MARGIN) / cfg.planner.tick)
         self.follower: GuideFollower | None = None
-        self.pending = None  # (future, the tick its answer is taken up at)
+        self._lead: tuple[np.ndarray, np.ndarray] | None = None  # this tick's sub-goal, posture
         self.asked = self.found = 0
         self.waited_s = 0.0
         self._best, self._since = np.inf, 0.0
-        # warm the worker (imports, kernels) while the loop starts: the first real request
-        # is then answered in RRT-Connect's time
-        self.pending = (_worker().submit(plan_on_voxels, np.zeros((0, 4)), q, self.goal, cfg), -1)
+        # (future, the tick its answer is taken up at); first the worker's warm-up (imports,
+        # kernels) while the loop starts: the first real request is then answered in
+        # RRT-Connect's time
+        warm_up = _worker().submit(plan_on_voxels, np.zeros((0, 4)), q, self.goal, cfg)
+        self.pending = (warm_up, -1)
 
     def update(self, tick: int, t: float, ee: np.ndarray, voxels: np.ndarray, q) -> None:
         """Once per tick k at time t (s), the end effector at ee (3,): take up an answer
         that is due, and ask for a guide where the arm has stalled."""
         self._take_up(tick)
-        to_go = np.linalg.norm(ee - self.goal)
+        to_go, self._lead = np.linalg.norm(ee - self.goal), None
         if self.follower is not None:
-            to_go = self.follower.step(ee)[2]
+            sub_goal, posture, to_go = self.follower.step(ee)
+            self._lead = (sub_goal, posture)
         if to_go < self._best - self.cfg.rollout.stall_progress:
             self._best, self._since = to_go, t
         elif t - self._since >= STALL_TIME and self.pending is None:
@@ -101,10 +104,9 @@ class LoopGuide:
             self.follower = guide.follower(self.goal, self.cfg.planner.approach_distance)
             self.found += 1
 
-    def sub_goal(self, ee: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The point PMAF is attracted to and the arm's null-space posture: the guide's where
-        one is followed, else the goal and q (7,)."""
-        if self.follower is None:
+    def sub_goal(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The point PMAF is attracted to and the arm's null-space posture this tick (after
+        update): the guide's where one is followed, else the goal and q (7,)."""
+        if self._lead is None:
             return self.goal, np.asarray(q, float)
-        target, posture, _ = self.follower.step(ee)
-        return target, posture
+        return self._lead

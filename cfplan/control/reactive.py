@@ -207,7 +207,7 @@ class ReactivePlanner:
         planner = PMAF(voxels, self.goal, gains, cfg.planner)
         posture = q  # the null space's pull: where the arm is, or the guide's pose
         if self.guide is not None:
-            sub_goal, posture = self.guide.sub_goal(ee, q)
+            sub_goal, posture = self.guide.sub_goal(q)
             planner.retarget(sub_goal)
         if self._x is None or np.linalg.norm(self._x - ee) > RESYNC:
             self._x, self._v = ee.copy(), np.zeros(3)

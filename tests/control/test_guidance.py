@@ -34,12 +34,12 @@ def test_a_stalled_loop_gets_a_guide_without_waiting_for_it():
         time.sleep(0.02)
     asked_at = tick - 1
     assert asked_at * dt >= STALL_TIME and guide.follower is None
-    assert np.array_equal(guide.sub_goal(ee, START)[0], goal)
+    assert np.array_equal(guide.sub_goal(START)[0], goal)
     for k in range(asked_at + 1, asked_at + guide.due):
         guide.update(k, k * dt, ee, voxels, START)
         assert guide.follower is None  # not before it is due, however soon it was ready
     guide.update(asked_at + guide.due, (asked_at + guide.due) * dt, ee, voxels, START)
     assert guide.found == 1 and guide.follower is not None
-    sub_goal, posture = guide.sub_goal(ee, START)
+    sub_goal, posture = guide.sub_goal(START)
     assert posture.shape == (7,) and not np.array_equal(sub_goal, goal)
     assert guidance._WORKER is not None  # one worker serves the process
