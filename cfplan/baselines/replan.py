@@ -12,7 +12,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from cfplan.baselines.rrt import goal_pose, perceived_validity, plan_rrt_connect
+from cfplan.baselines.rrt import (
+    MAP_MAX_STEP,
+    goal_pose,
+    perceived_motion,
+    perceived_validity,
+    plan_rrt_connect,
+)
 from cfplan.config import Config
 from cfplan.control.reactive import ReactivePlanner
 from cfplan.robot.distance import check_path
@@ -71,7 +77,10 @@ class ReplanningRRT(ReactivePlanner):
         goal_q = goal_pose(self.goal, self._seeds, valid, self.cfg.rollout)
         if goal_q is None:
             return None
-        result = plan_rrt_connect(valid, q, goal_q, self.time_limit)
+        motion = perceived_motion(grid, seen, self.cfg.verify.unseen_tolerance)
+        result = plan_rrt_connect(
+            valid, q, goal_q, self.time_limit, valid_motion=motion, max_step=MAP_MAX_STEP
+        )
         return _resampled(result.q, PATH_STEP) if result.solved else None
 
     def _blocked(self, grid) -> bool:

@@ -20,7 +20,7 @@ import numpy as np
 from cfplan.config import Config
 from cfplan.errors import CfplanError
 from cfplan.planner.guide import Guide, densified
-from cfplan.robot.distance import check_path
+from cfplan.robot.distance import check_path, motion_checker
 from cfplan.robot.kinematics import arm_spheres, ee_position
 from cfplan.robot.panda import PLAN_Q_LOWER, PLAN_Q_UPPER
 from cfplan.sim.rollout import Controller
@@ -69,11 +69,16 @@ def plan_rrt_connect(
     time_limit: float = 2.0,
     resolution: float = 0.002,
     seed: int = 0,
+    valid_motion: Callable[[np.ndarray, np.ndarray], bool] | None = None,
+    max_step: float | None = None,
 ) -> RRTResult:
     """Plan from start_q to goal_q (7,) where valid_q (joint angles (7,) -> bool) says:
     sim.world.world_validity on the true scene, perceived_validity on a map. `resolution`:
-    OMPL's motion-check step as a fraction of the joint-space extent. OMPL is imported
-    here, where it is first needed (the [baselines] extra)."""
+    OMPL's motion-check step as a fraction of the joint-space extent, where OMPL checks a
+    motion state by state; valid_motion (a, b -> bool, e.g. perceived_motion) checks a
+    whole motion in one call instead. max_step: the longest edge the trees grow (rad, joint
+    space; None: OMPL's default, a fifth of the space's extent, about 2.6 rad). OMPL is
+    imported here, where it is first needed (the [baselines] extra)."""
     from ompl import base as ob
     from ompl import geometric as og
     from ompl import util as ou
@@ -88,15 +93,22 @@ def plan_rrt_connect(
     ss = og.SimpleSetup(space)
 
     def valid(state) -> bool:
-        return valid_q(np.array([state[i] for i in range(7)]))
+        return valid_q(_joints(state))
 
     ss.setStateValidityChecker(valid)
-    ss.getSpaceInformation().setStateValidityCheckingResolution(resolution)
+    info = ss.getSpaceInformation()
+    info.setStateValidityCheckingResolution(resolution)
+    if valid_motion is not None:
+        validator = _motion_validator(ob, info, valid_motion)
+        info.setMotionValidator(validator)
     start, goal = space.allocState(), space.allocState()
     for i in range(7):
         start[i], goal[i] = float(start_q[i]), float(goal_q[i])
     ss.setStartAndGoalStates(start, goal)
-    ss.setPlanner(og.RRTConnect(ss.getSpaceInformation()))
+    planner = og.RRTConnect(info)
+    if max_step is not None:
+        planner.setRange(max_step)
+    ss.setPlanner(planner)
     t0 = time.perf_counter()
     solved = bool(ss.solve(time_limit)) and ss.haveExactSolutionPath()
     if solved:
@@ -109,6 +121,27 @@ def plan_rrt_connect(
     path = ss.getSolutionPath()
     q = np.array([[path.getState(k)[i] for i in range(7)] for k in range(path.getStateCount())])
     return RRTResult(True, q, wall)
+
+
+def _joints(state) -> np.ndarray:
+    return np.array([state[i] for i in range(7)])
+
+
+def _motion_validator(ob, info, valid_motion):
+    """An OMPL MotionValidator that asks valid_motion(a, b) about each motion."""
+
+    class WholeMotion(ob.MotionValidator):
+        def checkMotion(self, s1, s2) -> bool:  # noqa: N802 (OMPL's name)
+            return bool(valid_motion(_joints(s1), _joints(s2)))
+
+    return WholeMotion(info)
+
+
+def perceived_motion(grid, visibility=None, unseen_tolerance: float = np.inf):
+    """valid_motion for plan_rrt_connect against what the camera saw: perceived_validity's
+    rule along the whole straight joint motion, as dense as check_path, in one compiled
+    call (robot.distance.motion_checker)."""
+    return motion_checker(grid, visibility, unseen_tolerance)
 
 
 def perceived_validity(grid, visibility=None, unseen_tolerance: float = np.inf):
@@ -149,6 +182,11 @@ def goal_pose(
     return None
 
 
+# rad: the longest edge of RRT-Connect on a perceived map. OMPL's default (about 2.6 rad)
+# grows edges that mostly end in the voxels where the goal lies between boards or in a
+# cubby; validation scenes (docs/reach_around.md): boards 15 -> 16 of 20 solved within 2 s,
+# deep cubbies 1 -> 5 of 12, mixed 50 of 50 either way.
+MAP_MAX_STEP = 0.5
 IK_STEPS = 300  # control steps of the goal pose's IK from one seed (twice that with dampers)
 IK_SEEDS = 4  # random seeds (beside the start and home poses) of the goal pose's IK
 IK_SEED_SPREAD = 0.3  # rad, their spread round the start
@@ -160,6 +198,7 @@ def plan_on_map(grid, visibility, start_q, goal, cfg, time_limit: float) -> RRTR
     the home pose and IK_SEEDS poses round the start. None where the start already touches
     the map or no valid goal pose is found; else the planner's result (solved or not)."""
     valid = perceived_validity(grid, visibility, cfg.verify.unseen_tolerance)
+    motion = perceived_motion(grid, visibility, cfg.verify.unseen_tolerance)
     start = np.asarray(start_q, float)
     if not valid(start):
         return None
@@ -168,7 +207,9 @@ def plan_on_map(grid, visibility, start_q, goal, cfg, time_limit: float) -> RRTR
     goal_q = goal_pose(np.asarray(goal, float), seeds, valid, cfg.rollout, grid=grid)
     if goal_q is None:
         return None
-    return plan_rrt_connect(valid, start, goal_q, time_limit)
+    return plan_rrt_connect(
+        valid, start, goal_q, time_limit, valid_motion=motion, max_step=MAP_MAX_STEP
+    )
 
 
 GUIDE_JOINT_STEP = 0.02  # rad between a guide's poses (~1 cm of end-effector travel at most)

@@ -148,6 +148,51 @@ def path_check(q_path, grid, step, joint_reach, joint_origins, link7_to_hand, mo
     return min_clear, first_seg, first_body, first_frac
 
 
+TOUCH_HORIZON = 1e-9  # m: a clearance horizon that only tells touching from clear
+
+
+@kernel
+def motion_clear(a, b, grid, step, joint_reach, joint_origins, link7_to_hand, model, fine, unseen):
+    """True when the arm moves from a to b (7,) in a straight joint line without touching the
+    grid's spheres (path_check's rule and density: states no sphere moves more than `step`
+    between; where a body of `model` touches, `fine` decides) and without a centre of
+    `model`'s spheres deeper than the tolerance in unseen space. unseen: (depth (X, Y, Z),
+    lo (3,), pitch, tolerance) of a perception.visibility.VisibilityMap; an empty depth
+    array or an infinite tolerance: no unseen check. Stops at the first state that fails,
+    checking from b back towards a (a: a state already known valid)."""
+    body, local, radius = model
+    depth, lo, pitch, tolerance = unseen
+    check_unseen = depth.size > 0 and tolerance < np.inf
+    nx, ny, nz = depth.shape
+    has_fine = fine[0].shape[0] > 0
+    bound = 0.0
+    for j in range(7):
+        bound += abs(b[j] - a[j]) * joint_reach[j]
+    pieces = max(1, int(math.ceil(bound / step)))
+    per_body = np.empty(N_BODIES)
+    for i in range(pieces, 0, -1):
+        q = a + (i / pieces) * (b - a)
+        F = body_frames(q, joint_origins, link7_to_hand)
+        arm = spheres_in_world(F, body, local, radius)
+        if check_unseen:
+            for s in range(arm.shape[0]):
+                ix = int(math.floor((arm[s, 0] - lo[0]) / pitch))
+                iy = int(math.floor((arm[s, 1] - lo[1]) / pitch))
+                iz = int(math.floor((arm[s, 2] - lo[2]) / pitch))
+                inside = 0 <= ix < nx and 0 <= iy < ny and 0 <= iz < nz
+                if inside and depth[ix, iy, iz] > tolerance:
+                    return False
+        clear = sphere_clearances(arm, grid, TOUCH_HORIZON)
+        per_body[:] = np.inf
+        for s in range(clear.shape[0]):
+            per_body[body[s]] = min(per_body[body[s]], clear[s])
+        for bb in range(N_BODIES):
+            # where the coarse model touches, the fine one decides (path_check's rule)
+            if per_body[bb] <= 0.0 and (not has_fine or _body_clearance(F, bb, fine, grid) <= 0.0):
+                return False
+    return True
+
+
 @kernel
 def _body_clearance(F, which, model, grid):
     """The clearance of body `which` under the sphere model (body, local, radius)."""

@@ -12,7 +12,7 @@ import numpy as np
 
 from cfplan.core.grid import grid_of
 from cfplan.robot import kinematics as kin
-from cfplan.robot.clearance import FAR, cell_floors, path_check, sphere_clearances
+from cfplan.robot.clearance import FAR, cell_floors, motion_clear, path_check, sphere_clearances
 
 CHECK_STEP = 0.01  # m: no sphere moves farther than this between two checks of a path
 
@@ -121,6 +121,38 @@ def check_path(
     return PathCheck(
         float(clear), seg >= 0, int(seg), float(frac), BODIES[body] if seg >= 0 else ""
     )
+
+
+NO_UNSEEN = (np.zeros((0, 0, 0), np.float32), np.zeros(3), 1.0, np.inf)
+
+
+def motion_checker(grid: VoxelGrid, visibility=None, unseen_tolerance: float = np.inf):
+    """clear(a, b) -> bool for joint poses a, b (7,): the straight joint motion between them
+    touches no sphere of `grid` (check_path's rule and density) and, with a
+    perception.visibility.VisibilityMap, takes no sphere centre deeper than unseen_tolerance
+    into unseen space; one compiled call per motion (a sampler's edge)."""
+    args = grid.args()
+    unseen = NO_UNSEEN
+    if visibility is not None:
+        depth = np.ascontiguousarray(visibility.depth, np.float32)
+        lo = np.asarray(visibility.lo, np.float64)
+        unseen = (depth, lo, float(visibility.pitch), float(unseen_tolerance))
+
+    def clear(a: np.ndarray, b: np.ndarray) -> bool:
+        return motion_clear(
+            a,
+            b,
+            args,
+            CHECK_STEP,
+            JOINT_REACH,
+            kin.JOINT_ORIGINS,
+            kin.LINK7_TO_HAND,
+            kin.COARSE_MODEL,
+            kin.FINE_MODEL,
+            unseen,
+        )
+
+    return clear
 
 
 def arm_clearance(q: np.ndarray, grid: VoxelGrid, horizon: float = FAR) -> float:

@@ -25,7 +25,7 @@ def test_a_path_round_a_box_between_the_poses(world):
 
 
 def test_against_what_was_seen_the_path_keeps_off_the_voxels_and_the_goal_pose_is_found():
-    from cfplan.baselines.rrt import goal_pose, perceived_validity
+    from cfplan.baselines.rrt import goal_pose, perceived_motion, perceived_validity
     from cfplan.robot.distance import VoxelGrid, check_path
 
     a, b = HOME.copy(), HOME.copy()
@@ -38,6 +38,12 @@ def test_against_what_was_seen_the_path_keeps_off_the_voxels_and_the_goal_pose_i
     assert valid(a) and valid(b)  # compiled here, not inside the planner's time budget
     result = plan_rrt_connect(valid, a, b, time_limit=5.0, seed=1)
     assert result.solved and not check_path(result.q, grid).contact
+    # each motion checked in one call, as densely as check_path: the path passes it
+    motion = perceived_motion(grid)
+    assert motion(a, a)  # compiled here
+    result = plan_rrt_connect(valid, a, b, time_limit=5.0, seed=1, valid_motion=motion)
+    assert result.solved and not check_path(result.q, grid).contact
+    np.testing.assert_allclose(result.q[[0, -1]], np.stack([a, b]))
     target = ee_position(b)
     q = goal_pose(target, np.array([a]), valid, load_config().rollout)
     assert q is not None and np.linalg.norm(ee_position(q) - target) <= 0.01 and valid(q)

@@ -99,3 +99,48 @@ def test_a_point_on_the_hand_mesh_touches_and_one_the_coarse_model_swells_over_d
 def test_an_empty_scene_is_clear():
     grid = VoxelGrid.build(np.zeros((0, 4)))
     assert not check_path(np.stack([Q, Q + 0.1]), grid).contact
+
+
+def test_a_motion_is_clear_exactly_where_the_dense_path_check_finds_no_contact():
+    """motion_checker (one compiled call per sampler edge) against check_path on [a, b]:
+    the same states, the same two-model rule, for motions that graze a wall of voxels."""
+    from cfplan.robot.distance import motion_checker
+
+    hand = kin.ee_position(Q)
+    ys, zs = np.meshgrid(np.linspace(-0.08, 0.08, 5), np.linspace(-0.08, 0.08, 5))
+    x = np.full(25, hand[0] + 0.05)
+    wall = np.column_stack([x, hand[1] + ys.ravel(), hand[2] + zs.ravel()])
+    grid = VoxelGrid.build(np.column_stack([wall, np.full(25, 0.02)]))
+    clear = motion_checker(grid)
+    rng = np.random.default_rng(4)
+    seen = {True: 0, False: 0}
+    for _ in range(60):
+        a = Q + rng.normal(0, 0.15, 7)
+        if check_path(a[None], grid).contact:
+            continue
+        b = a + rng.normal(0, 0.3, 7)
+        expected = not check_path(np.stack([a, b]), grid).contact
+        assert clear(a, b) == expected
+        seen[expected] += 1
+    assert seen[True] >= 5 and seen[False] >= 5  # both answers were exercised
+
+
+def test_a_motion_into_unseen_space_deeper_than_the_tolerance_is_refused():
+    from cfplan.perception.visibility import VisibilityMap
+    from cfplan.robot.distance import motion_checker
+
+    a, b = Q.copy(), Q.copy()
+    b[0] = 0.8  # the hand swings round joint 1
+    hand_b = kin.ee_position(b)
+    pitch, lo = 0.04, np.array([-1.0, -1.0, -0.5])
+    dims = (50, 50, 40)
+    depth = np.zeros(dims, np.float32)
+    cell = np.floor((hand_b - lo) / pitch).astype(int)
+    depth[cell[0] - 1 : cell[0] + 2, cell[1] - 1 : cell[1] + 2, cell[2] - 1 : cell[2] + 2] = 0.1
+    state = np.ones(dims, np.uint8)
+    seen = VisibilityMap(state, depth, lo, pitch)
+    empty = VoxelGrid.build(np.zeros((0, 4)))
+    assert not motion_checker(empty, seen, 0.05)(a, b)  # b's hand lies 0.1 m deep
+    assert motion_checker(empty, seen, 0.2)(a, b)
+    assert motion_checker(empty, seen, 0.05)(a, a + 0.01)  # near a: all seen
+    assert motion_checker(empty)(a, b)
