@@ -61,8 +61,8 @@ def gen_scenes(
         str | None,
         typer.Option(
             "--family",
-            help="paper (default), shelf, cubby, cage, bin, table or mixed (weights in "
-            "scenes.mixed); sets scenes.family.",
+            help="paper (default), shelf, cubby, cage, bin, table, boards, crate or mixed "
+            "(weights in scenes.mixed); sets scenes.family.",
         ),
     ] = None,
     config: ConfigOpt = None,

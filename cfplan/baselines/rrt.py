@@ -184,8 +184,8 @@ def goal_pose(
 
 # rad: the longest edge of RRT-Connect on a perceived map. OMPL's default (about 2.6 rad)
 # grows edges that mostly end in the voxels where the goal lies between boards or in a
-# cubby; validation scenes (docs/reach_around.md): boards 15 -> 16 of 20 solved within 2 s,
-# deep cubbies 1 -> 5 of 12, mixed 50 of 50 either way.
+# cubby; validation scenes (scripts/studies/sampler_step.py, docs/reach_around.md): boards
+# 15 -> 16 of 20 solved within 2 s, deep cubbies 1 -> 5-7 of 12, mixed 50 of 50 either way.
 MAP_MAX_STEP = 0.5
 IK_STEPS = 300  # control steps of the goal pose's IK from one seed (twice that with dampers)
 IK_SEEDS = 4  # random seeds (beside the start and home poses) of the goal pose's IK

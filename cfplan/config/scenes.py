@@ -16,8 +16,10 @@ from cfplan.config.checks import (
     _within,
 )
 
-FAMILIES = ("paper", "shelf", "cubby", "cage", "bin", "table", "boards")
-Family = Literal["paper", "shelf", "cubby", "cage", "bin", "table", "boards", "mixed"]
+FAMILIES = ("paper", "shelf", "cubby", "cage", "bin", "table", "boards", "crate")
+Family = Literal[
+    "paper", "shelf", "cubby", "cage", "bin", "table", "boards", "crate", "mixed"
+]
 
 
 def _placement_problems(obj: Any, out: Problems) -> None:
@@ -210,6 +212,45 @@ class BoardsConfig:
 
 
 @dataclass(frozen=True)
+class CrateConfig:
+    """Crate: a cage of thin bars on a table top, open on the side facing the robot (bars on
+    the back, the two sides and the top); goals inside it, part of the way in (seen and
+    reached through the open side, the bars in the way of any other)."""
+
+    top: Range = (0.0, 0.2)  # z of the table top, base frame
+    length: Range = (0.3, 0.42)  # inner, radial
+    width: Range = (0.3, 0.42)
+    height: Range = (0.3, 0.4)
+    bar_half: Range = (0.006, 0.012)  # half the side of a bar's square section
+    bar_spacing: Range = (0.06, 0.1)  # between neighbouring bars, centre to centre
+    goal_depth: Range = (0.4, 0.85)  # how far in, as a share of the length
+    azimuth_deg: Range = (-50.0, 50.0)
+    distance: Range = (0.35, 0.5)  # base z axis to the open side
+    yaw_jitter_deg: float = 10.0
+
+    def problems(self) -> Problems:
+        out: Problems = []
+        _ordered(self, out, "length", "width", "height", "bar_half", "bar_spacing", "goal_depth")
+        _ordered(self, out, "top", low=None)
+        _check(out, self.bar_half[0] > 0, "bar_half", "must be positive")
+        _check(
+            out,
+            self.bar_spacing[0] > 4 * self.bar_half[1],
+            "bar_spacing",
+            "must leave a gap of at least two bar widths",
+        )
+        _check(
+            out,
+            0 <= self.goal_depth[0] and self.goal_depth[1] <= 1,
+            "goal_depth",
+            "must lie in [0, 1]",
+        )
+        _non_negative(self, out, "yaw_jitter_deg")
+        _placement_problems(self, out)
+        return out
+
+
+@dataclass(frozen=True)
 class MixedConfig:
     """Weights of the families in `mixed` (each scene draws one; need not sum to 1)."""
 
@@ -220,6 +261,7 @@ class MixedConfig:
     bin: float = 1.0
     table: float = 1.0
     boards: float = 0.0  # 0: mixed scenes of earlier datasets regenerate as they were made
+    crate: float = 0.0
 
     def weights(self) -> tuple[float, ...]:
         return tuple(getattr(self, name) for name in FAMILIES)
@@ -266,6 +308,10 @@ class ScenesConfig:
     # an IK pose whose every link keeps goal_arm_clearance; some floating clutter is added.
     surface_distance: Range = (0.03, 0.10)
     goal_arm_clearance: float = 0.01
+    # IK rest poses drawn uniformly in the joint limits, tried per goal after the start and
+    # home poses fail: goals deep under a table need an arm stretched below the top, which
+    # IK from those two poses does not find (0: scenes made before stay as they were)
+    ik_random_seeds: int = 0
     clutter: tuple[int, int] = (0, 3)
     shelf: ShelfConfig = field(default_factory=ShelfConfig)
     cubby: CubbyConfig = field(default_factory=CubbyConfig)
@@ -273,6 +319,7 @@ class ScenesConfig:
     bin: BinConfig = field(default_factory=BinConfig)
     table: TableConfig = field(default_factory=TableConfig)
     boards: BoardsConfig = field(default_factory=BoardsConfig)
+    crate: CrateConfig = field(default_factory=CrateConfig)
     mixed: MixedConfig = field(default_factory=MixedConfig)
     # An obstacle that moves during the task (scenes.motion, drawn from its own random
     # stream, so static scenes stay as they were): none, one kind, or each kind in turn.
@@ -293,7 +340,8 @@ class ScenesConfig:
         _within(self, out, "max_attempts", 1, 1_000_000)
         _non_negative(self, out, "blockers", "blocker_offset", "goal_clearance")
         _non_negative(self, out, "goal_min_distance", "start_q_noise", "start_clearance")
-        _non_negative(self, out, "arm_clearance", "goal_arm_clearance")
+        _non_negative(self, out, "arm_clearance", "goal_arm_clearance", "ik_random_seeds")
+        _within(self, out, "ik_random_seeds", 0, 1000)
         _ordered(self, out, "surface_distance", "clutter")
         _check(out, self.surface_distance[0] > 0, "surface_distance", "must be positive")
         for name in ("wall_size", "desk_size"):

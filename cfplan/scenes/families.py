@@ -1,4 +1,5 @@
-"""Workcell scene families (numpy only): shelves, cubbies, cages, bins, tables and boards.
+"""Workcell scene families (numpy only): shelves, cubbies, cages, bins, tables, boards and
+crates.
 
 Each family draws a `Layout` from a seeded Generator: the cell's fixed primitives, the
 regions where its goals are drawn (inside cells, between boards, above a bin floor, above and
@@ -21,6 +22,7 @@ from cfplan.config import (
     BinConfig,
     BoardsConfig,
     CageConfig,
+    CrateConfig,
     CubbyConfig,
     ScenesConfig,
     ShelfConfig,
@@ -322,6 +324,40 @@ def boards(rng: np.random.Generator, cfg: BoardsConfig) -> Layout:
     return frame.layout("boards", (length / 2, 0, height / 2))
 
 
+def crate(rng: np.random.Generator, cfg: CrateConfig) -> Layout:
+    """A cage of square bars on a table top, open on the side facing the robot: corner posts
+    and a top frame, bars across the back, the two sides and the top; goals inside."""
+    top, length, width = _u(rng, cfg.top), _u(rng, cfg.length), _u(rng, cfg.width)
+    height, b = _u(rng, cfg.height), _u(rng, cfg.bar_half)
+    spacing = _u(rng, cfg.bar_spacing)
+    frame = _placed_frame(rng, cfg, top)  # origin: the open side, on the table top
+    frame.box((length / 2 + 0.05, 0, -0.015), (length / 2 + 0.1, width / 2 + 0.1, 0.015))
+    half_w = width / 2
+    for y in (-half_w, half_w):  # the corner posts and the top frame's long edges
+        for x in (0.0, length):
+            frame.box((x, y, height / 2), (b, b, height / 2))
+        frame.box((length / 2, y, height), (length / 2 + b, b, b))
+    for x in (0.0, length):  # the top frame's short edges
+        frame.box((x, 0, height), (b, half_w + b, b))
+    across = _between(-half_w, half_w, spacing)
+    along = _between(0.0, length, spacing)
+    for y in across:  # the back
+        frame.box((length, y, height / 2), (b, b, height / 2))
+    for x in along:  # the sides and the top
+        for y in (-half_w, half_w):
+            frame.box((x, y, height / 2), (b, b, height / 2))
+        frame.box((x, 0, height), (b, half_w + b, b))
+    near, far = cfg.goal_depth[0] * length, cfg.goal_depth[1] * length
+    frame.region((near, -half_w + 0.06, 0.06), (far, half_w - 0.06, height - 0.06))
+    return frame.layout("crate", (length / 2, 0, height / 2))
+
+
+def _between(lo: float, hi: float, spacing: float) -> np.ndarray:
+    """Bar positions strictly between lo and hi, evenly spread, at most `spacing` apart."""
+    n = max(1, int(np.ceil((hi - lo) / spacing)))
+    return lo + (hi - lo) * np.arange(1, n) / n
+
+
 def sample_layout(family: str, rng: np.random.Generator, cfg: ScenesConfig) -> Layout:
     """The layout of one workcell of `family` (not 'paper' or 'mixed')."""
     builders = {
@@ -331,6 +367,7 @@ def sample_layout(family: str, rng: np.random.Generator, cfg: ScenesConfig) -> L
         "bin": (open_bin, cfg.bin),
         "table": (table, cfg.table),
         "boards": (boards, cfg.boards),
+        "crate": (crate, cfg.crate),
     }
     build, section = builders[family]
     return build(rng, section)

@@ -89,9 +89,12 @@ def generate_one(
         moving = (
             f" with a {sc.motion} motion clear of the arm's start" if sc.motion != "none" else ""
         )
+        hint = f"scenes.{family} for a workcell"
+        if family != "paper" and sc.ik_random_seeds == 0:
+            hint += "; scenes.ik_random_seeds=30 for goals deep inside one"
         raise CfplanError(
             f"scene {index} ({family}): no valid scene{moving} in {sc.max_attempts} attempts; "
-            f"widen the ranges in the 'scenes' config section (scenes.{family} for a workcell)"
+            f"widen the ranges in the 'scenes' config section ({hint})"
         )
     if camera is None:  # its own stream: the scene's draws stay as they are
         camera = scene_camera(cfg, camera_rng(seed, index), view, scene.goal)
@@ -239,8 +242,9 @@ def _clear_ik(world, goal: np.ndarray, rest_q: np.ndarray, margin: float):
 
 def _sample_surface_goal(world, rng, cfg: Config, layout, start_q, start_ee):
     """A pre-grasp goal in one of the layout's regions, sc.surface_distance from the nearest
-    surface, far enough from the start, reached by IK (from the start, then from home) with
-    every link sc.goal_arm_clearance clear: (goal, its joint configuration), or None."""
+    surface, far enough from the start, reached by IK (from the start, then from home, then
+    from sc.ik_random_seeds random poses) with every link sc.goal_arm_clearance clear:
+    (goal, its joint configuration), or None."""
     sc = cfg.scenes
     lo, hi = sc.surface_distance
     seeds = (start_q, np.asarray(cfg.robot.home_q, float))
@@ -251,15 +255,24 @@ def _sample_surface_goal(world, rng, cfg: Config, layout, start_q, start_ee):
             continue
         if not lo <= clearance(goal, layout.primitives)[0] <= hi:
             continue
-        for rest in seeds:
-            q_goal = _clear_ik(world, goal, rest, sc.goal_arm_clearance)
-            if q_goal is not None:
-                found = (goal, q_goal)
-                break
+        found = _first_clear_ik(world, goal, seeds, sc.goal_arm_clearance)
+        if found is None and sc.ik_random_seeds > 0:
+            # drawn only here, so scenes made without them stay as they were
+            rests = rng.uniform(world.q_lower, world.q_upper, (sc.ik_random_seeds, 7))
+            found = _first_clear_ik(world, goal, rests, sc.goal_arm_clearance)
         if found is not None:
             break
     world.set_q(start_q)
     return found
+
+
+def _first_clear_ik(world, goal: np.ndarray, rests, margin: float):
+    """(goal, the first clear IK pose from the rest poses in turn), or None."""
+    for rest in rests:
+        q_goal = _clear_ik(world, goal, rest, margin)
+        if q_goal is not None:
+            return goal, q_goal
+    return None
 
 
 def _add_floating(

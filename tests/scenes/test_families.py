@@ -65,7 +65,8 @@ def test_mixed_draws_families_by_weight():
     mixed = load_config(None, ["scenes.family=mixed", "scenes.mixed.cage=0"]).scenes
     drawn = [families.draw_family(rng, mixed) for _ in range(600)]
     assert "cage" not in drawn
-    assert set(drawn) == set(FAMILIES) - {"cage", "boards"}  # boards: weight 0 unless set
+    # boards and crate: weight 0 unless set
+    assert set(drawn) == set(FAMILIES) - {"cage", "boards", "crate"}
     shelf = load_config(None, ["scenes.family=shelf"]).scenes
     assert families.draw_family(rng, shelf) == "shelf"
 
@@ -108,3 +109,22 @@ def test_deep_options_put_goals_far_in_and_leave_the_default_scenes_as_they_were
         back = families.cubby(np.random.default_rng(seed), deep_cubby)
         for a, b in zip(cells.regions, back.regions, strict=True):
             assert b.half[0] == pytest.approx(0.4 * a.half[0])  # the back 40 % of each cell
+
+
+def test_crate_goals_lie_inside_bars_on_every_side_but_the_open_one():
+    """Seen from a goal, bars stand behind it, on both sides and above; towards the robot
+    (the open side) the way out is free of bars."""
+    for layout in layouts("crate", 6, seed=2):
+        (region,) = layout.regions
+        goal = region.centre
+        yaw = region.yaw
+        inward = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+        side = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
+        local = (layout.primitives.position - goal) @ np.column_stack([inward, side, [0, 0, 1]])
+        bars = local[1:]  # the first primitive is the table top
+        assert (bars[:, 0] > 0.02).any()  # behind
+        assert (bars[:, 1] > 0.05).any() and (bars[:, 1] < -0.05).any()  # both sides
+        assert (bars[:, 2] > 0.05).any()  # above
+        # the open side: the straight line from the goal out towards the robot meets no bar
+        ray = goal[None] - inward[None] * np.linspace(0.0, 0.6, 61)[:, None]
+        assert clearance(ray, layout.primitives.select(slice(1, None))).min() > 0
