@@ -243,8 +243,13 @@ def evaluate_cmd(
         ),
     ] = None,
     rrt_time: Annotated[
-        float, typer.Option("--rrt-time", help="RRT-Connect limit [s].", min=0.001)
-    ] = 2.0,
+        float | None,
+        typer.Option(
+            "--rrt-time",
+            help="RRT-Connect's limit [s] (default: verify.guide_time, the guide's).",
+            min=0.001,
+        ),
+    ] = None,
     candidates: Annotated[
         int, typer.Option("--candidates", help="K of learned+verify and bank+verify.")
     ] = 8,

@@ -33,13 +33,15 @@ def test_a_loaded_planner_plans_again_and_again_like_a_fresh_one(tmp_path, monke
 
 
 def test_planning_from_depth_loads_no_simulator_torch_or_matplotlib():
-    """What plan --depth with fixed gains needs to import: none of the slow packages."""
+    """What plan --depth with fixed gains or the portable model needs to import: none of the
+    slow packages, and no h5py (it reads no HDF5 file)."""
     import subprocess
     import sys
 
     code = (
-        "import sys; import cfplan.api, cfplan.cli; "
-        "print(sorted(m for m in ('pybullet', 'torch', 'matplotlib', 'scipy.ndimage') "
+        "import sys; import cfplan.api, cfplan.cli, cfplan.stages.plan_depth, "
+        "cfplan.learn.models; "
+        "print(sorted(m for m in ('pybullet', 'torch', 'matplotlib', 'scipy.ndimage', 'h5py') "
         "if m in sys.modules))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

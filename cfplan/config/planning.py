@@ -205,12 +205,18 @@ class VerifyConfig:
     # candidate fails too, the guide's own path is checked. never: no guide; fallback: only
     # where no unguided candidate is a safe success; always: the guide is planned first
     # and its candidate tried first; auto: fallback where OMPL is installed, else never.
-    # guide_time: RRT-Connect's limit (s). Why fallback: docs/reach_around.md.
+    # guide_time: RRT-Connect's limit (s), also evaluate's RRT-Connect rows' unless
+    # --rrt-time says otherwise (the same budget: a fair comparison). Why fallback and 5 s
+    # (2 s before; validation scenes, learned + verify + guide: boards 70 -> 80 %, wide deep
+    # cubbies 42 -> 58 %, crates and deep tables unchanged, mixed 94 % either way with plan
+    # time p90 0.22 -> 0.30 s): docs/reach_around.md.
     guide: Literal["never", "fallback", "always", "auto"] = "auto"
-    guide_time: float = 2.0
+    guide_time: float = 5.0
     # The closed loop asks for a guide where it stalls (control.guidance: RRT-Connect on the
-    # living map in a worker process, taken up guide_time + 0.5 s later; needs OMPL).
+    # living map in a worker process within loop_guide_time, taken up 0.5 s after that
+    # limit; needs OMPL).
     loop_guide: bool = False
+    loop_guide_time: float = 2.0
 
     def problems(self) -> Problems:
         out: Problems = []
@@ -218,4 +224,5 @@ class VerifyConfig:
         _within(self, out, "unseen_tolerance", 0.0, 1.0)
         _within(self, out, "loop_margin", 0.0, 0.2)
         _within(self, out, "guide_time", 0.01, 60.0)
+        _within(self, out, "loop_guide_time", 0.01, 60.0)
         return out

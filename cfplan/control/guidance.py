@@ -2,7 +2,7 @@
 worker process, so that no tick waits on the sampler.
 
 The loop asks once its end effector has come no nearer the goal for STALL_TIME; the
-answer is taken up `due` ticks after the request (verify.guide_time plus a margin, in
+answer is taken up `due` ticks after the request (verify.loop_guide_time plus a margin, in
 planning periods), whatever the machine's speed, so that a run is repeatable. The tick
 then waits only where the worker is slower than that (it says so: `waited_s`). One request
 is in flight at a time; the worker is started with the first loop that may need it and
@@ -23,7 +23,7 @@ from cfplan.planner.guide import Guide, GuideFollower
 from cfplan.robot.distance import VoxelGrid
 
 STALL_TIME = 2.0  # s of no progress towards the goal (or along the guide) before asking
-ANSWER_MARGIN = 0.5  # s beyond verify.guide_time before a request's answer is taken up
+ANSWER_MARGIN = 0.5  # s beyond verify.loop_guide_time before a request's answer is taken up
 _WORKER = None  # the process's one worker (concurrent.futures.ProcessPoolExecutor)
 
 
@@ -47,8 +47,8 @@ def _worker():
 
 def plan_on_voxels(voxels: np.ndarray, q: np.ndarray, goal: np.ndarray, cfg: Config):
     """In the worker: RRT-Connect's joint path (T, 7) from q (7,) to goal (3,) among the
-    voxel spheres (N, 4) seen so far, or None (no goal pose, no path in guide_time)."""
-    res = plan_on_map(VoxelGrid.build(voxels), None, q, goal, cfg, cfg.verify.guide_time)
+    voxel spheres (N, 4) seen so far, or None (no goal pose, no path in loop_guide_time)."""
+    res = plan_on_map(VoxelGrid.build(voxels), None, q, goal, cfg, cfg.verify.loop_guide_time)
     return res.q if res is not None and res.solved else None
 
 
@@ -57,7 +57,7 @@ class LoopGuide:
 
     def __init__(self, cfg: Config, goal: np.ndarray, q: np.ndarray):
         self.cfg, self.goal = cfg, np.asarray(goal, float)
-        self.due = math.ceil((cfg.verify.guide_time + ANSWER_MARGIN) / cfg.planner.tick)
+        self.due = math.ceil((cfg.verify.loop_guide_time + ANSWER_MARGIN) / cfg.planner.tick)
         self.follower: GuideFollower | None = None
         self._lead: tuple[np.ndarray, np.ndarray] | None = None  # this tick's sub-goal, posture
         self.asked = self.found = 0

@@ -21,7 +21,7 @@ from cfplan.learn.predictor import Predictor
 from cfplan.learn.targets import GainNormaliser
 from cfplan.planner.gains import N_GAINS
 from cfplan.storage.atomic import atomic_write
-from cfplan.storage.records import code_version, stored_config
+from cfplan.storage.version import code_version, stored_config
 
 MODEL_KIND = "cfplan.model"
 MODEL_SCHEMA = 1

@@ -20,7 +20,7 @@ from cfplan.core.jit import kernel
 from cfplan.errors import StoreError
 from cfplan.learn.predictor import CriticChoice, Predictor
 from cfplan.learn.targets import GainNormaliser
-from cfplan.storage.records import stored_config
+from cfplan.storage.version import stored_config
 
 PORTABLE_KIND = "cfplan.model.portable"
 PORTABLE_SCHEMA = 1

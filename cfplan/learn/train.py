@@ -24,7 +24,7 @@ from cfplan.learn.report import TrainReport
 from cfplan.learn.targets import GainNormaliser, gain_bank
 from cfplan.planner import gains as G  # noqa: N812
 from cfplan.planner.gains import default_gains
-from cfplan.storage.records import stored_config
+from cfplan.storage.version import stored_config
 
 
 def last_path(out: Path) -> Path:

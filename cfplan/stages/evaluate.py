@@ -85,7 +85,7 @@ class EvaluateRequest:
     fixed: Path | None = None
     labels: Path | None = None
     family_fixed: Path | None = None
-    rrt_time_limit: float = 2.0
+    rrt_time_limit: float | None = None  # None: verify.guide_time, the guide's budget
     candidates: int = DEFAULT_CANDIDATES
     pick: str = "cheapest"
     command: str = ""
@@ -105,12 +105,13 @@ def run(request: EvaluateRequest, cfg: Config) -> dict[str, dict[str, np.ndarray
         raise CfplanError(f"--candidates must be {limit}, got {r.candidates}")
     if r.pick not in PICKS:
         raise CfplanError(f"--pick must be one of {', '.join(PICKS)}, got {r.pick!r}")
+    rrt_time = cfg.verify.guide_time if r.rrt_time_limit is None else r.rrt_time_limit
     with contextlib.ExitStack() as stack:
         sources = gain_sources(
             names, cfg, Path(r.scenes), r.model, r.fixed, r.labels, stack, r.candidates, r.pick,
-            r.family_fixed, r.rrt_time_limit,
+            r.family_fixed, rrt_time,
         )  # fmt: skip
-        rrt = r.rrt_time_limit if "rrt" in names else None
+        rrt = rrt_time if "rrt" in names else None
         return evaluate(Path(r.scenes), sources, cfg, r.out, rrt, r.command, r.progress)
 
 

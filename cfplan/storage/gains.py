@@ -12,7 +12,6 @@ from cfplan.errors import CfplanError
 from cfplan.planner import gains as G  # noqa: N812
 from cfplan.planner.gains import default_gains
 from cfplan.storage.atomic import atomic_write_text
-from cfplan.storage.records import LABELS_KIND, LABELS_SCHEMA, RecordReader
 
 
 def load_gains(
@@ -31,6 +30,9 @@ def load_gains(
     if not path.exists():
         raise CfplanError(f"gains file not found: {path}")
     if path.suffix in (".h5", ".hdf5"):
+        # imported here: plan --depth loads this module, and only a labels file needs h5py
+        from cfplan.storage.records import LABELS_KIND, LABELS_SCHEMA, RecordReader
+
         with RecordReader(path, LABELS_KIND, LABELS_SCHEMA) as reader:
             if index is None:
                 raise CfplanError("a labels file needs a scene index to pick the gains")

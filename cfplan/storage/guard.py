@@ -8,7 +8,6 @@ import zipfile
 from collections.abc import Sequence
 from pathlib import Path
 
-import h5py
 import yaml
 
 from cfplan.errors import CfplanError
@@ -35,7 +34,9 @@ def file_kind(path: Path) -> str:
             return "a 16-bit depth image"
         return PNG if _made_by_cfplan(path) else "a PNG picture that cfplan did not draw"
     try:
-        if h5py.is_hdf5(path):
+        if _has_hdf5_signature(path):
+            import h5py  # here: plan --depth loads this module and reads no HDF5
+
             with h5py.File(path, "r") as f:
                 kind = f.attrs.get("kind")
             return str(kind) if kind else "an HDF5 file of another program"
@@ -58,6 +59,23 @@ def file_kind(path: Path) -> str:
     if isinstance(data, dict) and "base_T_camera" in data:
         return "a camera file"
     return "a file of another kind"
+
+
+HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+
+
+def _has_hdf5_signature(path: Path) -> bool:
+    """HDF5's superblock signature at offset 0, 512, 1024, 2048, ... (where the format
+    allows it, after a user block): what h5py.is_hdf5 tests, without importing h5py."""
+    size = path.stat().st_size
+    offset = 0
+    with open(path, "rb") as f:
+        while offset + len(HDF5_SIGNATURE) <= size:
+            f.seek(offset)
+            if f.read(len(HDF5_SIGNATURE)) == HDF5_SIGNATURE:
+                return True
+            offset = 512 if offset == 0 else 2 * offset
+    return False
 
 
 def _made_by_cfplan(png: Path) -> bool:

@@ -12,50 +12,22 @@ from __future__ import annotations
 import contextlib
 import os
 import shutil
-import subprocess
 from pathlib import Path
 from typing import Any
 
 import h5py
 import numpy as np
 
-import cfplan
-from cfplan.config import Config, config_from_yaml
-from cfplan.errors import ConfigError, StoreError
+from cfplan.config import Config
+from cfplan.errors import StoreError
 from cfplan.storage.atomic import output_lock, remove_stale_temporaries, temporary_beside
+from cfplan.storage.version import code_version, stored_config
 
 SCENES_KIND = "cfplan.scenes"
 SCENES_SCHEMA = 2  # 2: family, goal clearance, blocked straight line, attempts
 LABELS_KIND = "cfplan.labels"
 LABELS_SCHEMA = 1
 COMMITTED = "committed"
-
-
-def code_version() -> str:
-    """Package version plus the git commit when run from a checkout."""
-    root = Path(__file__).resolve().parents[2]
-    try:
-        sha = subprocess.run(
-            ["git", "-C", str(root), "rev-parse", "--short", "HEAD"],
-            capture_output=True,
-            text=True,
-            timeout=5,
-            check=True,
-        ).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        sha = ""
-    return f"{cfplan.__version__}+{sha}" if sha else cfplan.__version__
-
-
-def stored_config(text: str, path: str | Path) -> Config:
-    """The config stored in an output file; a StoreError naming the fix if this cfplan
-    cannot read it (the file was made by another version)."""
-    try:
-        return config_from_yaml(text)
-    except ConfigError as exc:
-        raise StoreError(
-            f"{path} was made by another cfplan version ({exc}); regenerate it with this one"
-        ) from None
 
 
 def record_name(index: int) -> str:

@@ -14,7 +14,7 @@ import numpy as np
 from cfplan.config import Config, config_to_yaml
 from cfplan.errors import CfplanError
 from cfplan.storage.atomic import atomic_write, atomic_write_text
-from cfplan.storage.records import code_version
+from cfplan.storage.version import code_version
 
 RUN_FILES = ("trajectory.csv", "summary.json", "trajectory.png", "trajectory.gif")
 JOINTS = range(1, 8)

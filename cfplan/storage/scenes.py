@@ -17,7 +17,8 @@ from cfplan.perception.depth import Perception
 from cfplan.robot.panda import Q_LOWER, Q_UPPER
 from cfplan.scenes.motion import MOTIONS, Mover
 from cfplan.scenes.sampling import Scene, straight_line_blocked
-from cfplan.storage.records import SCENES_KIND, SCENES_SCHEMA, RecordReader, stored_config
+from cfplan.storage.records import SCENES_KIND, SCENES_SCHEMA, RecordReader
+from cfplan.storage.version import stored_config
 
 
 @dataclass(frozen=True)

@@ -27,8 +27,9 @@ from cfplan.label.run import LabelRequest, label_scenes
 from cfplan.stages.gen_scenes import run as generate_scenes
 from cfplan.storage.atomic import atomic_write_text
 from cfplan.storage.labels import LabelsFile
-from cfplan.storage.records import code_version, partial_path
+from cfplan.storage.records import partial_path
 from cfplan.storage.scenes import ScenesFile
+from cfplan.storage.version import code_version
 
 SEEDS = {"train": 1000, "test": 2000}
 # The dataset's own settings: data/mixed was generated and labelled with 3 cm voxel spheres

@@ -21,7 +21,7 @@ from cfplan.learn.checkpoint import read_checkpoint
 from cfplan.learn.report import format_metrics
 from cfplan.stages.export_model import run as export_model
 from cfplan.storage.atomic import atomic_write, atomic_write_text
-from cfplan.storage.records import stored_config
+from cfplan.storage.version import stored_config
 
 SHIPPED = Path("models/cfplan_mixed.pt")
 PORTABLE = SHIPPED.with_suffix(".npz")  # stages.plan_depth.SHIPPED_MODEL

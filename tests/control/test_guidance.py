@@ -11,7 +11,7 @@ from cfplan.control import guidance
 from cfplan.control.guidance import STALL_TIME, LoopGuide
 from cfplan.robot.kinematics import ee_position
 
-CFG = replace_section(load_config(), "verify", guide_time=0.5, loop_guide=True)
+CFG = replace_section(load_config(), "verify", loop_guide_time=0.5, loop_guide=True)
 START = np.array([-0.7, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785])
 END = START * [-1, 1, 1, 1, 1, 1, 1]  # joint 1 swung across: the hand travels ~0.6 m
 

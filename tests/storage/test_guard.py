@@ -61,3 +61,24 @@ def test_atomic_write_keeps_the_old_file_when_the_writer_fails(tmp_path):
         atomic_write(target, fails)
     assert target.read_text() == "old"
     assert [p.name for p in tmp_path.iterdir()] == ["out.txt"]
+
+
+def test_the_hdf5_signature_is_found_where_h5py_finds_it(tmp_path):
+    """At offset 0, after a user block (512, 1024, ...), and not in a file of another kind."""
+    import h5py
+
+    from cfplan.storage.guard import _has_hdf5_signature
+
+    plain = tmp_path / "plain.h5"
+    with h5py.File(plain, "w") as f:
+        f.attrs["kind"] = "x"
+    blocked = tmp_path / "blocked.h5"
+    with h5py.File(blocked, "w", userblock_size=1024) as f:
+        f.attrs["kind"] = "x"
+    text = tmp_path / "text.yaml"
+    text.write_text("gains: [1]\n" * 200)
+    tiny = tmp_path / "tiny"
+    tiny.write_bytes(b"\x89HD")
+    for path in (plain, blocked, text, tiny):
+        assert _has_hdf5_signature(path) == h5py.is_hdf5(path), path
+    assert _has_hdf5_signature(blocked)
