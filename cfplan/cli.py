@@ -312,7 +312,9 @@ def bank_fixed(
 
 @app.command("run")
 def run_stream(
-    stream: Annotated[Path, typer.Option("--stream", help="A recorded stream folder.")],
+    stream: Annotated[
+        Path, typer.Option("--stream", help="A recorded stream folder, or a ROS 2 bag folder.")
+    ],
     out: Annotated[Path, typer.Option("--out", help="Output folder.")],
     goal: Annotated[
         tuple[float, float, float] | None,
@@ -325,9 +327,10 @@ def run_stream(
     set_: SetOpt = None,
 ) -> None:
     """The closed loop on a recorded depth stream (camera.yaml, frames.csv with times,
-    depth images and joint angles): commands.csv, trajectory.csv (every 1 kHz sample sent)
-    and summary.json (and map.gif with --gif); exit 1 unless the goal is reached by commands
-    within the limits."""
+    depth images and joint angles; or a ROS 2 bag with a depth image topic, its camera
+    info, joint states and /tf_static, with --goal): commands.csv, trajectory.csv (every
+    1 kHz sample sent) and summary.json (and map.gif with --gif); exit 1 unless the goal is
+    reached by commands within the limits."""
     from cfplan.stages import run_stream as stage
 
     ask = stage.RunStreamRequest(

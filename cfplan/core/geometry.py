@@ -73,6 +73,27 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     )
 
 
+def matrix_to_quat(R: np.ndarray) -> np.ndarray:
+    """The unit quaternion (4,) in (x, y, z, w) order, w >= 0, of a rotation matrix (3, 3)
+    (Shepperd's method: from the largest of the four squared components)."""
+    R = np.asarray(R, float)
+    trace = np.trace(R)
+    squares = np.array([1 + 2 * R[0, 0] - trace, 1 + 2 * R[1, 1] - trace,
+                        1 + 2 * R[2, 2] - trace, 1 + trace])  # fmt: skip
+    k = int(np.argmax(squares))
+    q = np.empty(4)
+    q[k] = 0.5 * np.sqrt(squares[k])
+    f = 0.25 / q[k]
+    if k == 3:
+        q[:3] = f * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    else:
+        i, j = (k + 1) % 3, (k + 2) % 3
+        q[3] = f * (R[j, i] - R[i, j])
+        q[i] = f * (R[i, k] + R[k, i])
+        q[j] = f * (R[j, k] + R[k, j])
+    return q if q[3] >= 0 else -q
+
+
 def random_quaternion(rng: np.random.Generator) -> np.ndarray:
     """A uniformly random unit quaternion (4,), (x, y, z, w)."""
     u1, u2, u3 = rng.random(3)

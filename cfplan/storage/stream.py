@@ -6,7 +6,8 @@
                        image (a 16-bit PNG or float .npy, relative to DIR) and the measured
                        joint angles (rad) at that time
 
-written by write_stream (scripts/tools/make_stream.py records one in the simulator).
+written by write_stream (scripts/tools/make_stream.py records one in the simulator). A
+folder holding a ROS 2 bag (metadata.yaml) is read by storage.rosbag instead.
 """
 
 from __future__ import annotations
@@ -45,11 +46,19 @@ class Stream:
             yield float(t), read_depth(self.folder / name, self.camera), q
 
 
-def read_stream(folder: str | Path) -> Stream:
-    """The stream in `folder`; CfplanError naming what is missing or malformed."""
+def read_stream(folder: str | Path):
+    """The stream in `folder` (a Stream, or a storage.rosbag.BagStream for a ROS 2 bag);
+    CfplanError naming what is missing or malformed."""
     folder = Path(folder)
     if not folder.is_dir():
-        raise CfplanError(f"--stream {folder} is not a folder (camera.yaml, task.yaml, frames.csv)")
+        raise CfplanError(
+            f"--stream {folder} is not a folder (camera.yaml, task.yaml, frames.csv; or a "
+            "ROS 2 bag)"
+        )
+    if (folder / "metadata.yaml").is_file():
+        from cfplan.storage.rosbag import read_bag  # the [ros] extra, only for bags
+
+        return read_bag(folder)
     for name in ("camera.yaml", "frames.csv"):
         if not (folder / name).is_file():
             raise CfplanError(f"--stream {folder} holds no {name}")

@@ -46,3 +46,28 @@ def test_gif_writes_one_frame_per_tick_and_the_commands_keep_the_limits(tmp_path
     summary = json.loads((out / "summary.json").read_text())
     assert summary["worst_limit_ratio"] <= 0.8 + 1e-6 and summary["resyncs"] == 0
     assert not result.limit_problem
+
+
+def test_the_stream_as_a_ros2_bag_gives_the_same_commands(tmp_path):
+    """The example stream written as a ROS 2 bag and replayed with --goal: every command as
+    from the folder (the bag's times start at 0, as the folder's do)."""
+    import pytest
+
+    pytest.importorskip("rosbags")
+    from cfplan.config import load_config
+    from cfplan.storage.rosbag import write_bag
+
+    cfg = load_config(None, ["camera.width=320", "camera.height=240"])
+    folder = read_stream(STREAM)
+    assert folder.t[0] == 0.0
+    write_bag(tmp_path / "bag", folder.camera, list(folder.frames()))
+    runs = {}
+    for name, path in (("folder", STREAM), ("bag", tmp_path / "bag")):
+        request = RunStreamRequest(stream=path, out=tmp_path / f"run_{name}", gains="default",
+                                   goal=folder.goal)  # fmt: skip
+        runs[name] = run(request, cfg)
+    assert runs["bag"].statuses == runs["folder"].statuses
+    folder_rows = (tmp_path / "run_folder" / "commands.csv").read_text().splitlines()
+    bag_rows = (tmp_path / "run_bag" / "commands.csv").read_text().splitlines()
+    strip = [",".join(r.split(",")[:3] + r.split(",")[7:]) for r in folder_rows]  # no timings
+    assert [",".join(r.split(",")[:3] + r.split(",")[7:]) for r in bag_rows] == strip
