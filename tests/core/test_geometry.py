@@ -77,3 +77,15 @@ def test_clearance_to_voxel_spheres_is_bit_identical_to_the_general_formula():
     )
     d = signed_distance(np.array([[0.12, 0.0, 0.0]]), turned)[0]
     assert d[0] == pytest.approx(0.02) and d[1] < 0  # the turned box's corner covers it
+
+
+def test_a_rotation_matrix_gives_back_its_quaternion():
+    from cfplan.core.geometry import matrix_to_quat, quat_to_matrix, random_quaternion
+
+    rng = np.random.default_rng(7)
+    turns = [random_quaternion(rng) for _ in range(500)]
+    turns += [np.array(q, float) for q in ([1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0])]  # 180 deg
+    for q in turns:
+        back = matrix_to_quat(quat_to_matrix(q))
+        assert back[3] >= 0 and abs(np.linalg.norm(back) - 1) < 1e-12
+        np.testing.assert_allclose(back, q if q[3] >= 0 else -q, atol=1e-9)
