@@ -190,21 +190,40 @@ MAP_MAX_STEP = 0.5
 IK_STEPS = 300  # control steps of the goal pose's IK from one seed (twice that with dampers)
 IK_SEEDS = 4  # random seeds (beside the start and home poses) of the goal pose's IK
 IK_SEED_SPREAD = 0.3  # rad, their spread round the start
+# seeds drawn uniformly in the joint limits, tried where those near the start find no goal
+# pose: validation scenes (scripts/studies/sampler_step.py --far-seeds 0,16), goal poses
+# found on the map: deep tables 1 -> 4 of 12, crates 5 -> 8 of 10, boards 17 -> 18 of 20,
+# wide deep cubbies 7 -> 7 of 12
+IK_FAR_SEEDS = 16
+
+
+def map_goal_pose(goal, start_q, valid, grid, cfg, far_seeds: int = IK_FAR_SEEDS):
+    """The goal pose plan_on_map plans to (goal_pose on the map): IK from the start, the
+    home pose and IK_SEEDS poses round the start, then from far_seeds poses drawn anywhere
+    in the joint limits; None where none converges to a valid pose."""
+    start = np.asarray(start_q, float)
+    noise = np.random.default_rng(0).normal(0.0, IK_SEED_SPREAD, (IK_SEEDS, 7))
+    seeds = np.clip(np.vstack([start, cfg.robot.home_q, start + noise]), PLAN_Q_LOWER, PLAN_Q_UPPER)
+    goal = np.asarray(goal, float)
+    goal_q = goal_pose(goal, seeds, valid, cfg.rollout, grid=grid)
+    if goal_q is None and far_seeds > 0:  # far from the start (under a table, in a crate)
+        anywhere = np.random.default_rng(1).uniform(PLAN_Q_LOWER, PLAN_Q_UPPER, (far_seeds, 7))
+        goal_q = goal_pose(goal, anywhere, valid, cfg.rollout, grid=grid)
+    return goal_q
 
 
 def plan_on_map(grid, visibility, start_q, goal, cfg, time_limit: float) -> RRTResult | None:
     """RRT-Connect against what the camera saw (perceived_validity with `visibility` where
     verify.unseen refuses unseen space, else None), to a goal pose by IK from the start,
     the home pose and IK_SEEDS poses round the start. None where the start already touches
-    the map or no valid goal pose is found; else the planner's result (solved or not)."""
+    the map or no valid goal pose is found (from those seeds, then from IK_FAR_SEEDS drawn
+    anywhere in the joint limits); else the planner's result (solved or not)."""
     valid = perceived_validity(grid, visibility, cfg.verify.unseen_tolerance)
     motion = perceived_motion(grid, visibility, cfg.verify.unseen_tolerance)
     start = np.asarray(start_q, float)
     if not valid(start):
         return None
-    noise = np.random.default_rng(0).normal(0.0, IK_SEED_SPREAD, (IK_SEEDS, 7))
-    seeds = np.clip(np.vstack([start, cfg.robot.home_q, start + noise]), PLAN_Q_LOWER, PLAN_Q_UPPER)
-    goal_q = goal_pose(np.asarray(goal, float), seeds, valid, cfg.rollout, grid=grid)
+    goal_q = map_goal_pose(goal, start, valid, grid, cfg)
     if goal_q is None:
         return None
     return plan_rrt_connect(

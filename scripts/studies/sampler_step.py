@@ -1,12 +1,13 @@
 """How RRT-Connect on the perceived map fares with OMPL's state-by-state motion check or the
 whole-motion check (robot.distance.motion_checker), and with a given longest edge.
 
-Per scene: the start must be valid on the map and a goal pose found (as plan_on_map does);
+Per scene: the start must be valid on the map and a goal pose found (as plan_on_map does,
+with --far-seeds seeds anywhere in the joint limits after those near the start);
 then RRT-Connect runs within --time-limit, and a solved path is re-checked densely
 (check_path) against the map. Prints, per variant, the scenes solved and the wall times.
 
     python scripts/studies/sampler_step.py --scenes S.h5 [--time-limit 2] \\
-        [--variants state,motion] [--max-step default,0.5,1.0]
+        [--variants state,motion] [--max-step default,0.5,1.0] [--far-seeds 0,16]
 
 The study of 2026-12-18 (docs/reach_around.md) ran it on validation scenes: boards
 (gen-scenes --family boards --seed 7910 --n 20), wide deep cubbies (seed 8310, n 12, the
@@ -17,8 +18,6 @@ from __future__ import annotations
 
 import argparse
 
-import numpy as np
-
 from cfplan.baselines import rrt
 from cfplan.config import load_config
 from cfplan.evaluation.judge import scene_visibility
@@ -26,15 +25,7 @@ from cfplan.robot.distance import VoxelGrid, check_path
 from cfplan.storage.scenes import ScenesFile
 
 
-def goal_pose_on_map(rec, cfg, valid, grid):
-    noise = np.random.default_rng(0).normal(0.0, rrt.IK_SEED_SPREAD, (rrt.IK_SEEDS, 7))
-    start = rec.start_q
-    seeds = np.vstack([start, cfg.robot.home_q, start + noise])
-    seeds = np.clip(seeds, rrt.PLAN_Q_LOWER, rrt.PLAN_Q_UPPER)
-    return rrt.goal_pose(np.asarray(rec.goal, float), seeds, valid, cfg.rollout, grid=grid)
-
-
-def run(recs, cfg, variant: str, max_step, time_limit: float) -> None:
+def run(recs, cfg, variant: str, max_step, time_limit: float, far_seeds: int) -> None:
     solved, failed_check, walls = 0, 0, []
     tolerance = cfg.verify.unseen_tolerance
     for rec in recs:
@@ -42,7 +33,9 @@ def run(recs, cfg, variant: str, max_step, time_limit: float) -> None:
         seen = scene_visibility(rec, cfg) if cfg.verify.unseen == "refuse" else None
         valid = rrt.perceived_validity(grid, seen, tolerance)
         motion = rrt.perceived_motion(grid, seen, tolerance) if variant == "motion" else None
-        goal_q = goal_pose_on_map(rec, cfg, valid, grid) if valid(rec.start_q) else None
+        goal_q = None
+        if valid(rec.start_q):
+            goal_q = rrt.map_goal_pose(rec.goal, rec.start_q, valid, grid, cfg, far_seeds)
         if goal_q is None:
             walls.append("-")
             continue
@@ -55,7 +48,8 @@ def run(recs, cfg, variant: str, max_step, time_limit: float) -> None:
         walls.append(f"{res.wall_time:.2f}")
     posed = sum(w != "-" for w in walls)
     print(
-        f"{variant:6s} max step {max_step or 'default'}: solved {solved} of {len(recs)} "
+        f"{variant:6s} max step {max_step or 'default'}, far seeds {far_seeds}: "
+        f"solved {solved} of {len(recs)} "
         f"({posed} with a goal pose), {failed_check} failing the dense check; "
         f"wall [s]: {' '.join(walls)}",
         flush=True,
@@ -68,14 +62,16 @@ def main() -> None:
     parser.add_argument("--time-limit", type=float, default=2.0)
     parser.add_argument("--variants", default="state,motion")
     parser.add_argument("--max-step", default="default,0.5")
+    parser.add_argument("--far-seeds", default=str(rrt.IK_FAR_SEEDS), help="e.g. 0,16")
     args = parser.parse_args()
     cfg = load_config()
     with ScenesFile(args.scenes) as scenes:
         recs = [scenes.read(i) for i in scenes.indices]
-    for step in args.max_step.split(","):
-        max_step = None if step == "default" else float(step)
-        for variant in args.variants.split(","):
-            run(recs, cfg, variant, max_step, args.time_limit)
+    for far in (int(k) for k in args.far_seeds.split(",")):
+        for step in args.max_step.split(","):
+            max_step = None if step == "default" else float(step)
+            for variant in args.variants.split(","):
+                run(recs, cfg, variant, max_step, args.time_limit, far)
 
 
 if __name__ == "__main__":
