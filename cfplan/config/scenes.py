@@ -227,9 +227,13 @@ class CrateConfig:
     azimuth_deg: Range = (-50.0, 50.0)
     distance: Range = (0.35, 0.5)  # base z axis to the open side
     yaw_jitter_deg: float = 10.0
+    # IK rest poses drawn for a goal inside (scenes.ik_random_seeds, where larger, wins):
+    # from the start and home poses alone IK rarely finds a hand pose clear of the bars
+    ik_random_seeds: int = 30
 
     def problems(self) -> Problems:
         out: Problems = []
+        _within(self, out, "ik_random_seeds", 0, 1000)
         _ordered(self, out, "length", "width", "height", "bar_half", "bar_spacing", "goal_depth")
         _ordered(self, out, "top", low=None)
         _check(out, self.bar_half[0] > 0, "bar_half", "must be positive")

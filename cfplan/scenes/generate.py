@@ -90,7 +90,7 @@ def generate_one(
             f" with a {sc.motion} motion clear of the arm's start" if sc.motion != "none" else ""
         )
         hint = f"scenes.{family} for a workcell"
-        if family != "paper" and sc.ik_random_seeds == 0:
+        if family != "paper" and sc.ik_random_seeds == 0 and family != "crate":
             hint += "; scenes.ik_random_seeds=30 for goals deep inside one"
         raise CfplanError(
             f"scene {index} ({family}): no valid scene{moving} in {sc.max_attempts} attempts; "
@@ -248,6 +248,8 @@ def _sample_surface_goal(world, rng, cfg: Config, layout, start_q, start_ee):
     sc = cfg.scenes
     lo, hi = sc.surface_distance
     seeds = (start_q, np.asarray(cfg.robot.home_q, float))
+    family_seeds = getattr(getattr(sc, layout.family), "ik_random_seeds", 0)
+    n_random = max(sc.ik_random_seeds, family_seeds)
     found = None
     for _ in range(sc.max_attempts):
         goal = layout.sample_goal(rng)
@@ -256,9 +258,9 @@ def _sample_surface_goal(world, rng, cfg: Config, layout, start_q, start_ee):
         if not lo <= clearance(goal, layout.primitives)[0] <= hi:
             continue
         found = _first_clear_ik(world, goal, seeds, sc.goal_arm_clearance)
-        if found is None and sc.ik_random_seeds > 0:
+        if found is None and n_random > 0:
             # drawn only here, so scenes made without them stay as they were
-            rests = rng.uniform(world.q_lower, world.q_upper, (sc.ik_random_seeds, 7))
+            rests = rng.uniform(world.q_lower, world.q_upper, (n_random, 7))
             found = _first_clear_ik(world, goal, rests, sc.goal_arm_clearance)
         if found is not None:
             break

@@ -34,7 +34,7 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=11)
     parser.add_argument("--out", type=Path, default=ROOT / "docs" / "gallery.png")
     args = parser.parse_args()
-    fig, axes = plt.subplots(2, 3, figsize=(15, 8.2))
+    fig, axes = plt.subplots(2, 4, figsize=(20, 8.2))  # one panel per family
     with SimWorld() as world:
         for ax, family in zip(axes.flat, FAMILIES, strict=True):
             cfg = load_config(None, [f"scenes.family={family}"])
@@ -60,7 +60,7 @@ def main() -> None:
             ax.imshow(image.rgb)
             ax.set_title(
                 f"{family}: {len(scene.primitives)} primitives, goal {gap * 100:.1f} cm from a "
-                f"surface{', straight line blocked' if blocked else ''}",
+                f"surface{chr(10) + 'straight line blocked' if blocked else ''}",
                 fontsize=10,
             )
             ax.axis("off")
