@@ -246,7 +246,8 @@ def evaluate_cmd(
         float | None,
         typer.Option(
             "--rrt-time",
-            help="RRT-Connect's limit [s] (default: verify.guide_time, the guide's).",
+            help="RRT-Connect's limit [s] (default: verify.guide_time, the guide's; "
+            "rrt-replan: verify.loop_guide_time).",
             min=0.001,
         ),
     ] = None,

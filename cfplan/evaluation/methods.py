@@ -103,11 +103,12 @@ def gain_sources(
     candidates: int = DEFAULT_CANDIDATES,
     pick: str = "cheapest",
     family_fixed: Path | None = None,
-    rrt_time_limit: float = 2.0,
+    rrt_time_limit: float | None = None,
 ) -> dict[str, np.ndarray | GainSource | Verified | ClosedLoop]:
     """The gain methods among `names`: name -> a gain vector (36,), a function of the scene
-    or a Verified choice.
-    Files opened here are closed by `stack`."""
+    or a Verified choice. rrt_time_limit: RRT-Connect's limit (None: verify.guide_time for
+    the perceived row, the guide's budget; verify.loop_guide_time for the replanning loop,
+    whose ticks wait on it). Files opened here are closed by `stack`."""
     sources: dict[str, np.ndarray | GainSource | Verified | ClosedLoop] = {}
     predictor = None
     if set(MODEL_METHODS) & set(names):
@@ -137,9 +138,11 @@ def gain_sources(
         elif name == "closed-loop":
             sources[name] = ClosedLoop(predictor, cfg)
         elif name == "rrt-perceived":
-            sources["rrt-connect (perceived)"] = PerceivedRRT(rrt_time_limit)
+            limit = cfg.verify.guide_time if rrt_time_limit is None else rrt_time_limit
+            sources["rrt-connect (perceived)"] = PerceivedRRT(limit)
         elif name == "rrt-replan":
-            sources["rrt-connect (re-planned on the map)"] = _replanning(cfg, rrt_time_limit)
+            limit = cfg.verify.loop_guide_time if rrt_time_limit is None else rrt_time_limit
+            sources["rrt-connect (re-planned on the map)"] = _replanning(cfg, limit)
         elif name == "oracle":
             lf = stack.enter_context(LabelsFile(labels))
             with ScenesFile(scenes) as sf:

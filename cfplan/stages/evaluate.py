@@ -85,7 +85,8 @@ class EvaluateRequest:
     fixed: Path | None = None
     labels: Path | None = None
     family_fixed: Path | None = None
-    rrt_time_limit: float | None = None  # None: verify.guide_time, the guide's budget
+    # None: verify.guide_time (the guide's budget), for rrt-replan verify.loop_guide_time
+    rrt_time_limit: float | None = None
     candidates: int = DEFAULT_CANDIDATES
     pick: str = "cheapest"
     command: str = ""
@@ -109,7 +110,7 @@ def run(request: EvaluateRequest, cfg: Config) -> dict[str, dict[str, np.ndarray
     with contextlib.ExitStack() as stack:
         sources = gain_sources(
             names, cfg, Path(r.scenes), r.model, r.fixed, r.labels, stack, r.candidates, r.pick,
-            r.family_fixed, rrt_time,
+            r.family_fixed, r.rrt_time_limit,
         )  # fmt: skip
         rrt = rrt_time if "rrt" in names else None
         return evaluate(Path(r.scenes), sources, cfg, r.out, rrt, r.command, r.progress)
