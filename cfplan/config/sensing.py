@@ -137,12 +137,19 @@ class PerceptionConfig:
     # max_depth: a renderer's background, a sensor out of range) or unseen (a sensor that
     # drops dark or shiny surfaces: set this)
     no_return: Literal["free", "unseen"] = "free"
+    # The living map (perception.fusion): a cell that turns occupied where rays had seen it
+    # free holds something that moved in; for mover_window frames its voxel sphere is
+    # mover_margin larger (where it may be by the end of the checked stretch; 0: off)
+    mover_margin: float = 0.0
+    mover_window: int = 10
 
     def problems(self) -> Problems:
         out: Problems = []
         _positive(self, out, "max_depth", "downsample_pitch", "n_points", "voxel_pitch")
         _positive(self, out, "voxel_radius", "min_points_per_voxel")
         _non_negative(self, out, "occlusion_depth")
+        _within(self, out, "mover_margin", 0.0, 0.5)
+        _within(self, out, "mover_window", 0, 1000)
         _check(out, self.n_points <= 100_000, "n_points", "must be at most 100,000")
         _within(self, out, "max_depth", 0.0, 100.0)
         _within(self, out, "downsample_pitch", 0.002, 1.0)

@@ -40,7 +40,12 @@ from cfplan.planner.gains import default_gains
 from cfplan.planner.pmaf import PMAF
 from cfplan.robot import kinematics as kin
 from cfplan.robot.distance import VoxelGrid, check_path, unseen_exposure
-from cfplan.robot.panda import PLAN_Q_LOWER, PLAN_Q_UPPER
+from cfplan.robot.panda import (
+    DATASHEET_Q_LOWER,
+    DATASHEET_Q_UPPER,
+    PLAN_Q_LOWER,
+    PLAN_Q_UPPER,
+)
 from cfplan.robot.timing import JointLimits
 from cfplan.sim.rollout import ARM, MANIP_PROBE, NO_PRIMITIVES, ArmAwareCost, Controller
 from cfplan.storage.camera import CameraFile, checked_depth
@@ -68,6 +73,19 @@ class Command:
     clearance: float
     timings: dict
     trajectory: Samples
+
+
+
+MEASURED_SLACK = 1e-6  # rad: a measured joint this far past the datasheet's limit is still read
+
+
+def measured_joints(q, what: str) -> np.ndarray:
+    """A measured joint state (7,): within the datasheet's limits (a robot can stand there;
+    commands and float rounding end exactly on the planning limits), clipped into the
+    planning limits for the planner; CfplanError where it is not a joint state."""
+    lower, upper = DATASHEET_Q_LOWER - MEASURED_SLACK, DATASHEET_Q_UPPER + MEASURED_SLACK
+    q = joint_configuration(q, lower, upper, what)
+    return np.clip(q, PLAN_Q_LOWER, PLAN_Q_UPPER)
 
 
 class ReactivePlanner:
@@ -102,10 +120,13 @@ class ReactivePlanner:
     def reset(self, goal, q) -> None:
         """A new task: reach goal (3,) m from the arm at q (7,); the map starts empty."""
         self.goal = finite_vector(goal, 3, "goal")
-        self.limiter.reset(joint_configuration(q, PLAN_Q_LOWER, PLAN_Q_UPPER))
+        self.limiter.reset(measured_joints(q, "reset q"))
         pc = self.cfg.perception
         lo, hi = pc.workspace.lo, pc.workspace.hi
-        self.map = LiveMap(lo, hi, pc.voxel_pitch, pc.voxel_radius, pc.max_depth, pc.ray_stride)
+        self.map = LiveMap(
+            lo, hi, pc.voxel_pitch, pc.voxel_radius, pc.max_depth, pc.ray_stride,
+            mover_margin=pc.mover_margin, mover_window=pc.mover_window,
+        )  # fmt: skip
         self.gains, self._x, self._v = None, None, None
         self._braking, self._measured, self.resyncs = None, None, 0
         self._ticks = 0
@@ -117,7 +138,7 @@ class ReactivePlanner:
         next planning period (planner.tick)."""
         if self.map is None:
             raise CfplanError("call reset(goal, q) before step()")
-        q = joint_configuration(q, PLAN_Q_LOWER, PLAN_Q_UPPER)
+        q = measured_joints(q, "step q")
         depth = checked_depth(depth, camera)
         self._follow_measured(q, float(t))
         timings: dict[str, float] = {}

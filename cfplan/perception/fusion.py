@@ -32,6 +32,7 @@ from cfplan.perception.visibility import (
 )
 
 HIT, MISS, BELIEF_MIN, BELIEF_MAX = 0.85, -0.4, -2.0, 1.5
+NEVER = -(2**40)  # appeared: the cell never turned occupied where seen free
 
 
 class LiveMap:
@@ -50,6 +51,8 @@ class LiveMap:
         stride: int = 3,
         min_hits: int = 3,
         no_return_free: bool = True,
+        mover_margin: float = 0.0,
+        mover_window: int = 10,
     ):
         self.lo = np.asarray(lo, np.float64)
         self.pitch = float(pitch)
@@ -63,6 +66,9 @@ class LiveMap:
         self._observed = np.zeros(self.dims, np.uint8)  # this frame: UNSEEN, FREE, OCCUPIED
         self._sums = np.zeros((*self.dims, 3), np.float64)
         self._counts = np.zeros(self.dims, np.int32)
+        # the frame in which each cell turned occupied where rays had seen it free (a mover)
+        self.appeared = np.full(self.dims, NEVER, np.int64)
+        self.mover_margin, self.mover_window = float(mover_margin), int(mover_window)
         self.frames = 0
 
     def update(
@@ -97,7 +103,7 @@ class LiveMap:
         _returns(depth32, arm, K, T, self.lo, self.pitch, self.max_depth, self._sums, self._counts)
         _fuse(
             self._observed, self._sums, self._counts, self.min_hits, self.belief, self.seen,
-            self.centroid, HIT, MISS, BELIEF_MIN, BELIEF_MAX,
+            self.centroid, HIT, MISS, BELIEF_MIN, BELIEF_MAX, self.appeared, self.frames,
         )  # fmt: skip
         self.frames += 1
 
@@ -106,11 +112,16 @@ class LiveMap:
         return self.belief > 0.0
 
     def voxels(self) -> np.ndarray:
-        """(V, 4) voxel spheres (centre, radius) of the occupied cells, in cell order."""
+        """(V, 4) voxel spheres (centre, radius) of the occupied cells, in cell order; a
+        mover's cells (turned occupied where seen free, within mover_window frames) grown
+        by mover_margin."""
         cells = np.flatnonzero(self.occupied().reshape(-1))
         out = np.empty((len(cells), 4))
         out[:, :3] = self.centroid.reshape(-1, 3)[cells]
         out[:, 3] = self.voxel_radius
+        if self.mover_margin > 0.0:
+            fresh = self.frames - 1 - self.appeared.reshape(-1)[cells] < self.mover_window
+            out[fresh, 3] += self.mover_margin
         return out
 
     def visibility(self) -> VisibilityMap:
@@ -153,16 +164,23 @@ def _returns(depth, arm, K, T, lo, pitch, max_depth, sums, counts):
 
 
 @kernel
-def _fuse(observed, sums, counts, min_hits, belief, seen, centroid, hit, miss, low, high):
+def _fuse(
+    observed, sums, counts, min_hits, belief, seen, centroid, hit, miss, low, high, appeared,
+    frame,
+):  # fmt: skip
     """One frame into the belief: enough returns in a cell raise it (and set the cell's
-    centroid to theirs), a ray through it lowers it; both mark it seen."""
+    centroid to theirs), a ray through it lowers it; both mark it seen. A cell believed
+    free (seen through) that turns occupied gets appeared = frame."""
     nx, ny, nz = counts.shape
     for i in range(nx):
         for j in range(ny):
             for m in range(nz):
                 n = counts[i, j, m]
                 if n >= min_hits:
+                    was = belief[i, j, m]
                     belief[i, j, m] = min(belief[i, j, m] + hit, high)
+                    if was < 0.0 and belief[i, j, m] > 0.0:
+                        appeared[i, j, m] = frame
                     seen[i, j, m] = True
                     for a in range(3):
                         centroid[i, j, m, a] = sums[i, j, m, a] / n

@@ -61,6 +61,23 @@ def test_step_before_reset_is_refused():
         planner().step(np.zeros((2, 2)), None, HOME, 0.0)
 
 
+def test_a_measured_state_on_or_past_the_planning_limit_is_read_not_refused():
+    """A robot (or the simulator's rounding) may stand exactly on, or a little past, the
+    planning limits (the datasheet's, 2 cm inside): such a state is clipped for planning; one
+    outside the datasheet's limits is refused, naming the argument."""
+    from cfplan.control.reactive import measured_joints
+    from cfplan.robot.panda import DATASHEET_Q_UPPER, PLAN_Q_UPPER
+
+    q = HOME.copy()
+    q[5] = PLAN_Q_UPPER[5] + 1e-12  # where an evaluation stood on 2026-12-18
+    np.testing.assert_array_equal(measured_joints(q, "step q")[5], PLAN_Q_UPPER[5])
+    q[5] = DATASHEET_Q_UPPER[5] - 1e-3
+    assert measured_joints(q, "step q")[5] == PLAN_Q_UPPER[5]
+    q[5] = DATASHEET_Q_UPPER[5] + 0.01
+    with pytest.raises(CfplanError, match="step q: joint 6"):
+        measured_joints(q, "step q")
+
+
 def test_the_loop_needs_no_simulator():
     run_python(
         "import sys\n"

@@ -100,3 +100,29 @@ def test_updates_allocate_nothing_that_grows(world):
     grown = tracemalloc.get_traced_memory()[0] - first
     tracemalloc.stop()
     assert grown < 64 * 1024 and live.frames == 34
+
+
+def test_a_box_that_moves_in_where_space_was_seen_free_is_grown_for_a_while(world):
+    """mover_margin: cells that turn occupied where rays had seen them free hold a mover;
+    their spheres are larger for mover_window frames. A box seen from the first frame (its
+    cells never seen free) keeps the plain radius."""
+    camera = Camera.from_config(CFG.camera)
+    pc = CFG.perception
+    live = LiveMap(pc.workspace.lo, pc.workspace.hi, pc.voxel_pitch, pc.voxel_radius,
+                   pc.max_depth, mover_margin=0.05, mover_window=3)  # fmt: skip
+    here = make_primitive(BOX, BOX_AT, (0.06, 0.06, 0.06))
+    world.set_obstacles(make_primitive(BOX, (0.55, -0.25, 0.35), (0.05, 0.05, 0.05)))  # static
+    for _ in range(3):  # the box's place seen free
+        live.update(*frame(world, camera, HOME)[:2], camera.K, camera.base_T_camera)
+    world.set_obstacles(here.concat(make_primitive(BOX, (0.55, -0.25, 0.35), (0.05, 0.05, 0.05))))
+    radii = []
+    for _ in range(7):
+        live.update(*frame(world, camera, HOME)[:2], camera.K, camera.base_T_camera)
+        v = live.voxels()
+        at_box = np.abs(v[:, :3] - BOX_AT).max(axis=1) < 0.1
+        static = np.abs(v[:, :3] - (0.55, -0.25, 0.35)).max(axis=1) < 0.1
+        assert static.any() and np.all(v[static, 3] == pc.voxel_radius)
+        if at_box.any():  # the seen-free belief takes a frame or two to turn
+            radii.append(round(float(v[at_box, 3].max()), 6))
+    grown = round(pc.voxel_radius + 0.05, 6)
+    assert radii[:3] == [grown] * 3 and radii[3:] and set(radii[3:]) == {pc.voxel_radius}
