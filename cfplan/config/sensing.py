@@ -139,8 +139,10 @@ class PerceptionConfig:
     no_return: Literal["free", "unseen"] = "free"
     # The living map (perception.fusion): a cell that turns occupied where rays had seen it
     # free holds something that moved in; for mover_window frames its voxel sphere is
-    # mover_margin larger (where it may be by the end of the checked stretch; 0: off)
-    mover_margin: float = 0.0
+    # mover_margin larger (where it may be by the end of the checked stretch; 0: off).
+    # Validation (docs/closed_loop.md), closed loop with movers: 0 -> 0.05 m: success
+    # 50 -> 65 %, contact 30 -> 20 %; static mixed 84 -> 88 %.
+    mover_margin: float = 0.05
     mover_window: int = 10
 
     def problems(self) -> Problems:
