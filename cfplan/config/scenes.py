@@ -30,6 +30,12 @@ def _placement_problems(obj: Any, out: Problems) -> None:
     _check(out, obj.distance[0] > 0, "distance", "must be positive")
 
 
+def _goal_depth_problems(obj: Any, out: Problems) -> None:
+    """goal_depth: how far in the goals lie, as shares of a unit's depth, within [0, 1]."""
+    inside = 0 <= obj.goal_depth[0] and obj.goal_depth[1] <= 1
+    _check(out, inside, "goal_depth", "must lie in [0, 1]")
+
+
 @dataclass(frozen=True)
 class ShelfConfig:
     """Shelf: 2-5 boards between side walls and a back panel, facing the robot from the
@@ -83,8 +89,7 @@ class CubbyConfig:
         out: Problems = []
         _ordered(self, out, "rows", "columns", "cell_width", "cell_height", "depth")
         _ordered(self, out, "thickness", "goal_depth")
-        inside = 0 <= self.goal_depth[0] and self.goal_depth[1] <= 1
-        _check(out, inside, "goal_depth", "must lie in [0, 1]")
+        _goal_depth_problems(self, out)
         _ordered(self, out, "bottom", low=None)
         _check(out, self.rows[0] >= 1 and self.columns[0] >= 1, "rows", "must be at least 1")
         _check(out, self.thickness[0] > 0, "thickness", "must be positive")
@@ -200,12 +205,7 @@ class BoardsConfig:
         _ordered(self, out, "top", low=None)
         _check(out, self.thickness[0] > 0, "thickness", "must be positive")
         _check(out, self.boards[0] >= 2, "boards", "needs at least 2 boards (one gap)")
-        _check(
-            out,
-            0 <= self.goal_depth[0] and self.goal_depth[1] <= 1,
-            "goal_depth",
-            "must lie in [0, 1]",
-        )
+        _goal_depth_problems(self, out)
         _non_negative(self, out, "yaw_jitter_deg")
         _placement_problems(self, out)
         return out
@@ -243,12 +243,7 @@ class CrateConfig:
             "bar_spacing",
             "must leave a gap of at least two bar widths",
         )
-        _check(
-            out,
-            0 <= self.goal_depth[0] and self.goal_depth[1] <= 1,
-            "goal_depth",
-            "must lie in [0, 1]",
-        )
+        _goal_depth_problems(self, out)
         _non_negative(self, out, "yaw_jitter_deg")
         _placement_problems(self, out)
         return out
