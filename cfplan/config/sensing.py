@@ -141,8 +141,10 @@ class PerceptionConfig:
     # free holds something that moved in; for mover_window frames its voxel sphere is
     # mover_margin larger (where it may be by the end of the checked stretch; 0: off).
     # Validation (docs/closed_loop.md), closed loop with movers: 0 -> 0.05 m: success
-    # 50 -> 65 %, contact 30 -> 20 %; static mixed 84 -> 88 %.
-    mover_margin: float = 0.05
+    # 50 -> 65 %, contact 30 -> 20 %; static mixed 84 -> 88 %. Opt-in for now: a static
+    # box's cells that a ray carried past the arm saw "free" count as a mover once the arm
+    # has passed (the replanning baseline re-planned 14 times round one static box).
+    mover_margin: float = 0.0
     mover_window: int = 10
 
     def problems(self) -> Problems:
