@@ -6,8 +6,12 @@ Exit codes: 0 success; 1 ran but did not succeed (goal missed, unsafe plan); 2 u
 
 from __future__ import annotations
 
+import atexit
+import contextlib
+import os
 import shlex
 import sys
+import threading
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
@@ -526,5 +530,30 @@ def main() -> None:
     sys.exit(code if isinstance(code, int) else EXIT_OK)
 
 
+def console() -> None:
+    """The installed `cfplan` command: main(), then an exit that skips the interpreter's
+    teardown. Freeing numba's and LLVM's objects at exit took 0.25-0.3 s of a 1.6 s
+    `plan --depth` (scripts/benchmarks/bench_plan.py); every output is written, closed and
+    renamed before main returns. The atexit handlers (multiprocessing's, which ends child
+    processes, logging's) still run; with other non-daemon threads alive the normal exit
+    waits for them instead."""
+    try:
+        main()
+        code: int | str | None = EXIT_OK
+    except SystemExit as exc:
+        code = exc.code
+    if isinstance(code, str) or threading.active_count() > _daemon_threads() + 1:
+        sys.exit(code)
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):  # a closed pipe: nothing more can be said
+            stream.flush()
+    os._exit(EXIT_OK if code is None else code)
+
+
+def _daemon_threads() -> int:
+    return sum(t.daemon for t in threading.enumerate())
+
+
 if __name__ == "__main__":
-    main()
+    console()

@@ -74,7 +74,7 @@ def run_python(code: str) -> None:
 def run_cli(*args: str) -> subprocess.CompletedProcess:
     """Run the real console entry point in a subprocess."""
     return subprocess.run(
-        [sys.executable, "-c", "from cfplan.cli import main; main()", *args],
+        [sys.executable, "-c", "from cfplan.cli import console; console()", *args],
         capture_output=True,
         text=True,
         cwd=ROOT,

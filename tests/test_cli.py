@@ -1,3 +1,6 @@
+import subprocess
+import sys
+
 import h5py
 import pytest
 
@@ -18,6 +21,20 @@ def test_help_lists_subcommands():
     proc = run_cli("--help")
     assert proc.returncode == 0
     assert "gen-scenes" in proc.stdout and "show-scene" in proc.stdout
+
+
+def test_the_fast_exit_flushes_output_and_runs_exit_handlers():
+    """console() skips the interpreter's teardown: what was printed still arrives through a
+    pipe, the atexit handlers still run, and the exit status is main's."""
+    code = (
+        "import atexit, sys; atexit.register(lambda: print('handler ran'));"
+        "sys.argv = ['cfplan', *sys.argv[1:]]; from cfplan.cli import console; console()"
+    )
+    ok = subprocess.run([sys.executable, "-c", code, "--help"], capture_output=True, text=True)
+    assert ok.returncode == 0 and "gen-scenes" in ok.stdout and "handler ran" in ok.stdout
+    bad = subprocess.run([sys.executable, "-c", code, "plan"], capture_output=True, text=True)
+    assert_one_line_error(bad, "--out")
+    assert "handler ran" in bad.stdout
 
 
 def test_gen_scenes_and_show_scene(tmp_path):

@@ -213,9 +213,9 @@ def draw_legend(draw, xy, fonts) -> None:
 def draw_colour_bar(image, draw, box: tuple[int, int, int, int], fonts) -> None:
     """The voxel colours' scale: distance to the path, 0 (bottom) to NEAR_PATH."""
     left, top, right, bottom = box
-    for row in range(top, bottom):
-        c = autumn(np.array([(bottom - row) / (bottom - top)]))[0]
-        draw.line([(left, row), (right, row)], fill=tuple(int(x) for x in c))
+    colours = autumn((bottom - np.arange(top, bottom)) / (bottom - top))  # one per row
+    strip = np.repeat(colours[:, None, :], right - left + 1, axis=1)
+    image.paste(Image.fromarray(strip, "RGB"), (left, top))
     draw.rectangle(box, outline=DARK)
     for value in nice_ticks(0.0, NEAR_PATH, 4):
         y = bottom - value / NEAR_PATH * (bottom - top)
@@ -295,4 +295,5 @@ def write_trajectory_picture(
 ) -> None:
     """trajectory_picture as a PNG at `out`, written beside it and renamed (never half)."""
     image = trajectory_picture(rollout, voxels, goal, title)
-    atomic_write(out, lambda tmp: image.save(tmp, format="PNG"))
+    # level 3: half the encoding time of the default 6 for a fifth more bytes
+    atomic_write(out, lambda tmp: image.save(tmp, format="PNG", compress_level=3))
