@@ -70,6 +70,7 @@ class LiveMap:
         self.appeared = np.full(self.dims, NEVER, np.int64)
         self.mover_margin, self.mover_window = float(mover_margin), int(mover_window)
         self.frames = 0
+        self._visibility: VisibilityMap | None = None  # of the latest frame, once asked for
 
     def update(
         self,
@@ -106,6 +107,7 @@ class LiveMap:
             self.centroid, HIT, MISS, BELIEF_MIN, BELIEF_MAX, self.appeared, self.frames,
         )  # fmt: skip
         self.frames += 1
+        self._visibility = None
 
     def occupied(self) -> np.ndarray:
         """(X, Y, Z) bool: the cells believed occupied."""
@@ -126,10 +128,14 @@ class LiveMap:
 
     def visibility(self) -> VisibilityMap:
         """The fused map as the whole-arm check reads it: a cell is occupied while believed
-        so, free once seen and not, unseen while no frame has seen it."""
-        state = np.where(self.seen, FREE, UNSEEN).astype(np.uint8)
-        state[self.occupied()] = OCCUPIED
-        return VisibilityMap(state, _distance_to_seen(state, self.pitch), self.lo, self.pitch)
+        so, free once seen and not, unseen while no frame has seen it. Computed once per
+        frame (a loop's tick checks several stretches against it)."""
+        if self._visibility is None:
+            state = np.where(self.seen, FREE, UNSEEN).astype(np.uint8)
+            state[self.occupied()] = OCCUPIED
+            distance = _distance_to_seen(state, self.pitch)
+            self._visibility = VisibilityMap(state, distance, self.lo, self.pitch)
+        return self._visibility
 
     def unseen_share(self) -> float:
         return float(1.0 - self.seen.mean())
