@@ -56,7 +56,10 @@ class ReplanningRRT(ReactivePlanner):
             self._path = None
         return command
 
-    def _target(self, depth, camera, q, ee, voxels, grid) -> np.ndarray | None:
+    def _first_frame(self, depth, camera, q, ee, timings: dict) -> None:
+        pass  # no gains and no first plan: the sampler plans from the first frame on
+
+    def _target(self, q, ee, voxels, grid) -> np.ndarray | None:
         grid = grid if grid is not None else NO_VOXELS  # nothing seen yet
         if self._path is None or self._blocked(grid):
             self._path = self._plan(self.limiter.q, grid)

@@ -16,17 +16,24 @@ and continue the previous command. A stop brakes along the jerk-limited stop tha
 checked with the last command (every command is checked together with the stop that may
 follow it); "reached" brakes the same way. No simulator, no files. The agents'
 circular-field memory starts afresh each frame.
+
+With verify.loop_commit (the default) the first frame that shows the workspace is planned
+the whole way as plan --depth plans it (the model's candidates verified for the whole arm
+against that frame's map and unseen space, the guide where none is safe; the guide's
+budget is verify.loop_guide_time). The loop then follows that path while every frame's
+living map keeps what is left of it clear, and PMAF plans period by period from where the
+arm is once the map shows it blocked, or where no plan was safe.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
-from cfplan.api import GainsFn, default_model, gains_source
+from cfplan.api import GainsFn, PlanRequest, default_model, gains_source, plan_from_depth
 from cfplan.config import Config
 from cfplan.control.guidance import LoopGuide
 from cfplan.control.limiter import MotionLimiter, Samples
@@ -56,6 +63,15 @@ RESYNC = 0.05  # m: the planner's point restarts at the end effector when this f
 # rad: a measured joint state this far off the last command restarts the limiter there
 # (a robot that tracks its commands never does; a recorded stream's joint states may)
 RESYNC_JOINT = 0.01
+# planning periods of the committed path ahead of the arm that a period's motion aims at
+# (then one period, where the chord to two cuts into the map)
+COMMIT_LOOKAHEAD = (2, 1)
+# The committed path's rest is re-checked each period at every COMMIT_CHECK_EVERY-th state
+# and between them where a sphere moves more than COMMIT_CHECK_STEP m, with the coarse
+# sphere model: it only decides whether to keep following (what is commanded is checked
+# densely with both models, _check). 17.7 -> 2.8 ms for a rest of 75-92 states against the
+# dense check (validation scenes, seed 3000).
+COMMIT_CHECK_EVERY, COMMIT_CHECK_STEP = 3, 0.05
 
 
 @dataclass(frozen=True)
@@ -73,7 +89,6 @@ class Command:
     clearance: float
     timings: dict
     trajectory: Samples
-
 
 
 MEASURED_SLACK = 1e-6  # rad: a measured joint this far past the datasheet's limit is still read
@@ -106,6 +121,11 @@ class ReactivePlanner:
         self.resyncs = 0  # frames whose joint state was off the last command (RESYNC_JOINT)
         self.guide: LoopGuide | None = None
         self._ticks = 0
+        self._committed: np.ndarray | None = None  # (T, 7) the first plan's path, while clear
+        self._along = 0  # the sample of the committed path the arm has come to
+        # how the first plan went: "" (not yet), "followed", "blocked" (the map closed the
+        # committed path), "none safe" (no candidate and no guide was safe)
+        self.commitment = ""
 
     @staticmethod
     def load(
@@ -130,6 +150,7 @@ class ReactivePlanner:
         self.gains, self._x, self._v = None, None, None
         self._braking, self._measured, self.resyncs = None, None, 0
         self._ticks = 0
+        self._committed, self._along, self.commitment = None, 0, ""
         on = self.follows_guides and self.cfg.verify.loop_guide
         self.guide = LoopGuide(self.cfg, self.goal, self.limiter.q) if on else None
 
@@ -154,27 +175,100 @@ class ReactivePlanner:
         if self.guide is not None:
             self.guide.update(self._ticks, float(t), ee, voxels, q)
         self._ticks += 1
-        target = self._target(depth, camera, q, ee, voxels, grid)
+        if self.gains is None:
+            self._first_frame(depth, camera, q, ee, timings)
+        for target in self._committed_targets(grid):
+            motion, after, status, clearance = self._checked_motion(target, grid, timings)
+            if status == "moving":
+                timings["plan_s"] = time.perf_counter() - t0 - timings["check_s"]
+                return self._move(motion, after, clearance, timings)
+        self._drop_commitment()
+        target = self._target(q, ee, voxels, grid)
         if target is None:  # no way from here on this map
+            timings["plan_s"] = time.perf_counter() - t0
             return self._stop("stopped-unsafe", timings, np.inf)
+        motion, after, status, clearance = self._checked_motion(target, grid, timings)
+        timings["plan_s"] = time.perf_counter() - t0 - timings["check_s"]
+        if status != "moving":
+            return self._stop(status, timings, clearance)
+        return self._move(motion, after, clearance, timings)
+
+    def _checked_motion(self, target: np.ndarray, grid, timings: dict):
+        """The limiter's motion toward target (7,) for one planning period, the stop after
+        it, and its check against the map: (motion, stop, status, clearance)."""
         motion = self.limiter.toward(target, self.cfg.planner.tick)
         after = self.limiter.stopping(motion)
-        timings["plan_s"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         stretch = np.vstack([self.limiter.q[None], motion.every(self._per_control)])
         status, clearance = self._check(np.vstack([stretch, after.every(self._per_control)]), grid)
-        timings["check_s"] = time.perf_counter() - t0
-        if status != "moving":
-            return self._stop(status, timings, clearance)
+        timings["check_s"] = timings.get("check_s", 0.0) + time.perf_counter() - t0
+        return motion, after, status, clearance
+
+    def _move(self, motion: Samples, after: Samples, clearance: float, timings) -> Command:
         self.limiter.commit(motion)
         self._braking = after
-        return self._command(motion, status, clearance, timings)
+        return self._command(motion, "moving", clearance, timings)
 
-    def _target(self, depth, camera, q, ee, voxels, grid) -> np.ndarray | None:
+    def _first_frame(self, depth, camera, q, ee, timings: dict) -> None:
+        """The task's gains from the first frame that shows the workspace and, with
+        verify.loop_commit, the path planned the whole way on it (timings' first_plan_s)."""
+        self.gains = self._first_gains(depth, camera, q, ee)
+        if self.gains is None or not self.cfg.verify.loop_commit:
+            return
+        t0 = time.perf_counter()
+        cfg = self.cfg
+        cfg = replace(cfg, verify=replace(cfg.verify, guide_time=cfg.verify.loop_guide_time))
+        try:
+            plan = plan_from_depth(
+                depth, camera, PlanRequest(goal=self.goal, start_q=q), self.gains_fn, cfg
+            )
+        except CfplanError:  # e.g. the goal inside what this frame shows: PMAF plans
+            plan = None
+        timings["first_plan_s"] = time.perf_counter() - t0
+        if plan is not None and plan.success:
+            self._committed, self._along, self.commitment = plan.rollout.q, 0, "followed"
+        else:
+            self.commitment = "none safe"
+
+    def _committed_targets(self, grid):
+        """The joint targets along the committed path, COMMIT_LOOKAHEAD periods ahead of
+        where the arm has come to, while the living map keeps the rest of the path clear
+        (none once it does not)."""
+        if self._committed is None:
+            return
+        path = self._committed
+        per_tick = max(1, int(round(self.cfg.planner.tick / self.cfg.rollout.control_dt)))
+        window = path[self._along : self._along + 3 * per_tick + 1]
+        self._along += int(np.argmin(np.linalg.norm(window - self.limiter.q, axis=1)))
+        if self._along == len(path) - 1 and not self.limiter.moving:
+            return  # at the path's end short of the goal: PMAF goes on from there
+        if not self._still_clear(path[self._along :], grid):
+            return
+        for ahead in COMMIT_LOOKAHEAD:
+            yield path[min(self._along + ahead * per_tick, len(path) - 1)]
+
+    def _still_clear(self, rest: np.ndarray, grid) -> bool:
+        """Whether the committed path's rest (n, 7) keeps clear of the map's voxels (coarse
+        model, COMMIT_CHECK_STEP) and out of its unseen space (verify.unseen)."""
+        rest = np.vstack([rest[::COMMIT_CHECK_EVERY], rest[-1:]])
+        if grid is not None:
+            checked = check_path(rest, grid, step=COMMIT_CHECK_STEP, fine=False)
+            if checked.contact or checked.clearance_min < self.cfg.verify.loop_margin:
+                return False
+        if self.cfg.verify.unseen != "refuse":
+            return True
+        times = np.arange(len(rest), dtype=float)
+        exposure = unseen_exposure(rest, times, self.map.visibility(), 0.0)
+        return not exposure.exceeds(self.cfg.verify.unseen_tolerance)
+
+    def _drop_commitment(self) -> None:
+        """PMAF plans from here on: the planner's point restarts at the end effector."""
+        if self._committed is not None:
+            self._committed, self.commitment, self._x = None, "blocked", None
+
+    def _target(self, q, ee, voxels, grid) -> np.ndarray | None:
         """The joint target (7,) of this planning period (None: no motion found): the end of
         PMAF's stretch among the voxels seen so far, with the task's gains."""
-        if self.gains is None:
-            self.gains = self._first_gains(depth, camera, q, ee)
         gains = self.gains if self.gains is not None else default_gains(self.cfg.planner)
         return self._tick(q, ee, voxels, grid, gains)[-1]
 

@@ -146,6 +146,7 @@ def run_closed_loop(world: SimWorld, rec: SceneRecord, spec, cfg: Config) -> Met
     timed = {"within_limits": float(not limit_problem(motion)), "duration": motion.duration}
     ticks = {"stops": float(stops), "tick_p50": float(np.median(tick_walls))}
     ticks["tick_p99"] = float(np.percentile(tick_walls, 99))
+    ticks["tick_first"] = float(tick_walls[0])
     wall = float(np.sum(tick_walls))
     timing = {"times": times, "timed": timed, "ticks": ticks}
     return _judged(world, rec, q_path, ee, contact, cfg, wall, True, claimed, **timing)

@@ -159,11 +159,14 @@ def _loop_section(arrays: dict) -> list[str]:
         "",
         "Stops: ticks whose command stopped the arm (unsafe or unseen), per scene. Tick: the "
         "planner's time per tick (perception, map, plan, check; rendering excluded), the median "
-        "over scenes of each scene's median and the largest scene's 99th percentile. Time to "
-        "goal: the commanded motion's duration where it succeeded.",
+        "over scenes of each scene's median and the largest scene's 99th percentile. First tick: "
+        "where the loop plans the whole way on its first frame (verify.loop_commit), the arm at "
+        "rest; the median and largest over scenes. Time to goal: the commanded motion's "
+        "duration where it succeeded.",
         "",
-        "| method | stops p50 | stops max | tick p50 [ms] | tick p99 [ms] | time to goal p50 [s] |",
-        "| --- | --- | --- | --- | --- | --- |",
+        "| method | stops p50 | stops max | tick p50 [ms] | tick p99 [ms] | first tick p50 / max "
+        "[ms] | time to goal p50 [s] |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
     ]
     for name, a in loops.items():
         done = a["duration"][a["success"] > 0]
@@ -171,9 +174,16 @@ def _loop_section(arrays: dict) -> list[str]:
         lines.append(
             f"| {name} | {np.median(a['stops']):.0f} | {a['stops'].max():.0f} "
             f"| {1e3 * np.median(a['tick_p50']):.1f} | {1e3 * a['tick_p99'].max():.1f} "
-            f"| {to_goal} |"
+            f"| {_first_tick(a['tick_first'])} | {to_goal} |"
         )
     return [*lines, ""]
+
+
+def _first_tick(seconds: np.ndarray) -> str:
+    """'p50 / max' in ms; '-' where the results predate the metric."""
+    if np.all(np.isnan(seconds)):
+        return "-"
+    return f"{1e3 * np.nanmedian(seconds):.1f} / {1e3 * np.nanmax(seconds):.1f}"
 
 
 def _false_successes(values: np.ndarray) -> str:

@@ -113,6 +113,7 @@ def run(request: RunStreamRequest, cfg: Config) -> StreamRun:
         "sent_samples": len(sent_motion.t),
         "worst_limit_ratio": sent_motion.worst_ratio,
         "resyncs": loop.resyncs,
+        "first_plan": loop.commitment,  # followed, blocked, none safe ('' if never planned)
         "stream": str(request.stream),
     }
     if loop.guide is not None:  # verify.loop_guide: how the guides went

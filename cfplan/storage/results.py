@@ -31,13 +31,15 @@ METRICS = (
     # datasheet limit at 1 kHz, and its duration (s); a refused method's stays at rest
     "within_limits",
     "duration",
-    # a closed loop's: its ticks that stopped the arm (unsafe or unseen), and the median and
-    # 99th percentile of its ticks' planner time (s); NaN for a method planned once
+    # a closed loop's: its ticks that stopped the arm (unsafe or unseen), the median and
+    # 99th percentile of its ticks' planner time (s), and its first tick's (where the loop
+    # plans the whole way first: verify.loop_commit); NaN for a method planned once
     "stops",
     "tick_p50",
     "tick_p99",
+    "tick_first",
 )
-NO_TICKS = {"stops": float("nan"), "tick_p50": float("nan"), "tick_p99": float("nan")}
+NO_TICKS = {k: float("nan") for k in ("stops", "tick_p50", "tick_p99", "tick_first")}
 
 
 def method_key(name: str) -> str:
@@ -79,8 +81,9 @@ def read_results(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
         for index in reader.indices:
             g = reader.group(index)
             for m in methods:
-                for k in METRICS:
-                    out[m][k].append(float(g[f"{method_key(m)}/{k}"][()]))
+                for k in METRICS:  # NaN: a metric the file's version did not have
+                    value = g.get(f"{method_key(m)}/{k}")
+                    out[m][k].append(float("nan") if value is None else float(value[()]))
     return {m: {k: np.array(v) for k, v in d.items()} for m, d in out.items()}
 
 

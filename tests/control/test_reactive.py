@@ -18,6 +18,9 @@ from tests.conftest import drive_loop, run_python
 CFG = load_config(None, ["camera.width=320", "camera.height=240"])
 HOME = np.array(CFG.robot.home_q)
 GOAL = np.array([0.45, 0.35, 0.35])
+# a slab below the workspace (top 1 cm under the base): a first frame that shows enough of
+# the workspace to plan on (perception.min_valid_share)
+SLAB = make_primitive(BOX, (0.6, 0.0, -0.03), (0.3, 0.5, 0.02))
 
 
 def planner() -> ReactivePlanner:
@@ -27,33 +30,64 @@ def planner() -> ReactivePlanner:
 
 
 def closed_loop(world, camera: Camera, ticks: int, on_tick=None):
-    """Run the loop; (statuses, whether any commanded target touched the true scene, q)."""
+    """Run the loop; (statuses, whether any commanded target touched the true scene, q,
+    the loop)."""
     loop = planner()
     loop.reset(GOAL, HOME)
     commands, touched = drive_loop(world, loop, CFG, ticks, on_tick)
-    return [c.status for c in commands], touched, commands[-1].q
+    return [c.status for c in commands], touched, commands[-1].q, loop
 
 
 def test_the_loop_reaches_the_goal_round_a_box_it_sees(world):
     world.set_obstacles(make_primitive(BOX, (0.55, 0.05, 0.30), (0.05, 0.12, 0.08)))
-    statuses, touched, q = closed_loop(world, Camera.from_config(CFG.camera), 80)
+    statuses, touched, q, _ = closed_loop(world, Camera.from_config(CFG.camera), 80)
     assert statuses[-1] == "reached" and not touched
     assert np.linalg.norm(ee_position(q) - GOAL) <= CFG.rollout.stop_distance + 1e-9
 
 
 def test_a_box_dropped_into_the_way_is_never_touched(world):
     camera = Camera.from_config(CFG.camera)
-    world.set_obstacles(make_primitive(BOX, (3.0, 3.0, 3.0), (0.01, 0.01, 0.01)))
+    world.set_obstacles(SLAB)
 
     def drop(k):  # after two frames a box lands on the way to the goal, 15 cm ahead
         if k == 2:
             ahead = ee_position(HOME) + 0.7 * (GOAL - ee_position(HOME))
-            world.set_obstacles(make_primitive(BOX, ahead, (0.05, 0.05, 0.05)))
+            world.set_obstacles(SLAB.concat(make_primitive(BOX, ahead, (0.05, 0.05, 0.05))))
 
-    statuses, touched, q = closed_loop(world, camera, 30, drop)
+    statuses, touched, q, loop = closed_loop(world, camera, 30, drop)
     assert not touched and set(statuses) <= set(STATUSES)
+    assert loop.commitment == "blocked"  # the first plan's path ran through where it fell
     world.set_q(q)
     assert world.arm_min_distance(0.5) > 0.0  # held off the box it had not seen at first
+
+
+def test_the_loop_follows_its_first_plan_while_the_map_keeps_it_clear(world):
+    """verify.loop_commit: the first frame is planned the whole way as plan --depth plans it,
+    and the arm follows that path (every commanded state near it) to the goal; without it,
+    PMAF plans period by period."""
+    from cfplan.api import PlanRequest, fixed_gains, plan_from_depth
+    from cfplan.config import replace_section
+
+    world.set_obstacles(SLAB.concat(make_primitive(BOX, (0.55, 0.05, 0.30), (0.05, 0.12, 0.08))))
+    camera = Camera.from_config(CFG.camera)
+    cam = CameraFile(camera.width, camera.height, camera.K, 0.001, camera.base_T_camera)
+    world.set_q(HOME)
+    gains = fixed_gains(default_gains(CFG.planner))
+    plan = plan_from_depth(
+        camera.render(world).depth, cam, PlanRequest(goal=GOAL, start_q=HOME), gains, CFG
+    )
+    assert plan.success
+    ends = {}
+    for commit in (True, False):
+        cfg = replace_section(CFG, "verify", loop_commit=commit)
+        loop = ReactivePlanner(gains, cfg)
+        loop.reset(GOAL, HOME)
+        commands, touched = drive_loop(world, loop, cfg, 80)
+        q = np.vstack([c.q_path for c in commands])
+        off_plan = np.linalg.norm(q[:, None] - plan.rollout.q[None], axis=2).min(axis=1)
+        ends[commit] = (loop.commitment, commands[-1].status, touched, off_plan.max())
+    assert ends[True][:3] == ("followed", "reached", False) and ends[True][3] < 0.05
+    assert ends[False][:3] == ("", "reached", False)
 
 
 def test_step_before_reset_is_refused():
