@@ -22,6 +22,7 @@ import numpy as np
 
 from cfplan.core.jit import kernel
 from cfplan.perception.visibility import (
+    CARRIED_FREE,
     FREE,
     OCCUPIED,
     UNSEEN,
@@ -32,6 +33,12 @@ from cfplan.perception.visibility import (
 )
 
 HIT, MISS, BELIEF_MIN, BELIEF_MAX = 0.85, -0.4, -2.0, 1.5
+# a cell whose belief a ray of its own has brought this low since it last held returns
+# (seen through in several frames more than it held returns) holds a mover when it turns
+# occupied; a surface's edge cell that a grazing ray cleared for a frame or two and returns
+# filled again does not (it grew a box's corner by the margin for a second and made the
+# replanning baseline re-plan 12 times)
+MOVER_FROM = -1.2
 NEVER = -(2**40)  # appeared: the cell never turned occupied where seen free
 
 
@@ -63,11 +70,16 @@ class LiveMap:
         self.belief = np.zeros(self.dims, np.float32)
         self.seen = np.zeros(self.dims, np.bool_)
         self.centroid = np.zeros((*self.dims, 3), np.float32)
-        self._observed = np.zeros(self.dims, np.uint8)  # this frame: UNSEEN, FREE, OCCUPIED
+        # this frame: UNSEEN, FREE, OCCUPIED or CARRIED_FREE
+        self._observed = np.zeros(self.dims, np.uint8)
         self._sums = np.zeros((*self.dims, 3), np.float64)
         self._counts = np.zeros(self.dims, np.int32)
         # the frame in which each cell turned occupied where rays had seen it free (a mover)
         self.appeared = np.full(self.dims, NEVER, np.int64)
+        # seen free by a ray itself since it was last occupied (not only by rays carried
+        # past the arm, nor as the arm's own cells): a static surface the arm passed in
+        # front of, back in view, is no mover
+        self.direct_free = np.zeros(self.dims, np.bool_)
         self.mover_margin, self.mover_window = float(mover_margin), int(mover_window)
         self.frames = 0
         self._visibility: VisibilityMap | None = None  # of the latest frame, once asked for
@@ -96,15 +108,16 @@ class LiveMap:
         K, T = np.asarray(K, np.float64), np.asarray(base_T_camera, np.float64)
         _cast(
             depth32, arm, carry, K, T, self.lo, self.pitch, self.max_depth, self.stride,
-            bool(self.no_return_free), self._observed,
+            bool(self.no_return_free), self._observed, CARRIED_FREE,
         )  # fmt: skip
         if arm_spheres is not None and len(arm_spheres):
             spheres = np.ascontiguousarray(arm_spheres, np.float64)
-            _free_spheres(self._observed, self.lo, self.pitch, spheres)
+            _free_spheres(self._observed, self.lo, self.pitch, spheres, CARRIED_FREE)
         _returns(depth32, arm, K, T, self.lo, self.pitch, self.max_depth, self._sums, self._counts)
         _fuse(
             self._observed, self._sums, self._counts, self.min_hits, self.belief, self.seen,
-            self.centroid, HIT, MISS, BELIEF_MIN, BELIEF_MAX, self.appeared, self.frames,
+            self.centroid, HIT, MISS, BELIEF_MIN, BELIEF_MAX, self.appeared, self.direct_free,
+            MOVER_FROM, self.frames,
         )  # fmt: skip
         self.frames += 1
         self._visibility = None
@@ -172,11 +185,13 @@ def _returns(depth, arm, K, T, lo, pitch, max_depth, sums, counts):
 @kernel
 def _fuse(
     observed, sums, counts, min_hits, belief, seen, centroid, hit, miss, low, high, appeared,
-    frame,
+    direct_free, mover_from, frame,
 ):  # fmt: skip
     """One frame into the belief: enough returns in a cell raise it (and set the cell's
-    centroid to theirs), a ray through it lowers it; both mark it seen. A cell believed
-    free (seen through) that turns occupied gets appeared = frame."""
+    centroid to theirs), a ray through it lowers it (one carried past the arm too); both
+    mark it seen. A cell that turns occupied gets appeared = frame where a ray of its own
+    (not one carried past the arm) brought its belief to mover_from or below since it was
+    last occupied (direct_free)."""
     nx, ny, nz = counts.shape
     for i in range(nx):
         for j in range(ny):
@@ -185,13 +200,17 @@ def _fuse(
                 if n >= min_hits:
                     was = belief[i, j, m]
                     belief[i, j, m] = min(belief[i, j, m] + hit, high)
-                    if was < 0.0 and belief[i, j, m] > 0.0:
+                    if was < 0.0 and belief[i, j, m] > 0.0 and direct_free[i, j, m]:
                         appeared[i, j, m] = frame
+                    if belief[i, j, m] > 0.0:
+                        direct_free[i, j, m] = False
                     seen[i, j, m] = True
                     for a in range(3):
                         centroid[i, j, m, a] = sums[i, j, m, a] / n
-                elif observed[i, j, m] == 1:  # FREE: a ray passed through, none ended here
+                elif observed[i, j, m] == 1 or observed[i, j, m] == 3:  # a ray passed through
                     belief[i, j, m] = max(belief[i, j, m] + miss, low)
                     seen[i, j, m] = True
+                    if observed[i, j, m] == 1 and belief[i, j, m] <= mover_from:  # not carried
+                        direct_free[i, j, m] = True
                 elif observed[i, j, m] == 2 or n > 0:
                     seen[i, j, m] = True  # a few returns: seen, too few to say occupied

@@ -21,6 +21,10 @@ import numpy as np
 from cfplan.core.jit import kernel
 
 UNSEEN, FREE, OCCUPIED = np.uint8(0), np.uint8(1), np.uint8(2)
+# free, but only as the arm's rays carried past it, or inside the arm's spheres, saw it: the
+# living map tells such cells from those a ray saw free itself (a mover test); one image's
+# map writes FREE for both
+CARRIED_FREE = np.uint8(3)
 
 
 @dataclass(frozen=True)
@@ -81,17 +85,22 @@ def build_visibility(
         int(stride),
         bool(no_return_free),
         state,
+        FREE,
     )
     if arm_spheres is not None and len(arm_spheres):
-        _free_spheres(state, lo, float(pitch), np.ascontiguousarray(arm_spheres, np.float64))
+        spheres = np.ascontiguousarray(arm_spheres, np.float64)
+        _free_spheres(state, lo, float(pitch), spheres, FREE)
     return VisibilityMap(state, _distance_to_seen(state, float(pitch)), lo, float(pitch))
 
 
 @kernel
-def _cast(depth, arm, behind_arm, K, T, lo, pitch, max_depth, stride, no_return_free, state):
+def _cast(
+    depth, arm, behind_arm, K, T, lo, pitch, max_depth, stride, no_return_free, state, carried
+):  # fmt: skip
     """March each sampled pixel's ray through the box in steps of 0.9 cell (neighbouring
     rays, a quarter cell apart, cover what one step skips): free up to its end, occupied at
-    a surface end (not at the arm's)."""
+    a surface end (not at the arm's); an arm pixel's ray carried past the arm marks its
+    cells beyond the arm `carried` (FREE or CARRIED_FREE), unless a ray sees them itself."""
     h, w = depth.shape
     nx, ny, nz = state.shape
     hi = (lo[0] + nx * pitch, lo[1] + ny * pitch, lo[2] + nz * pitch)
@@ -107,8 +116,10 @@ def _cast(depth, arm, behind_arm, K, T, lo, pitch, max_depth, stride, no_return_
             if not hit:
                 d = max_depth  # nothing returned within the range: free all along
             end = d
+            carried_from = math.inf
             if arm[v, u] and behind_arm[v, u] > d:
                 end = behind_arm[v, u]  # carried past the arm to the surface round it
+                carried_from = d
             xc, yc = (u - cx) / fx, (v - cy) / fy
             r = (
                 T[0, 0] * xc + T[0, 1] * yc + T[0, 2],
@@ -125,14 +136,19 @@ def _cast(depth, arm, behind_arm, K, T, lo, pitch, max_depth, stride, no_return_
                 t0, t1 = max(t0, min(ta, tb)), min(t1, max(ta, tb))
             scale = math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
             dt = step / scale
+            carried_from -= 0.5 * pitch / scale  # the arm's own cell is not seen free
             t = t0 + 0.5 * dt
             stop = min(t1, end - 0.5 * pitch / scale)  # the end cell is the surface's
             while t < stop:
                 i = int((o[0] + r[0] * t - lo[0]) / pitch)
                 j = int((o[1] + r[1] * t - lo[1]) / pitch)
                 m = int((o[2] + r[2] * t - lo[2]) / pitch)
-                if 0 <= i < nx and 0 <= j < ny and 0 <= m < nz and state[i, j, m] == 0:
-                    state[i, j, m] = 1
+                if 0 <= i < nx and 0 <= j < ny and 0 <= m < nz:
+                    was = state[i, j, m]
+                    if t < carried_from and (was == 0 or was == 3):
+                        state[i, j, m] = 1
+                    elif was == 0:
+                        state[i, j, m] = carried
                 t += dt
             if hit and not arm[v, u]:
                 x, y, z = o[0] + r[0] * d, o[1] + r[1] * d, o[2] + r[2] * d
@@ -144,7 +160,7 @@ def _cast(depth, arm, behind_arm, K, T, lo, pitch, max_depth, stride, no_return_
 
 
 @kernel
-def _free_spheres(state, lo, pitch, spheres):
+def _free_spheres(state, lo, pitch, spheres, value):
     nx, ny, nz = state.shape
     for s in range(spheres.shape[0]):
         x, y, z, r = spheres[s, 0], spheres[s, 1], spheres[s, 2], spheres[s, 3]
@@ -158,7 +174,7 @@ def _free_spheres(state, lo, pitch, spheres):
                     py = lo[1] + (j + 0.5) * pitch - y
                     pz = lo[2] + (m + 0.5) * pitch - z
                     if px * px + py * py + pz * pz <= r * r and state[i, j, m] == 0:
-                        state[i, j, m] = 1
+                        state[i, j, m] = value
 
 
 @kernel

@@ -126,3 +126,31 @@ def test_a_box_that_moves_in_where_space_was_seen_free_is_grown_for_a_while(worl
             radii.append(round(float(v[at_box, 3].max()), 6))
     grown = round(pc.voxel_radius + 0.05, 6)
     assert radii[:3] == [grown] * 3 and radii[3:] and set(radii[3:]) == {pc.voxel_radius}
+
+
+def test_a_static_box_the_arm_passed_in_front_of_is_no_mover(world):
+    """Rays of the arm's pixels carried past the arm (verify.behind_arm continue) mark the
+    cells behind it free; when the arm has passed, the box they hid returns. Cells no ray
+    saw free itself keep the plain radius (the replanning baseline re-planned 14 times
+    round such a box when it counted as a mover; before, all 28 of the box's cells were
+    grown here). Nor do the cells of its silhouette's edge that rays past it grazed while
+    its returns were hidden: they were believed free for a frame or two, not for long
+    (fusion.MOVER_FROM; 13 cells without that rule)."""
+    camera = Camera.from_config(CFG.camera)
+    pc = CFG.perception
+    live = LiveMap(pc.workspace.lo, pc.workspace.hi, pc.voxel_pitch, pc.voxel_radius,
+                   pc.max_depth, mover_margin=0.05, mover_window=20)  # fmt: skip
+    world.set_obstacles(make_primitive(BOX, BOX_AT, (0.06, 0.06, 0.06)))
+    depth, arm, _ = frame(world, camera, HOME)
+    view = [(depth, arm, None)] * 3  # seen, occupied
+    hidden = (depth > 0) & ~arm & (depth < 1.6)  # the box and what is near it
+    in_front = np.where(hidden, depth - 0.3, depth).astype(np.float32)  # "the arm", 30 cm
+    carry = np.where(hidden, depth + 0.4, np.nan).astype(np.float32)  # to what is round it
+    view += [(in_front, arm | hidden, carry)] * 6  # behind the arm: carried free
+    view += [(depth, arm, None)] * 4  # back in view
+    for d, a, c in view:
+        live.update(d, a, camera.K, camera.base_T_camera, None, c)
+    v = live.voxels()
+    at_box = np.abs(v[:, :3] - BOX_AT).max(axis=1) < 0.1
+    assert hidden.sum() > 100 and at_box.sum() > 5
+    assert np.all(v[at_box, 3] == pc.voxel_radius)
