@@ -217,9 +217,9 @@ class VerifyConfig:
     # limit; needs OMPL).
     loop_guide: bool = False
     loop_guide_time: float = 2.0
-    # The closed loop plans its first frame the whole way as plan --depth does (with the
-    # guide's budget loop_guide_time) and follows that path while the living map keeps it
-    # clear; PMAF plans period by period where it is blocked or none was safe
+    # The closed loop plans its first frame the whole way as plan --depth does (the arm at
+    # rest meanwhile: up to guide_time and more) and follows that path while the living map
+    # keeps it clear; PMAF plans period by period where it is blocked or none was safe
     # (control.reactive; docs/closed_loop.md). false: PMAF from the first period on.
     loop_commit: bool = True
 

@@ -19,16 +19,16 @@ circular-field memory starts afresh each frame.
 
 With verify.loop_commit (the default) the first frame that shows the workspace is planned
 the whole way as plan --depth plans it (the model's candidates verified for the whole arm
-against that frame's map and unseen space, the guide where none is safe; the guide's
-budget is verify.loop_guide_time). The loop then follows that path while every frame's
-living map keeps what is left of it clear, and PMAF plans period by period from where the
-arm is once the map shows it blocked, or where no plan was safe.
+against that frame's map and unseen space, the guide where none is safe, within
+verify.guide_time), the arm at rest meanwhile. The loop then follows that path while every
+frame's living map keeps its next COMMIT_HORIZON s clear, and PMAF plans period by period
+from where the arm is once the map shows it blocked, or where no plan was safe.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -66,12 +66,17 @@ RESYNC_JOINT = 0.01
 # planning periods of the committed path ahead of the arm that a period's motion aims at
 # (then one period, where the chord to two cuts into the map)
 COMMIT_LOOKAHEAD = (2, 1)
-# The committed path's rest is re-checked each period at every COMMIT_CHECK_EVERY-th state
-# and between them where a sphere moves more than COMMIT_CHECK_STEP m, with the coarse
-# sphere model: it only decides whether to keep following (what is commanded is checked
-# densely with both models, _check). 17.7 -> 2.8 ms for a rest of 75-92 states against the
-# dense check (validation scenes, seed 3000).
-COMMIT_CHECK_EVERY, COMMIT_CHECK_STEP = 3, 0.05
+# Each period the committed path's next COMMIT_HORIZON s are re-checked against the living
+# map, at every COMMIT_CHECK_EVERY-th state and between them where a sphere moves more than
+# COMMIT_CHECK_STEP m: it only decides whether to keep following (what is commanded is
+# checked densely, _check), and a stretch far ahead is checked again when the arm comes
+# near it, on the frames seen from nearer (the whole rest at every state took 17.7 ms for
+# 92 states, and a 1 mm overlap near a shelf goal, 3 s ahead, dropped a path that was safe)
+COMMIT_HORIZON, COMMIT_CHECK_EVERY, COMMIT_CHECK_STEP = 1.0, 3, 0.05
+# m of overlap with the living map that the stretch ahead may show and still be followed:
+# the path was verified on the first frame's perception, whose spheres sit some mm off the
+# living map's (centroids of other returns); the commanded stretch itself gets no slack
+COMMIT_SLACK = 0.005
 
 
 @dataclass(frozen=True)
@@ -216,12 +221,9 @@ class ReactivePlanner:
         if self.gains is None or not self.cfg.verify.loop_commit:
             return
         t0 = time.perf_counter()
-        cfg = self.cfg
-        cfg = replace(cfg, verify=replace(cfg.verify, guide_time=cfg.verify.loop_guide_time))
+        request = PlanRequest(goal=self.goal, start_q=q)
         try:
-            plan = plan_from_depth(
-                depth, camera, PlanRequest(goal=self.goal, start_q=q), self.gains_fn, cfg
-            )
+            plan = plan_from_depth(depth, camera, request, self.gains_fn, self.cfg)
         except CfplanError:  # e.g. the goal inside what this frame shows: PMAF plans
             plan = None
         timings["first_plan_s"] = time.perf_counter() - t0
@@ -242,18 +244,19 @@ class ReactivePlanner:
         self._along += int(np.argmin(np.linalg.norm(window - self.limiter.q, axis=1)))
         if self._along == len(path) - 1 and not self.limiter.moving:
             return  # at the path's end short of the goal: PMAF goes on from there
-        if not self._still_clear(path[self._along :], grid):
+        ahead = int(round(COMMIT_HORIZON / self.cfg.rollout.control_dt))
+        if not self._still_clear(path[self._along : self._along + ahead + 1], grid):
             return
         for ahead in COMMIT_LOOKAHEAD:
             yield path[min(self._along + ahead * per_tick, len(path) - 1)]
 
     def _still_clear(self, rest: np.ndarray, grid) -> bool:
-        """Whether the committed path's rest (n, 7) keeps clear of the map's voxels (coarse
-        model, COMMIT_CHECK_STEP) and out of its unseen space (verify.unseen)."""
+        """Whether the committed path's stretch ahead (n, 7) keeps clear of the map's voxels
+        (COMMIT_CHECK_STEP) and out of its unseen space (verify.unseen)."""
         rest = np.vstack([rest[::COMMIT_CHECK_EVERY], rest[-1:]])
         if grid is not None:
-            checked = check_path(rest, grid, step=COMMIT_CHECK_STEP, fine=False)
-            if checked.contact or checked.clearance_min < self.cfg.verify.loop_margin:
+            checked = check_path(rest, grid, step=COMMIT_CHECK_STEP, fine=True)
+            if checked.clearance_min < self.cfg.verify.loop_margin - COMMIT_SLACK:
                 return False
         if self.cfg.verify.unseen != "refuse":
             return True
