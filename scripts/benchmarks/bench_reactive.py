@@ -39,7 +39,10 @@ def main() -> None:
     rows = {"map (mask + fuse)": [], "plan": [], "check": [], "step (total)": []}
     statuses = []
     with SimWorld() as world:
-        world.set_obstacles(make_primitive(BOX, (0.55, 0.05, 0.30), (0.05, 0.12, 0.08)))
+        # a box on the way and a slab under the workspace (a first frame that shows enough
+        # of the workspace to plan the whole way on: verify.loop_commit)
+        box = make_primitive(BOX, (0.55, 0.05, 0.30), (0.05, 0.12, 0.08))
+        world.set_obstacles(box.concat(make_primitive(BOX, (0.6, 0.0, -0.03), (0.3, 0.5, 0.02))))
         loop = ReactivePlanner(fixed_gains(default_gains(cfg.planner)), cfg)
         for warm in (True, False):
             q = np.array(cfg.robot.home_q)
@@ -53,6 +56,9 @@ def main() -> None:
                 q = command.q
                 if warm:
                     continue
+                if k == 0:  # the whole-way plan (loop_commit), the arm at rest
+                    first = (total, loop.commitment)
+                    continue
                 statuses.append(command.status)
                 rows["step (total)"].append(total)
                 rows["map (mask + fuse)"].append(command.timings["map_s"])
@@ -60,7 +66,10 @@ def main() -> None:
                 rows["check"].append(command.timings.get("check_s", 0.0))
                 if command.status == "reached":
                     break
-    print(f"{args.width} x {args.height}, {len(statuses)} ticks, last status {statuses[-1]}")
+    print(
+        f"{args.width} x {args.height}, {len(statuses)} ticks after the first, last status "
+        f"{statuses[-1]}; first tick {first[0] * 1e3:.1f} ms (first plan: {first[1] or '-'})"
+    )
     print(percentile_table(rows, "ms", 1e3))
     print(f"step p99 {np.percentile(rows['step (total)'], 99) * 1e3:.1f} ms "
           "(targets: median <= 30 ms, p99 <= 60 ms)")  # fmt: skip
