@@ -12,16 +12,10 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import os
 from pathlib import Path
 
 import numba
 from numba.core import caching
-
-try:
-    import fcntl
-except ImportError:  # Windows: each process compiles for itself
-    fcntl = None
 
 PACKAGE = Path(__file__).resolve().parents[1]
 MARKER = b"from cfplan.core.jit import"
@@ -79,43 +73,6 @@ _install()
 
 
 def kernel(function=None, **options):
-    """numba.njit(cache=True, **options) with the package-wide stamp, compiled by one
-    process at a time (compiled_once); usable bare or called."""
-
-    def decorate(fn):
-        return compiled_once(numba.njit(cache=True, **options)(fn))
-
+    """numba.njit(cache=True, **options) with the package-wide stamp; usable bare or called."""
+    decorate = numba.njit(cache=True, **options)
     return decorate if function is None else decorate(function)
-
-
-_HELD: set[str] = set()  # the kernels' lock files this process holds
-
-
-def compiled_once(dispatcher):
-    """The dispatcher with its compile() (load from the on-disk cache, else compile and
-    save) under a file lock beside its cache index: where several processes start on a cold
-    cache (pytest's workers, labelling workers), one compiles a kernel and the others load
-    it instead of compiling it too (a fresh `make test` compiled the closed loop's kernels
-    in both workers at once, 25 s each). Locks follow calls (a kernel compiles the kernels
-    it calls while it holds its own), and calls form no cycle: no two processes wait on
-    each other. Without a writable cache folder, no lock."""
-    compile_unlocked = dispatcher.compile
-    lock_path = dispatcher._cache._cache_file._index_path + ".lock"
-
-    def compile(sig):
-        if fcntl is None or lock_path in _HELD:  # in its own compile: another signature
-            return compile_unlocked(sig)
-        try:
-            handle = os.open(lock_path, os.O_RDWR | os.O_CREAT, 0o644)
-        except OSError:
-            return compile_unlocked(sig)
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX)
-            _HELD.add(lock_path)
-            return compile_unlocked(sig)
-        finally:
-            _HELD.discard(lock_path)
-            os.close(handle)  # releases the lock
-
-    dispatcher.compile = compile
-    return dispatcher

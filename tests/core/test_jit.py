@@ -2,8 +2,6 @@
 
 import shutil
 
-import pytest
-
 from cfplan.core import jit
 from cfplan.robot import kinematics
 
@@ -27,27 +25,3 @@ def test_every_kernel_is_cached_under_the_package_stamp():
             locator, jit.InTreeLocator | jit.UserWideLocator | jit.UserProvidedLocator
         )
         assert locator.get_source_stamp() == jit.package_stamp()
-
-
-@pytest.mark.slow  # two fresh interpreters
-def test_processes_on_a_cold_cache_compile_a_kernel_once(tmp_path):
-    """Two processes call the same kernel at once on an empty cache folder: one compiles
-    it (a cache miss) while the other waits on the lock and loads what was saved."""
-    import os
-    import subprocess
-    import sys
-
-    code = (
-        "import numpy as np\n"
-        "from cfplan.core.geometry import _sphere_clearance as k\n"
-        "k(np.zeros((2, 3)), np.zeros((1, 3)), np.ones(1))\n"
-        "print(sum(k.stats.cache_misses.values()), sum(k.stats.cache_hits.values()))\n"
-    )
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
-    procs = [
-        subprocess.Popen([sys.executable, "-c", code], env=env, stdout=subprocess.PIPE, text=True)
-        for _ in range(2)
-    ]
-    counts = sorted(tuple(map(int, p.communicate(timeout=300)[0].split())) for p in procs)
-    assert [p.returncode for p in procs] == [0, 0]
-    assert counts == [(0, 1), (1, 0)]  # one loaded, one compiled
