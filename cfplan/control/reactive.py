@@ -77,6 +77,10 @@ COMMIT_HORIZON, COMMIT_CHECK_EVERY, COMMIT_CHECK_STEP = 1.0, 3, 0.05
 # the path was verified on the first frame's perception, whose spheres sit some mm off the
 # living map's (centroids of other returns); the commanded stretch itself gets no slack
 COMMIT_SLACK = 0.005
+# whole-way plans after the first, per task: where the committed path is blocked the arm
+# brakes to rest along the stop checked with its last command and plans the whole way again
+# from there on that frame (PMAF takes over once these are spent or none is safe)
+WHOLE_WAY_REPLANS = 2
 
 
 @dataclass(frozen=True)
@@ -131,6 +135,8 @@ class ReactivePlanner:
         # how the first plan went: "" (not yet), "followed", "blocked" (the map closed the
         # committed path), "none safe" (no candidate and no guide was safe)
         self.commitment = ""
+        self.whole_way_plans = 0  # planned the whole way this task (the first included)
+        self._replan = False  # a whole-way plan is due once the arm is at rest
 
     @staticmethod
     def load(
@@ -156,6 +162,7 @@ class ReactivePlanner:
         self._braking, self._measured, self.resyncs = None, None, 0
         self._ticks = 0
         self._committed, self._along, self.commitment = None, 0, ""
+        self.whole_way_plans, self._replan = 0, False
         on = self.follows_guides and self.cfg.verify.loop_guide
         self.guide = LoopGuide(self.cfg, self.goal, self.limiter.q) if on else None
 
@@ -182,12 +189,19 @@ class ReactivePlanner:
         self._ticks += 1
         if self.gains is None:
             self._first_frame(depth, camera, q, ee, timings)
+        elif self._replan and not self.limiter.moving:
+            self._replan = False
+            self._plan_whole_way(depth, camera, q, timings)
         for target in self._committed_targets(grid):
             motion, after, status, clearance = self._checked_motion(target, grid, timings)
             if status == "moving":
                 timings["plan_s"] = time.perf_counter() - t0 - timings["check_s"]
                 return self._move(motion, after, clearance, timings)
-        self._drop_commitment()
+        if self._drop_commitment() and self.whole_way_plans <= WHOLE_WAY_REPLANS:
+            self._replan = True  # brake to rest, then plan the whole way from there
+        if self._replan:
+            timings["plan_s"] = time.perf_counter() - t0
+            return self._stop("stopped-unsafe", timings, np.inf)
         target = self._target(q, ee, voxels, grid)
         if target is None:  # no way from here on this map
             timings["plan_s"] = time.perf_counter() - t0
@@ -218,9 +232,14 @@ class ReactivePlanner:
         """The task's gains from the first frame that shows the workspace and, with
         verify.loop_commit, the path planned the whole way on it (timings' first_plan_s)."""
         self.gains = self._first_gains(depth, camera, q, ee)
-        if self.gains is None or not self.cfg.verify.loop_commit:
-            return
+        if self.gains is not None and self.cfg.verify.loop_commit:
+            self._plan_whole_way(depth, camera, q, timings)
+
+    def _plan_whole_way(self, depth, camera, q, timings: dict) -> None:
+        """Plan from q (the arm at rest) to the goal on this frame as plan --depth plans,
+        and commit to the path where it is safe (timings' first_plan_s)."""
         t0 = time.perf_counter()
+        self.whole_way_plans += 1
         request = PlanRequest(goal=self.goal, start_q=q)
         try:
             plan = plan_from_depth(depth, camera, request, self.gains_fn, self.cfg)
@@ -264,10 +283,13 @@ class ReactivePlanner:
         exposure = unseen_exposure(rest, times, self.map.visibility(), 0.0)
         return not exposure.exceeds(self.cfg.verify.unseen_tolerance)
 
-    def _drop_commitment(self) -> None:
-        """PMAF plans from here on: the planner's point restarts at the end effector."""
-        if self._committed is not None:
-            self._committed, self.commitment, self._x = None, "blocked", None
+    def _drop_commitment(self) -> bool:
+        """PMAF plans from here on: the planner's point restarts at the end effector. Whether
+        a committed path was dropped."""
+        if self._committed is None:
+            return False
+        self._committed, self.commitment, self._x = None, "blocked", None
+        return True
 
     def _target(self, q, ee, voxels, grid) -> np.ndarray | None:
         """The joint target (7,) of this planning period (None: no motion found): the end of

@@ -114,6 +114,7 @@ def run(request: RunStreamRequest, cfg: Config) -> StreamRun:
         "worst_limit_ratio": sent_motion.worst_ratio,
         "resyncs": loop.resyncs,
         "first_plan": loop.commitment,  # followed, blocked, none safe ('' if never planned)
+        "whole_way_plans": loop.whole_way_plans,
         "stream": str(request.stream),
     }
     if loop.guide is not None:  # verify.loop_guide: how the guides went

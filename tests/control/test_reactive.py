@@ -56,7 +56,8 @@ def test_a_box_dropped_into_the_way_is_never_touched(world):
 
     statuses, touched, q, loop = closed_loop(world, camera, 30, drop)
     assert not touched and set(statuses) <= set(STATUSES)
-    assert loop.commitment == "blocked"  # the first plan's path ran through where it fell
+    # the first plan's path ran through where it fell: the arm braked and planned again
+    assert loop.whole_way_plans >= 2
     world.set_q(q)
     assert world.arm_min_distance(0.5) > 0.0  # held off the box it had not seen at first
 
