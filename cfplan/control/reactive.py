@@ -21,8 +21,9 @@ With verify.loop_commit (the default) the first frame that shows the workspace i
 the whole way as plan --depth plans it (the model's candidates verified for the whole arm
 against that frame's map and unseen space, the guide where none is safe, within
 verify.guide_time), the arm at rest meanwhile. The loop then follows that path while every
-frame's living map keeps its next COMMIT_HORIZON s clear, and PMAF plans period by period
-from where the arm is once the map shows it blocked, or where no plan was safe.
+frame's living map keeps its next COMMIT_HORIZON s clear; where the map shows it blocked the
+arm brakes to rest and plans the whole way again (WHOLE_WAY_REPLANS times at most), and
+PMAF plans period by period from where the arm is after that, or where no plan was safe.
 """
 
 from __future__ import annotations
@@ -253,8 +254,8 @@ class ReactivePlanner:
 
     def _committed_targets(self, grid):
         """The joint targets along the committed path, COMMIT_LOOKAHEAD periods ahead of
-        where the arm has come to, while the living map keeps the rest of the path clear
-        (none once it does not)."""
+        where the arm has come to, while the living map keeps the path's next
+        COMMIT_HORIZON s clear (none once it does not)."""
         if self._committed is None:
             return
         path = self._committed
@@ -263,8 +264,8 @@ class ReactivePlanner:
         self._along += int(np.argmin(np.linalg.norm(window - self.limiter.q, axis=1)))
         if self._along == len(path) - 1 and not self.limiter.moving:
             return  # at the path's end short of the goal: PMAF goes on from there
-        ahead = int(round(COMMIT_HORIZON / self.cfg.rollout.control_dt))
-        if not self._still_clear(path[self._along : self._along + ahead + 1], grid):
+        horizon = int(round(COMMIT_HORIZON / self.cfg.rollout.control_dt))
+        if not self._still_clear(path[self._along : self._along + horizon + 1], grid):
             return
         for ahead in COMMIT_LOOKAHEAD:
             yield path[min(self._along + ahead * per_tick, len(path) - 1)]
@@ -277,11 +278,16 @@ class ReactivePlanner:
             checked = check_path(rest, grid, step=COMMIT_CHECK_STEP, fine=True)
             if checked.clearance_min < self.cfg.verify.loop_margin - COMMIT_SLACK:
                 return False
+        return not self._too_deep_unseen(rest)
+
+    def _too_deep_unseen(self, states: np.ndarray) -> bool:
+        """Whether the arm at states (n, 7) passes deeper into the map's unseen space than
+        verify.unseen_tolerance (never with verify.unseen free)."""
         if self.cfg.verify.unseen != "refuse":
-            return True
-        times = np.arange(len(rest), dtype=float)
-        exposure = unseen_exposure(rest, times, self.map.visibility(), 0.0)
-        return not exposure.exceeds(self.cfg.verify.unseen_tolerance)
+            return False
+        times = np.arange(len(states), dtype=float)
+        exposure = unseen_exposure(states, times, self.map.visibility(), 0.0)
+        return exposure.exceeds(self.cfg.verify.unseen_tolerance)
 
     def _drop_commitment(self) -> bool:
         """PMAF plans from here on: the planner's point restarts at the end effector. Whether
@@ -372,11 +378,8 @@ class ReactivePlanner:
             clearance = checked.clearance_min
             if checked.contact or clearance < self.cfg.verify.loop_margin:
                 return "stopped-unsafe", clearance
-        if self.cfg.verify.unseen == "refuse":
-            times = np.arange(len(stretch), dtype=float)
-            exposure = unseen_exposure(stretch, times, self.map.visibility(), 0.0)
-            if exposure.exceeds(self.cfg.verify.unseen_tolerance):
-                return "stopped-unseen", clearance
+        if self._too_deep_unseen(stretch):
+            return "stopped-unseen", clearance
         return "moving", clearance
 
     def _stop(self, status: str, timings: dict, clearance: float) -> Command:
