@@ -246,13 +246,13 @@ def evaluate_cmd(
             "verified ones only when named).",
         ),
     ] = None,
-    rrt_time: Annotated[
-        float | None,
+    rrt_iterations: Annotated[
+        int | None,
         typer.Option(
-            "--rrt-time",
-            help="RRT-Connect's limit [s] (default: verify.guide_time, the guide's; "
-            "rrt-replan: verify.loop_guide_time).",
-            min=0.001,
+            "--rrt-iterations",
+            help="RRT-Connect's budget in iterations (default: verify.guide_iterations, the "
+            "guide's; rrt-replan: verify.loop_guide_iterations).",
+            min=1,
         ),
     ] = None,
     candidates: Annotated[
@@ -279,7 +279,7 @@ def evaluate_cmd(
     command = "cfplan " + " ".join(shlex.quote(a) for a in sys.argv[1:])
     request = stage.EvaluateRequest(
         scenes=scenes, out=out, methods=methods, model=model, fixed=fixed, labels=labels,
-        family_fixed=fixed_family, rrt_time_limit=rrt_time, candidates=candidates, pick=pick,
+        family_fixed=fixed_family, rrt_iterations=rrt_iterations, candidates=candidates, pick=pick,
         command=command, progress=True,
     )  # fmt: skip
     stage.run(request, _config(config, set_))

@@ -5,7 +5,7 @@ touches what the map now holds (or passes through unseen space).
 `ReplanningRRT` is a ReactivePlanner with another planner inside: the same map, the same
 online limiter and the same check of each command with the stop after it, so that the two
 loops differ only in how they choose where to go. Its ticks wait for the sampler when it
-re-plans (up to `time_limit` s): evaluate reports the tick latency that costs.
+re-plans (up to `iterations` of RRT-Connect): evaluate reports the tick latency that costs.
 """
 
 from __future__ import annotations
@@ -34,9 +34,9 @@ class ReplanningRRT(ReactivePlanner):
 
     follows_guides = False  # it is a sampler's path itself
 
-    def __init__(self, cfg: Config, time_limit: float = 1.0):
+    def __init__(self, cfg: Config, iterations: int):
         super().__init__(None, cfg)
-        self.time_limit = time_limit
+        self.iterations = iterations
         self.replans = 0
         self._path: np.ndarray | None = None  # (P, 7), PATH_STEP apart
         self._at = 0.0  # how far along it (rad) the target is
@@ -82,7 +82,7 @@ class ReplanningRRT(ReactivePlanner):
             return None
         motion = perceived_motion(grid, seen, self.cfg.verify.unseen_tolerance)
         result = plan_rrt_connect(
-            valid, q, goal_q, self.time_limit, valid_motion=motion, max_step=MAP_MAX_STEP
+            valid, q, goal_q, self.iterations, valid_motion=motion, max_step=MAP_MAX_STEP
         )
         return _resampled(result.q, PATH_STEP) if result.solved else None
 

@@ -9,8 +9,12 @@ the goal pose by damped least squares from several seeds on that same model."""
 from __future__ import annotations
 
 import atexit
+import contextlib
+import ctypes
 import importlib.util
 import os
+import pickle
+import signal
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -25,12 +29,15 @@ from cfplan.robot.kinematics import arm_spheres, ee_position
 from cfplan.robot.panda import PLAN_Q_LOWER, PLAN_Q_UPPER
 from cfplan.sim.rollout import Controller
 
+PR_SET_PDEATHSIG = 1  # prctl option (linux/prctl.h)
+
 
 @dataclass(frozen=True)
 class RRTResult:
     solved: bool
     q: np.ndarray  # (T, 7) joint path (start only when unsolved)
-    wall_time: float
+    wall_time: float  # s, the query's whole time (the child's fork included)
+    iterations: int  # the budget's rounds it used
 
 
 def _silence_exit_leak_report() -> None:
@@ -47,43 +54,60 @@ def _silence_exit_leak_report() -> None:
     atexit.register(mute)
 
 
-_READY = False
-
-
-def _setup_once(ou, seed: int) -> None:
-    """OMPL's generator can be seeded once per process, before its first use: the same
-    command then plans the same paths."""
-    global _READY
-    if _READY:
-        return
-    _silence_exit_leak_report()
-    ou.setLogLevel(ou.LogLevel.LOG_NONE)
-    ou.RNG.setSeed(seed + 1)  # OMPL rejects 0
-    _READY = True
-
-
 def plan_rrt_connect(
     valid_q: Callable[[np.ndarray], bool],
     start_q: np.ndarray,
     goal_q: np.ndarray,
-    time_limit: float = 2.0,
+    iterations: int,
     resolution: float = 0.002,
     seed: int = 0,
     valid_motion: Callable[[np.ndarray, np.ndarray], bool] | None = None,
     max_step: float | None = None,
 ) -> RRTResult:
     """Plan from start_q to goal_q (7,) where valid_q (joint angles (7,) -> bool) says:
-    sim.world.world_validity on the true scene, perceived_validity on a map. `resolution`:
-    OMPL's motion-check step as a fraction of the joint-space extent, where OMPL checks a
-    motion state by state; valid_motion (a, b -> bool, e.g. perceived_motion) checks a
-    whole motion in one call instead. max_step: the longest edge the trees grow (rad, joint
-    space; None: OMPL's default, a fifth of the space's extent, about 2.6 rad). OMPL is
-    imported here, where it is first needed (the [baselines] extra)."""
+    sim.world.world_validity on the true scene, perceived_validity on a map. iterations:
+    RRT-Connect's budget, its main loop's rounds (a sample, and both trees grown towards
+    it), not seconds: the same query gives the same path on any machine, however busy.
+    `resolution`: OMPL's motion-check step as a fraction of the joint-space extent, where
+    OMPL checks a motion state by state; valid_motion (a, b -> bool, e.g. perceived_motion)
+    checks a whole motion in one call instead. max_step: the longest edge the trees grow
+    (rad, joint space; None: OMPL's default, a fifth of the space's extent, about 2.6 rad).
+
+    OMPL seeds each generator it makes from one process-wide sequence that can be seeded
+    once, so a query's samples would depend on every query the process ran before. Where
+    the system can fork, each query runs in a child forked for it, whose sequence starts
+    from `seed`: a query's path depends on the query only (whatever ran before it in this
+    worker, whatever the number of workers). OMPL is imported there, where it is first
+    needed (the [baselines] extra)."""
+    if iterations < 1:
+        raise CfplanError(f"RRT-Connect's budget must be at least 1 iteration, got {iterations}")
+    query = (valid_q, start_q, goal_q, iterations, resolution, seed, valid_motion, max_step)
+    t0 = time.perf_counter()
+    if hasattr(os, "fork"):
+        solved, q, used = _in_forked_child(_solve, query)
+    else:  # no fork (Windows): seeded once per process, as OMPL allows
+        solved, q, used = _solve(*query)
+    wall = time.perf_counter() - t0
+    if not solved:
+        return RRTResult(False, np.asarray(start_q, float)[None], wall, used)
+    return RRTResult(True, q, wall, used)
+
+
+_SEEDED = False
+
+
+def _solve(valid_q, start_q, goal_q, iterations, resolution, seed, valid_motion, max_step):
+    """RRT-Connect in this process: (solved, joint path (T, 7) or None, iterations used)."""
     from ompl import base as ob
     from ompl import geometric as og
     from ompl import util as ou
 
-    _setup_once(ou, seed)
+    global _SEEDED
+    if not _SEEDED:  # a fresh child, or the first query of a process that cannot fork
+        _silence_exit_leak_report()
+        ou.setLogLevel(ou.LogLevel.LOG_NONE)
+        ou.RNG.setSeed(seed + 1)  # OMPL rejects 0
+        _SEEDED = True
     space = ob.RealVectorStateSpace(7)
     bounds = ob.RealVectorBounds(7)
     for i in range(7):
@@ -91,11 +115,7 @@ def plan_rrt_connect(
         bounds.setHigh(i, float(PLAN_Q_UPPER[i]))
     space.setBounds(bounds)
     ss = og.SimpleSetup(space)
-
-    def valid(state) -> bool:
-        return valid_q(_joints(state))
-
-    ss.setStateValidityChecker(valid)
+    ss.setStateValidityChecker(lambda state: valid_q(_joints(state)))
     info = ss.getSpaceInformation()
     info.setStateValidityCheckingResolution(resolution)
     if valid_motion is not None:
@@ -109,18 +129,60 @@ def plan_rrt_connect(
     if max_step is not None:
         planner.setRange(max_step)
     ss.setPlanner(planner)
-    t0 = time.perf_counter()
-    solved = bool(ss.solve(time_limit)) and ss.haveExactSolutionPath()
-    if solved:
-        # simplifyMax, not simplifySolution(seconds): a time budget makes the path depend on
-        # how busy the machine is; this runs the same shortcuts and smoothing to the end.
-        ss.getPathSimplifier().simplifyMax(ss.getSolutionPath())
-    wall = time.perf_counter() - t0
+    rounds = [0]
+
+    def spent() -> bool:  # asked once a round
+        rounds[0] += 1
+        return rounds[0] > iterations
+
+    solved = bool(ss.solve(ob.PlannerTerminationCondition(spent))) and ss.haveExactSolutionPath()
+    used = min(rounds[0], iterations)
     if not solved:
-        return RRTResult(False, np.asarray(start_q, float)[None], wall)
+        return False, None, used
+    # simplifyMax, not simplifySolution(seconds): a time budget makes the path depend on
+    # how busy the machine is; this runs the same shortcuts and smoothing to the end.
+    ss.getPathSimplifier().simplifyMax(ss.getSolutionPath())
     path = ss.getSolutionPath()
     q = np.array([[path.getState(k)[i] for i in range(7)] for k in range(path.getStateCount())])
-    return RRTResult(True, q, wall)
+    return True, q, used
+
+
+def _in_forked_child(fn, args):
+    """fn(*args) in a child forked for it (it dies with this process); its result, or the
+    exception it raised, comes back through a pipe."""
+    read_end, write_end = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the child: never returns
+        status = 0
+        try:
+            os.close(read_end)
+            _die_with_parent()
+            try:
+                payload = (True, fn(*args))
+            except BaseException as exc:  # noqa: BLE001 (handed to the parent)
+                payload = (False, exc)
+            with os.fdopen(write_end, "wb") as out:
+                pickle.dump(payload, out)
+        except BaseException:  # noqa: BLE001 (nothing to hand on: exit nonzero)
+            status = 1
+        finally:
+            os._exit(status)
+    os.close(write_end)
+    with os.fdopen(read_end, "rb") as inp:
+        data = inp.read()
+    _, status = os.waitpid(pid, 0)
+    if not data:
+        raise CfplanError(f"RRT-Connect's process ended without an answer (status {status})")
+    ok, value = pickle.loads(data)
+    if not ok:
+        raise value
+    return value
+
+
+def _die_with_parent() -> None:
+    """Ask the kernel (Linux) to end this process with its parent."""
+    with contextlib.suppress(OSError, AttributeError):  # not Linux: a query ends by itself
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
 
 
 def _joints(state) -> np.ndarray:
@@ -212,7 +274,7 @@ def map_goal_pose(goal, start_q, valid, grid, cfg, far_seeds: int = IK_FAR_SEEDS
     return goal_q
 
 
-def plan_on_map(grid, visibility, start_q, goal, cfg, time_limit: float) -> RRTResult | None:
+def plan_on_map(grid, visibility, start_q, goal, cfg, iterations: int) -> RRTResult | None:
     """RRT-Connect against what the camera saw (perceived_validity with `visibility` where
     verify.unseen refuses unseen space, else None), to a goal pose by IK from the start,
     the home pose and IK_SEEDS poses round the start. None where the start already touches
@@ -227,7 +289,7 @@ def plan_on_map(grid, visibility, start_q, goal, cfg, time_limit: float) -> RRTR
     if goal_q is None:
         return None
     return plan_rrt_connect(
-        valid, start, goal_q, time_limit, valid_motion=motion, max_step=MAP_MAX_STEP
+        valid, start, goal_q, iterations, valid_motion=motion, max_step=MAP_MAX_STEP
     )
 
 
@@ -244,7 +306,7 @@ def guide_of(q: np.ndarray) -> Guide:
 def map_guide(grid, visibility, start_q, goal, cfg, timings: dict | None = None):
     """The guide sim.verify asks for (verify.guide), as a function of nothing: RRT-Connect
     on the perceived voxels (grid) and, with verify.unseen refuse, the unseen space
-    (visibility), within verify.guide_time; it returns the Guide, or None where none is
+    (visibility), within verify.guide_iterations; it returns the Guide, or None where none is
     found. None where verify.guide is never (or auto without OMPL). The planner's time goes
     to timings["guide_s"]."""
     if guide_policy(cfg) == "never":
@@ -253,7 +315,7 @@ def map_guide(grid, visibility, start_q, goal, cfg, timings: dict | None = None)
 
     def plan() -> Guide | None:
         t0 = time.perf_counter()
-        res = plan_on_map(grid, seen, start_q, goal, cfg, cfg.verify.guide_time)
+        res = plan_on_map(grid, seen, start_q, goal, cfg, cfg.verify.guide_iterations)
         if timings is not None:
             timings["guide_s"] = time.perf_counter() - t0
         return guide_of(res.q) if res is not None and res.solved else None

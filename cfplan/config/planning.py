@@ -205,20 +205,25 @@ class VerifyConfig:
     # candidate fails too, the guide's own path is checked. never: no guide; fallback: only
     # where no unguided candidate is a safe success; always: the guide is planned first
     # and its candidate tried first; auto: fallback where OMPL is installed, else never.
-    # guide_time: RRT-Connect's limit (s), also evaluate's RRT-Connect rows' unless
-    # --rrt-time says otherwise (the same budget: a fair comparison). Why fallback and 5 s
+    # guide_iterations: RRT-Connect's budget in rounds of its main loop (a sample, both
+    # trees grown towards it), not seconds, so that a plan does not depend on how busy the
+    # machine is; also evaluate's RRT-Connect rows' unless --rrt-iterations says otherwise
+    # (the same budget: a fair comparison). 15,000 rounds take about 4.5 s where a board
+    # scene has no path (0.3 ms a round; the 5 s budget before it). Why fallback and 5 s
     # (2 s before; validation scenes, learned + verify + guide: boards 70 -> 80 %, wide deep
     # cubbies 42 -> 58 %, crates and deep tables unchanged, mixed 94 % either way with plan
     # time p90 0.22 -> 0.30 s): docs/reach_around.md.
     guide: Literal["never", "fallback", "always", "auto"] = "auto"
-    guide_time: float = 5.0
+    guide_iterations: int = 15_000
     # The closed loop asks for a guide where it stalls (control.guidance: RRT-Connect on the
-    # living map in a worker process within loop_guide_time, taken up 0.5 s after that
-    # limit; needs OMPL).
+    # living map in a worker process within loop_guide_iterations, its answer taken up
+    # loop_guide_time + 0.5 s after the request; needs OMPL). loop_guide_iterations is also
+    # the monitor-and-replan baseline's budget (6,000: about 2 s where no path exists).
     loop_guide: bool = False
+    loop_guide_iterations: int = 6_000
     loop_guide_time: float = 2.0
     # The closed loop plans its first frame the whole way as plan --depth does (the arm at
-    # rest meanwhile: up to guide_time and more) and follows that path while the living map
+    # rest meanwhile: up to guide_iterations and more) and follows that path while the living map
     # keeps it clear; PMAF plans period by period where it is blocked or none was safe
     # (control.reactive; docs/closed_loop.md). false: PMAF from the first period on.
     loop_commit: bool = True
@@ -228,6 +233,7 @@ class VerifyConfig:
         _non_negative(self, out, "give_way_time")
         _within(self, out, "unseen_tolerance", 0.0, 1.0)
         _within(self, out, "loop_margin", 0.0, 0.2)
-        _within(self, out, "guide_time", 0.01, 60.0)
+        _within(self, out, "guide_iterations", 1, 1_000_000)
+        _within(self, out, "loop_guide_iterations", 1, 1_000_000)
         _within(self, out, "loop_guide_time", 0.01, 60.0)
         return out

@@ -47,8 +47,11 @@ def _worker():
 
 def plan_on_voxels(voxels: np.ndarray, q: np.ndarray, goal: np.ndarray, cfg: Config):
     """In the worker: RRT-Connect's joint path (T, 7) from q (7,) to goal (3,) among the
-    voxel spheres (N, 4) seen so far, or None (no goal pose, no path in loop_guide_time)."""
-    res = plan_on_map(VoxelGrid.build(voxels), None, q, goal, cfg, cfg.verify.loop_guide_time)
+    voxel spheres (N, 4) seen so far, or None (no goal pose, or no path within
+    verify.loop_guide_iterations)."""
+    res = plan_on_map(
+        VoxelGrid.build(voxels), None, q, goal, cfg, cfg.verify.loop_guide_iterations
+    )
     return res.q if res is not None and res.solved else None
 
 

@@ -155,12 +155,12 @@ def run_closed_loop(world: SimWorld, rec: SceneRecord, spec, cfg: Config) -> Met
 def run_rrt_perceived(world: SimWorld, rec: SceneRecord, spec, cfg: Config) -> MethodRun:
     """RRT-Connect against what the camera saw (the verified methods' information): refused
     where the start already touches the perceived voxels, where no goal pose is found on
-    that model or where the planner finds no path in its time; otherwise the path is
+    that model or where the planner finds no path within its budget; otherwise the path is
     judged on the true scene, claimed safe."""
     t0 = time.perf_counter()
     seen = scene_visibility(rec, cfg) if cfg.verify.unseen == "refuse" else None
     grid = VoxelGrid.build(rec.voxels)
-    res = plan_on_map(grid, seen, rec.start_q, rec.goal, cfg, spec.time_limit)
+    res = plan_on_map(grid, seen, rec.start_q, rec.goal, cfg, spec.iterations)
     wall = time.perf_counter() - t0
     if res is None or not res.solved:
         return refused(world, rec, cfg, wall)
@@ -168,8 +168,8 @@ def run_rrt_perceived(world: SimWorld, rec: SceneRecord, spec, cfg: Config) -> M
     return _judged(world, rec, res.q, ee, contact, cfg, wall, True, claimed=True)
 
 
-def run_rrt(world: SimWorld, rec: SceneRecord, cfg: Config, time_limit: float) -> MethodRun:
-    res = plan_rrt_connect(world_validity(world), rec.start_q, rec.goal_q, time_limit)
+def run_rrt(world: SimWorld, rec: SceneRecord, cfg: Config, iterations: int) -> MethodRun:
+    res = plan_rrt_connect(world_validity(world), rec.start_q, rec.goal_q, iterations)
     return run_joint_path(world, rec, res.q, cfg, res.wall_time, res.solved)
 
 

@@ -103,12 +103,13 @@ def gain_sources(
     candidates: int = DEFAULT_CANDIDATES,
     pick: str = "cheapest",
     family_fixed: Path | None = None,
-    rrt_time_limit: float | None = None,
+    rrt_iterations: int | None = None,
 ) -> dict[str, np.ndarray | GainSource | Verified | ClosedLoop]:
     """The gain methods among `names`: name -> a gain vector (36,), a function of the scene
-    or a Verified choice. rrt_time_limit: RRT-Connect's limit (None: verify.guide_time for
-    the perceived row, the guide's budget; verify.loop_guide_time for the replanning loop,
-    whose ticks wait on it). Files opened here are closed by `stack`."""
+    or a Verified choice. rrt_iterations: RRT-Connect's budget (None:
+    verify.guide_iterations for the perceived row, the guide's budget;
+    verify.loop_guide_iterations for the replanning loop, whose ticks wait on it). Files
+    opened here are closed by `stack`."""
     sources: dict[str, np.ndarray | GainSource | Verified | ClosedLoop] = {}
     predictor = None
     if set(MODEL_METHODS) & set(names):
@@ -138,11 +139,11 @@ def gain_sources(
         elif name == "closed-loop":
             sources[name] = ClosedLoop(predictor, cfg)
         elif name == "rrt-perceived":
-            limit = cfg.verify.guide_time if rrt_time_limit is None else rrt_time_limit
-            sources["rrt-connect (perceived)"] = PerceivedRRT(limit)
+            budget = cfg.verify.guide_iterations if rrt_iterations is None else rrt_iterations
+            sources["rrt-connect (perceived)"] = PerceivedRRT(budget)
         elif name == "rrt-replan":
-            limit = cfg.verify.loop_guide_time if rrt_time_limit is None else rrt_time_limit
-            sources["rrt-connect (re-planned on the map)"] = _replanning(cfg, limit)
+            budget = cfg.verify.loop_guide_iterations if rrt_iterations is None else rrt_iterations
+            sources["rrt-connect (re-planned on the map)"] = _replanning(cfg, budget)
         elif name == "oracle":
             lf = stack.enter_context(LabelsFile(labels))
             with ScenesFile(scenes) as sf:
@@ -246,8 +247,8 @@ class PerceivedRRT:
     sphere model against the perceived voxels and the unseen space, the goal pose by IK on
     that model), judged on the true scene like the verified methods."""
 
-    def __init__(self, time_limit: float):
-        self.time_limit = time_limit
+    def __init__(self, iterations: int):
+        self.iterations = iterations
 
 
 def with_guide(cfg: Config, policy: str) -> Config:
@@ -258,10 +259,10 @@ def with_guide(cfg: Config, policy: str) -> Config:
     return replace(cfg, verify=replace(cfg.verify, guide=policy))
 
 
-def _replanning(cfg: Config, time_limit: float) -> ClosedLoop:
+def _replanning(cfg: Config, iterations: int) -> ClosedLoop:
     from cfplan.baselines.replan import ReplanningRRT
 
-    return ClosedLoop(None, cfg, lambda: ReplanningRRT(cfg, time_limit))
+    return ClosedLoop(None, cfg, lambda: ReplanningRRT(cfg, iterations))
 
 
 def scene_visibility(rec: SceneRecord, cfg: Config):

@@ -85,8 +85,9 @@ class EvaluateRequest:
     fixed: Path | None = None
     labels: Path | None = None
     family_fixed: Path | None = None
-    # None: verify.guide_time (the guide's budget), for rrt-replan verify.loop_guide_time
-    rrt_time_limit: float | None = None
+    # None: verify.guide_iterations (the guide's budget), for rrt-replan
+    # verify.loop_guide_iterations
+    rrt_iterations: int | None = None
     candidates: int = DEFAULT_CANDIDATES
     pick: str = "cheapest"
     command: str = ""
@@ -106,13 +107,13 @@ def run(request: EvaluateRequest, cfg: Config) -> dict[str, dict[str, np.ndarray
         raise CfplanError(f"--candidates must be {limit}, got {r.candidates}")
     if r.pick not in PICKS:
         raise CfplanError(f"--pick must be one of {', '.join(PICKS)}, got {r.pick!r}")
-    rrt_time = cfg.verify.guide_time if r.rrt_time_limit is None else r.rrt_time_limit
+    rrt_budget = cfg.verify.guide_iterations if r.rrt_iterations is None else r.rrt_iterations
     with contextlib.ExitStack() as stack:
         sources = gain_sources(
             names, cfg, Path(r.scenes), r.model, r.fixed, r.labels, stack, r.candidates, r.pick,
-            r.family_fixed, r.rrt_time_limit,
+            r.family_fixed, r.rrt_iterations,
         )  # fmt: skip
-        rrt = rrt_time if "rrt" in names else None
+        rrt = rrt_budget if "rrt" in names else None
         return evaluate(Path(r.scenes), sources, cfg, r.out, rrt, r.command, r.progress)
 
 
@@ -121,13 +122,14 @@ def evaluate(
     gain_methods: dict[str, np.ndarray | GainSource | Verified],
     cfg: Config,
     out: str | Path,
-    rrt_time_limit: float | None = 2.0,
+    rrt_iterations: int | None = None,
     command: str = "",
     progress: bool = False,
 ) -> dict[str, dict[str, np.ndarray]]:
-    """Evaluate every method on every scene (RRT-Connect too unless rrt_time_limit is None).
+    """Evaluate every method on every scene (RRT-Connect on the true scene too, with that
+    budget, unless rrt_iterations is None).
     Returns method -> metric -> values (S,); writes results.h5, report.md and plots."""
-    names = [*gain_methods] + (["rrt-connect"] if rrt_time_limit is not None else [])
+    names = [*gain_methods] + (["rrt-connect"] if rrt_iterations is not None else [])
     table: dict[str, list[dict[str, float]]] = {m: [] for m in names}
     families: list[str] = []
     motions: list[str] = []
@@ -166,8 +168,8 @@ def evaluate(
                         continue
                     gains = spec(rec) if callable(spec) else spec
                     runs[name] = run_gains(world, rec, np.asarray(gains, float), cfg)
-                if rrt_time_limit is not None:
-                    runs["rrt-connect"] = run_rrt(world, rec, cfg, rrt_time_limit)
+                if rrt_iterations is not None:
+                    runs["rrt-connect"] = run_rrt(world, rec, cfg, rrt_iterations)
                 for name, r in runs.items():
                     table[name].append(r.metrics)
                 families.append(rec.family)

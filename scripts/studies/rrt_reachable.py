@@ -1,10 +1,10 @@
 """Are a scenes file's goals reachable at all? RRT-Connect on the true scene (PyBullet's link
-meshes) from each scene's start to its goal pose, with growing time limits: the first
-limit that solves it, or none.
+meshes) from each scene's start to its goal pose, with growing budgets (iterations): the
+first budget that solves it, or none.
 
-    python scripts/studies/rrt_reachable.py --scenes S.h5 [--limits 2,10,30]
+    python scripts/studies/rrt_reachable.py --scenes S.h5 [--budgets 6000,30000,100000]
 
-A scene family whose goals even this reference cannot reach within generous limits measures
+A scene family whose goals even this reference cannot reach within generous budgets measures
 nothing about a planner (docs/reach_around.md: deep cubbies with the default cells).
 """
 
@@ -22,9 +22,9 @@ from cfplan.storage.scenes import ScenesFile
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--scenes", required=True)
-    parser.add_argument("--limits", default="2,10,30")
+    parser.add_argument("--budgets", default="6000,30000,100000")
     args = parser.parse_args()
-    limits = [float(x) for x in args.limits.split(",")]
+    limits = [int(x) for x in args.budgets.split(",")]
     solved_within = dict.fromkeys(limits, 0)
     with ScenesFile(args.scenes) as scenes, SimWorld() as world:
         n = len(scenes.indices)
@@ -35,7 +35,7 @@ def main() -> None:
             for limit in limits:
                 res = plan_rrt_connect(world_validity(world), rec.start_q, rec.goal_q, limit)
                 verdict = "solved" if res.solved else "no"
-                tries.append(f"{limit:g} s: {verdict} ({res.wall_time:.1f})")
+                tries.append(f"{limit} iterations: {verdict} ({res.wall_time:.1f} s)")
                 if res.solved:
                     for larger in limits[limits.index(limit) :]:
                         solved_within[larger] += 1

@@ -3,10 +3,10 @@ whole-motion check (robot.distance.motion_checker), and with a given longest edg
 
 Per scene: the start must be valid on the map and a goal pose found (as plan_on_map does,
 with --far-seeds seeds anywhere in the joint limits after those near the start);
-then RRT-Connect runs within --time-limit, and a solved path is re-checked densely
+then RRT-Connect runs within --iterations, and a solved path is re-checked densely
 (check_path) against the map. Prints, per variant, the scenes solved and the wall times.
 
-    python scripts/studies/sampler_step.py --scenes S.h5 [--time-limit 2] \\
+    python scripts/studies/sampler_step.py --scenes S.h5 [--iterations 6000] \\
         [--variants state,motion] [--max-step default,0.5,1.0] [--far-seeds 0,16]
 
 The study of 2026-12-18 (docs/reach_around.md) ran it on validation scenes: boards
@@ -25,7 +25,7 @@ from cfplan.robot.distance import VoxelGrid, check_path
 from cfplan.storage.scenes import ScenesFile
 
 
-def run(recs, cfg, variant: str, max_step, time_limit: float, far_seeds: int) -> None:
+def run(recs, cfg, variant: str, max_step, iterations: int, far_seeds: int) -> None:
     solved, failed_check, walls = 0, 0, []
     tolerance = cfg.verify.unseen_tolerance
     for rec in recs:
@@ -40,7 +40,7 @@ def run(recs, cfg, variant: str, max_step, time_limit: float, far_seeds: int) ->
             walls.append("-")
             continue
         res = rrt.plan_rrt_connect(
-            valid, rec.start_q, goal_q, time_limit, valid_motion=motion, max_step=max_step
+            valid, rec.start_q, goal_q, iterations, valid_motion=motion, max_step=max_step
         )
         if res.solved:
             solved += 1
@@ -59,7 +59,7 @@ def run(recs, cfg, variant: str, max_step, time_limit: float, far_seeds: int) ->
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--scenes", required=True)
-    parser.add_argument("--time-limit", type=float, default=2.0)
+    parser.add_argument("--iterations", type=int, default=6000)
     parser.add_argument("--variants", default="state,motion")
     parser.add_argument("--max-step", default="default,0.5")
     parser.add_argument("--far-seeds", default=str(rrt.IK_FAR_SEEDS), help="e.g. 0,16")
@@ -71,7 +71,7 @@ def main() -> None:
         for step in args.max_step.split(","):
             max_step = None if step == "default" else float(step)
             for variant in args.variants.split(","):
-                run(recs, cfg, variant, max_step, args.time_limit, far)
+                run(recs, cfg, variant, max_step, args.iterations, far)
 
 
 if __name__ == "__main__":

@@ -17,7 +17,7 @@ GOAL = np.array([0.45, 0.35, 0.35])
 
 def run(world, ticks: int, on_tick=None, cfg=CFG):
     """(the loop, its statuses, whether a command touched the true scene, the last q)."""
-    loop = ReplanningRRT(cfg, time_limit=2.0)
+    loop = ReplanningRRT(cfg, iterations=6_000)
     loop.reset(GOAL, HOME)
     commands, touched = drive_loop(world, loop, CFG, ticks, on_tick)
     return loop, [c.status for c in commands], touched, commands[-1].q
@@ -26,8 +26,8 @@ def run(world, ticks: int, on_tick=None, cfg=CFG):
 @pytest.mark.parametrize("mover_margin", [0.0, 0.05])
 def test_it_reaches_the_goal_round_a_box_it_sees_planning_once(world, mover_margin):
     """Round one static box it plans once, or a few times where the box's faces it had not
-    seen block the path (OMPL's generator is seeded once per process, so a path depends on
-    what the process sampled before; 3 on a loaded machine). With perception.mover_margin
+    seen block the path (each query in its own seeded process: the same count on any
+    machine, whatever the process planned before). With perception.mover_margin
     the box is no mover: it re-planned 13 times when its corner's flickering cell and the
     cells rays carried past the arm saw free counted as one."""
     world.set_obstacles(make_primitive(BOX, (0.55, 0.05, 0.30), (0.05, 0.12, 0.08)))
@@ -35,7 +35,7 @@ def test_it_reaches_the_goal_round_a_box_it_sees_planning_once(world, mover_marg
     loop, statuses, touched, q = run(world, 80, cfg=cfg)
     assert statuses[-1] == "reached" and not touched
     assert np.linalg.norm(ee_position(q) - GOAL) <= CFG.rollout.stop_distance + 1e-9
-    assert loop.replans <= 3
+    assert loop.replans <= 2
 
 
 def test_a_box_dropped_onto_its_way_makes_it_plan_again_and_is_not_touched(world):

@@ -41,19 +41,19 @@ def test_unknown_methods_and_missing_inputs_are_refused(text, message):
 
 
 def test_the_samplers_budget_follows_the_guide_unless_given(tmp_path):
-    """rrt-perceived plans with the guide's budget (the same time: a fair comparison), the
-    replanning loop with the loop's (its ticks wait on it); --rrt-time sets both."""
+    """rrt-perceived plans with the guide's budget (the same iterations: a fair comparison),
+    the replanning loop with the loop's (its ticks wait on it); --rrt-iterations sets both."""
     import contextlib
 
     from cfplan.config import load_config, replace_section
     from cfplan.evaluation.methods import gain_sources
 
-    cfg = replace_section(load_config(), "verify", guide_time=4.0, loop_guide_time=1.5)
+    cfg = replace_section(load_config(), "verify", guide_iterations=400, loop_guide_iterations=150)
     names = ["rrt-perceived", "rrt-replan"]
     with contextlib.ExitStack() as stack:
         chosen = gain_sources(names, cfg, tmp_path / "s.h5", None, None, None, stack)
         given = gain_sources(names, cfg, tmp_path / "s.h5", None, None, None, stack,
-                             rrt_time_limit=0.7)  # fmt: skip
-    for sources, perceived, replan in ((chosen, 4.0, 1.5), (given, 0.7, 0.7)):
-        assert sources["rrt-connect (perceived)"].time_limit == perceived
-        assert sources["rrt-connect (re-planned on the map)"].make_loop().time_limit == replan
+                             rrt_iterations=70)  # fmt: skip
+    for sources, perceived, replan in ((chosen, 400, 150), (given, 70, 70)):
+        assert sources["rrt-connect (perceived)"].iterations == perceived
+        assert sources["rrt-connect (re-planned on the map)"].make_loop().iterations == replan

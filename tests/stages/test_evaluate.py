@@ -28,7 +28,7 @@ def test_a_verified_method_without_a_safe_candidate_refuses(tmp_path, smoke_scen
         "never safe": Verified(lambda rec: [still], unguided, "first"),
         "safe second": Verified(lambda rec: [still, good], unguided, "first"),
     }
-    arrays = evaluate(smoke_scenes, methods, smoke_cfg, tmp_path / "out", rrt_time_limit=None)
+    arrays = evaluate(smoke_scenes, methods, smoke_cfg, tmp_path / "out", rrt_iterations=None)
     never, second, default = arrays["never safe"], arrays["safe second"], arrays["default"]
     assert np.all(never["refused"] == 1) and not never["success"].any()
     assert not never["contact"].any() and np.all(never["path_length"] == 0)
@@ -54,7 +54,7 @@ def test_a_verified_method_is_judged_on_the_path_it_verified(tmp_path, smoke_sce
     path on the true scene, not a new rollout there."""
     good = default_gains(smoke_cfg.planner)
     methods = {"verified": Verified(lambda rec: [good], smoke_cfg, "first")}
-    arrays = evaluate(smoke_scenes, methods, smoke_cfg, tmp_path / "out", rrt_time_limit=None)
+    arrays = evaluate(smoke_scenes, methods, smoke_cfg, tmp_path / "out", rrt_iterations=None)
     judged = 0
     with ScenesFile(smoke_scenes) as sf:
         for i, k in enumerate(sf.indices):
