@@ -48,6 +48,7 @@ def load_config(path: str | Path | None = None, overrides: typing.Sequence[str] 
         raw = _read_yaml(Path(path))
     for item in overrides:
         _apply_override(raw, item)
+    _retire(raw, stored=False)
     return _build(Config, raw, prefix="", base=Config())
 
 
@@ -59,7 +60,27 @@ def config_from_yaml(text: str) -> Config:
         raise ConfigError("stored config is not valid YAML") from None
     if not isinstance(data, dict):
         raise ConfigError("stored config is not a mapping")
+    _retire(data, stored=True)
     return _build(Config, data, prefix="", base=Config())
+
+
+# Keys this version no longer reads -> what took their place. A file made before stays
+# readable (what it holds did not depend on them); a config the user gives is told the new key.
+RETIRED_KEYS = {
+    "verify.guide_time": "verify.guide_iterations (RRT-Connect's budget in iterations, not s)",
+}
+
+
+def _retire(raw: dict[str, Any], stored: bool) -> None:
+    """Drop RETIRED_KEYS from a stored config; name their successor where the user gave one."""
+    for dotted, successor in RETIRED_KEYS.items():
+        section, key = dotted.split(".")
+        values = raw.get(section)
+        if not isinstance(values, dict) or key not in values:
+            continue
+        if not stored:
+            raise ConfigError(f"config key '{dotted}' was retired: use {successor}")
+        del values[key]
 
 
 def config_to_yaml(cfg: Config) -> str:

@@ -64,3 +64,13 @@ def test_one_number_fills_a_per_agent_list():
     assert cfg.planner.gains.k_r == load_config().planner.gains.k_r
     with pytest.raises(ConfigError, match="must be a list"):
         load_config(None, ["planner.gains.k_cf=high"])
+
+
+def test_a_retired_key_names_its_successor_and_old_files_stay_readable():
+    """verify.guide_time (a time budget) gave way to verify.guide_iterations: a user's config
+    is told the new key; a file made before (its stored config holds the old key) is read."""
+    with pytest.raises(ConfigError, match="retired: use verify.guide_iterations"):
+        load_config(None, ["verify.guide_time=5"])
+    old = config_to_yaml(load_config()).replace("verify:\n", "verify:\n  guide_time: 5.0\n")
+    assert "guide_time" in old
+    assert config_from_yaml(old) == load_config()
