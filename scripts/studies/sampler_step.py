@@ -4,7 +4,9 @@ whole-motion check (robot.distance.motion_checker), and with a given longest edg
 Per scene: the start must be valid on the map and a goal pose found (as plan_on_map does,
 with --far-seeds seeds anywhere in the joint limits after those near the start);
 then RRT-Connect runs within --iterations, and a solved path is re-checked densely
-(check_path) against the map. Prints, per variant, the scenes solved and the wall times.
+(check_path) against the map. Prints, per variant, the scenes solved, the wall times and
+the iterations used (a scene with no path spends the whole budget: its ms per iteration
+says what a budget costs in seconds).
 
     python scripts/studies/sampler_step.py --scenes S.h5 [--iterations 6000] \\
         [--variants state,motion] [--max-step default,0.5,1.0] [--far-seeds 0,16]
@@ -45,13 +47,15 @@ def run(recs, cfg, variant: str, max_step, iterations: int, far_seeds: int) -> N
         if res.solved:
             solved += 1
             failed_check += check_path(res.q, grid).contact
-        walls.append(f"{res.wall_time:.2f}")
+        # per scene: wall [s] / iterations used, and the wall time per iteration [ms]
+        per = 1e3 * res.wall_time / max(res.iterations, 1)
+        walls.append(f"{res.wall_time:.2f}/{res.iterations}({per:.2f})")
     posed = sum(w != "-" for w in walls)
     print(
         f"{variant:6s} max step {max_step or 'default'}, far seeds {far_seeds}: "
         f"solved {solved} of {len(recs)} "
         f"({posed} with a goal pose), {failed_check} failing the dense check; "
-        f"wall [s]: {' '.join(walls)}",
+        f"wall [s]/iterations(ms each): {' '.join(walls)}",
         flush=True,
     )
 
