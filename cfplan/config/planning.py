@@ -200,6 +200,11 @@ class VerifyConfig:
     # keeps this clearance (m) to the map's voxel spheres: they stand for the surfaces seen
     # (their cells' centroids), not for the edges between them or the sides never seen.
     loop_margin: float = 0.0
+    # The closed loop's unseen_tolerance (its first plan's and every period's check): it can
+    # look again, so it goes less deep into space no frame has seen. 0.05 m was chosen on
+    # two over-the-shoulder validation sets (docs/closed_loop.md): 92 -> 96 % and 97 -> 97 %
+    # against 0.10; 0.02 m stopped it in front of what it could not see (80 %).
+    loop_unseen_tolerance: float = 0.05
     # One more candidate follows a guide (planner.guide): a path RRT-Connect finds on the
     # same map and unseen space (baselines.rrt, OMPL: the [baselines] extra); where that
     # candidate fails too, the guide's own path is checked. never: no guide; fallback: only
@@ -233,6 +238,7 @@ class VerifyConfig:
         _non_negative(self, out, "give_way_time")
         _within(self, out, "unseen_tolerance", 0.0, 1.0)
         _within(self, out, "loop_margin", 0.0, 0.2)
+        _within(self, out, "loop_unseen_tolerance", 0.0, 1.0)
         _within(self, out, "guide_iterations", 1, 1_000_000)
         _within(self, out, "loop_guide_iterations", 1, 1_000_000)
         _within(self, out, "loop_guide_time", 0.01, 60.0)

@@ -29,7 +29,7 @@ PMAF plans period by period from where the arm is after that, or where no plan w
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -101,6 +101,13 @@ class Command:
     trajectory: Samples
 
 
+def loop_config(cfg: Config) -> Config:
+    """cfg as the loop reads it: verify.unseen_tolerance is the loop's own
+    (verify.loop_unseen_tolerance), for its first plan and for every period's check."""
+    verify = replace(cfg.verify, unseen_tolerance=cfg.verify.loop_unseen_tolerance)
+    return replace(cfg, verify=verify)
+
+
 MEASURED_SLACK = 1e-6  # rad: a measured joint this far past the datasheet's limit is still read
 
 
@@ -119,7 +126,7 @@ class ReactivePlanner:
     follows_guides = True  # verify.loop_guide: where the loop stalls, a sampler's guide
 
     def __init__(self, gains_fn: GainsFn, cfg: Config):
-        self.gains_fn, self.cfg = gains_fn, cfg
+        self.gains_fn, self.cfg = gains_fn, loop_config(cfg)
         self.goal = np.zeros(3)
         self.map: LiveMap | None = None
         self.gains: np.ndarray | None = None

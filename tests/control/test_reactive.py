@@ -63,11 +63,12 @@ def test_a_box_dropped_into_the_way_is_never_touched(world):
 
 
 def test_the_loop_follows_its_first_plan_while_the_map_keeps_it_clear(world):
-    """verify.loop_commit: the first frame is planned the whole way as plan --depth plans it,
-    and the arm follows that path (every commanded state near it) to the goal; without it,
-    PMAF plans period by period."""
+    """verify.loop_commit: the first frame is planned the whole way as plan --depth plans it
+    (with the loop's own unseen tolerance), and the arm follows that path (every commanded
+    state near it) to the goal; without it, PMAF plans period by period."""
     from cfplan.api import PlanRequest, fixed_gains, plan_from_depth
     from cfplan.config import replace_section
+    from cfplan.control.reactive import loop_config
 
     world.set_obstacles(SLAB.concat(make_primitive(BOX, (0.55, 0.05, 0.30), (0.05, 0.12, 0.08))))
     camera = Camera.from_config(CFG.camera)
@@ -75,8 +76,9 @@ def test_the_loop_follows_its_first_plan_while_the_map_keeps_it_clear(world):
     world.set_q(HOME)
     gains = fixed_gains(default_gains(CFG.planner))
     plan = plan_from_depth(
-        camera.render(world).depth, cam, PlanRequest(goal=GOAL, start_q=HOME), gains, CFG
-    )
+        camera.render(world).depth, cam, PlanRequest(goal=GOAL, start_q=HOME), gains,
+        loop_config(CFG),
+    )  # fmt: skip
     assert plan.success
     ends = {}
     for commit in (True, False):
@@ -146,6 +148,7 @@ def test_brake_stops_a_moving_arm_within_the_limits_and_then_holds(world):
     with the last command, to rest; a second brake() holds there."""
     from cfplan.robot.timing import JointLimits, finite_difference_ratios
 
+    world.set_obstacles(SLAB)  # its own scene, not what the module's last test left
     loop = planner()
     loop.reset(GOAL, HOME)
     commands, _ = drive_loop(world, loop, CFG, 4)
