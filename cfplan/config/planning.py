@@ -200,11 +200,12 @@ class VerifyConfig:
     # keeps this clearance (m) to the map's voxel spheres: they stand for the surfaces seen
     # (their cells' centroids), not for the edges between them or the sides never seen.
     loop_margin: float = 0.0
-    # The closed loop's unseen_tolerance (its first plan's and every period's check): it can
-    # look again, so it goes less deep into space no frame has seen. 0.05 m was chosen on
-    # two over-the-shoulder validation sets (docs/closed_loop.md): 92 -> 96 % and 97 -> 97 %
-    # against 0.10; 0.02 m stopped it in front of what it could not see (80 %).
-    loop_unseen_tolerance: float = 0.05
+    # The closed loop's unseen_tolerance (its first plan's and every period's check), the
+    # same as plan --depth's by default: 0.05 m read 123 against 122 of 130 over-the-shoulder
+    # validation scenes, 3 against 6 false successes, within noise, and 82 against 90 % on
+    # the test scenes (docs/studies/loop_unseen.md); 0.02 m stops it in front of what it
+    # cannot see.
+    loop_unseen_tolerance: float = 0.10
     # One more candidate follows a guide (planner.guide): a path RRT-Connect finds on the
     # same map and unseen space (baselines.rrt, OMPL: the [baselines] extra); where that
     # candidate fails too, the guide's own path is checked. never: no guide; fallback: only
