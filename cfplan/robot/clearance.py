@@ -20,7 +20,7 @@ from cfplan.robot.kinematics import N_BODIES, arm_spheres, body_frames, spheres_
 FAR = 0.25  # m: clearances are reported up to this distance (beyond: as FAR)
 
 
-@kernel(inline="always")
+@kernel
 def _cells_within(x, reach, grid):
     """The grid cells (index ranges lo0, lo1, lo2, hi0, hi1, hi2, inclusive) that can hold
     an obstacle centre within `reach` of the point x (3,)."""
@@ -30,7 +30,7 @@ def _cells_within(x, reach, grid):
 CELL_MARGIN = 1e-6  # m: far above the rounding of a bound against a centre distance
 
 
-@kernel(inline="always")
+@kernel
 def _beyond(x, reach, grid):
     """True when no obstacle sphere's surface can lie within reach of the point x (3,): x is
     in a grid cell whose floor (VoxelGrid.floor: a lower bound on the distance from any point
@@ -71,7 +71,7 @@ def cell_floors(cell_box, grid_lo, dims, cell_size):
     return floor
 
 
-@kernel(inline="always")
+@kernel
 def _interval_gap(a_lo, a_hi, b_lo, b_hi):
     """The gap between the intervals [a_lo, a_hi] and [b_lo, b_hi] (0 where they overlap)."""
     return max(0.0, max(b_lo - a_hi, a_lo - b_hi))
@@ -275,7 +275,7 @@ def primitive_clearance(q: np.ndarray, primitives: tuple) -> float:
     return float(arm_primitive_clearance(arm_spheres(q), primitives))
 
 
-@kernel(inline="always")
+@kernel
 def _primitive_distance(p, kind, centre, rot, size):
     """Signed distance from p (3,) to one primitive's surface (< 0 inside); rot (3, 3)
     turns the primitive's frame into the base frame."""

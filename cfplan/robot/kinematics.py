@@ -127,7 +127,7 @@ def ee_point(F, ee_local):
     return out
 
 
-@kernel(inline="always")
+@kernel
 def frames_ee_jacobian(q, joint_origins, link7_to_hand, ee_local):
     """At q (7,): the body frames (9, 4, 4), the end-effector point (3,) and its
     translational Jacobian (3, 7)."""

@@ -61,7 +61,7 @@ def dampers_at(F, grid, influence, stop, approach, body, local, radius):
     return A, bound, active, clear.min()
 
 
-@kernel(inline="always")
+@kernel
 def _dampers(F, grid, avoid, model):
     """dampers_at for avoid (3,) = influence, stop, approach and a sphere model."""
     body, local, radius = model
