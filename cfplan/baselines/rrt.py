@@ -9,12 +9,9 @@ the goal pose by damped least squares from several seeds on that same model."""
 from __future__ import annotations
 
 import atexit
-import contextlib
-import ctypes
 import importlib.util
 import os
 import pickle
-import signal
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -23,13 +20,12 @@ import numpy as np
 
 from cfplan.config import Config
 from cfplan.errors import CfplanError
+from cfplan.label.pool import die_with_parent
 from cfplan.planner.guide import Guide, densified
 from cfplan.robot.distance import check_path, motion_checker
 from cfplan.robot.kinematics import arm_spheres, ee_position
 from cfplan.robot.panda import PLAN_Q_LOWER, PLAN_Q_UPPER
 from cfplan.sim.rollout import Controller
-
-PR_SET_PDEATHSIG = 1  # prctl option (linux/prctl.h)
 
 
 @dataclass(frozen=True)
@@ -151,12 +147,13 @@ def _in_forked_child(fn, args):
     """fn(*args) in a child forked for it (it dies with this process); its result, or the
     exception it raised, comes back through a pipe."""
     read_end, write_end = os.pipe()
+    parent = os.getpid()
     pid = os.fork()
     if pid == 0:  # the child: never returns
         status = 0
         try:
             os.close(read_end)
-            _die_with_parent()
+            die_with_parent(parent)
             try:
                 payload = (True, fn(*args))
             except BaseException as exc:  # noqa: BLE001 (handed to the parent)
@@ -177,12 +174,6 @@ def _in_forked_child(fn, args):
     if not ok:
         raise value
     return value
-
-
-def _die_with_parent() -> None:
-    """Ask the kernel (Linux) to end this process with its parent."""
-    with contextlib.suppress(OSError, AttributeError):  # not Linux: a query ends by itself
-        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
 
 
 def _joints(state) -> np.ndarray:
