@@ -233,6 +233,16 @@ class VerifyConfig:
     # keeps it clear; PMAF plans period by period where it is blocked or none was safe
     # (control.reactive; docs/closed_loop.md). false: PMAF from the first period on.
     loop_commit: bool = True
+    # How the closed loop checks a motion against movers (perception.movers: the cells that
+    # turned occupied where rays had seen free space, clustered, their velocities from frame
+    # to frame). predict: each commanded motion and its stop against every mover where it
+    # will be at each instant (grown by 1 cm + 30 % of its speed x the time ahead; a mover
+    # seen in one frame only grown at loop_mover_speed m/s in every direction), and an arm
+    # at rest that a mover would reach within loop_retreat_horizon s backs off along the
+    # way it came; as-seen: the map as the last frame showed it (the behaviour before).
+    loop_movers: Literal["predict", "as-seen"] = "predict"
+    loop_mover_speed: float = 0.5
+    loop_retreat_horizon: float = 1.0
 
     def problems(self) -> Problems:
         out: Problems = []
@@ -243,4 +253,6 @@ class VerifyConfig:
         _within(self, out, "guide_iterations", 1, 1_000_000)
         _within(self, out, "loop_guide_iterations", 1, 1_000_000)
         _within(self, out, "loop_guide_time", 0.01, 60.0)
+        _within(self, out, "loop_mover_speed", 0.0, 5.0)
+        _within(self, out, "loop_retreat_horizon", 0.0, 10.0)
         return out

@@ -146,6 +146,10 @@ class PerceptionConfig:
     # has passed (the replanning baseline re-planned 14 times round one static box).
     mover_margin: float = 0.0
     mover_window: int = 10
+    # How deep (m) a mover is taken to reach behind what the camera sees of it (along the
+    # camera's rays, where no ray of the frame sees free space; perception.movers): the
+    # space behind it was seen free before it came, so the map alone holds only its near side.
+    mover_depth: float = 0.10
 
     def problems(self) -> Problems:
         out: Problems = []
@@ -154,6 +158,7 @@ class PerceptionConfig:
         _non_negative(self, out, "occlusion_depth")
         _within(self, out, "mover_margin", 0.0, 0.5)
         _within(self, out, "mover_window", 0, 1000)
+        _within(self, out, "mover_depth", 0.0, 1.0)
         _check(out, self.n_points <= 100_000, "n_points", "must be at most 100,000")
         _within(self, out, "max_depth", 0.0, 100.0)
         _within(self, out, "downsample_pitch", 0.002, 1.0)

@@ -42,6 +42,12 @@ from cfplan.core.validate import finite_vector, joint_configuration
 from cfplan.errors import CfplanError
 from cfplan.perception.depth import perceive
 from cfplan.perception.fusion import LiveMap
+from cfplan.perception.movers import (
+    MoverPrediction,
+    MoverTracker,
+    predicted_clearance,
+    time_to_contact,
+)
 from cfplan.perception.robot_mask import robot_mask
 from cfplan.perception.visibility import behind_arm_depth
 from cfplan.planner.gains import default_gains
@@ -82,6 +88,12 @@ COMMIT_SLACK = 0.005
 # brakes to rest along the stop checked with its last command and plans the whole way again
 # from there on that frame (PMAF takes over once these are spent or none is safe)
 WHOLE_WAY_REPLANS = 2
+# planning periods back along the arm's own way that a retreat from a mover aims at, nearest
+# first (then the start); TRAIL periods of the way are kept
+RETREAT_BACK, TRAIL = (3, 6, 12, 24), 48
+# s: a retreat is taken where a mover is predicted to meet the arm at least this much later
+# than where it stays at rest (the best of them: the latest, none at all if one)
+RETREAT_GAIN = 0.02
 
 
 @dataclass(frozen=True)
@@ -145,6 +157,15 @@ class ReactivePlanner:
         self.commitment = ""
         self.whole_way_plans = 0  # planned the whole way this task (the first included)
         self._replan = False  # a whole-way plan is due once the arm is at rest
+        pc, vc = cfg.perception, cfg.verify
+        self.movers = MoverTracker(pc.voxel_radius, pc.voxel_pitch)
+        self.prediction = MoverPrediction(new_speed=vc.loop_mover_speed)
+        self._predicts = vc.loop_movers == "predict"
+        self._mover_only = False  # the last refused stretch was clear but for a mover ahead
+        self._trail = np.zeros((TRAIL, 7))  # the arm's state at the last TRAIL periods
+        self._trail_n = 0
+        self._start = np.zeros(7)
+        self.retreats = 0  # periods that backed off from a mover this task
 
     @staticmethod
     def load(
@@ -171,6 +192,9 @@ class ReactivePlanner:
         self._ticks = 0
         self._committed, self._along, self.commitment = None, 0, ""
         self.whole_way_plans, self._replan = 0, False
+        self.movers.reset()
+        self._mover_only, self._trail_n, self.retreats = False, 0, 0
+        self._start = self.limiter.q.copy()
         on = self.follows_guides and self.cfg.verify.loop_guide
         self.guide = LoopGuide(self.cfg, self.goal, self.limiter.q) if on else None
 
@@ -184,7 +208,7 @@ class ReactivePlanner:
         self._follow_measured(q, float(t))
         timings: dict[str, float] = {}
         t0 = time.perf_counter()
-        self._fuse(depth, camera, q)
+        self._fuse(depth, camera, q, float(t))
         timings["map_s"] = time.perf_counter() - t0
         ee = kin.ee_position(q)
         if np.linalg.norm(ee - self.goal) <= self.cfg.rollout.stop_distance:
@@ -195,41 +219,93 @@ class ReactivePlanner:
         if self.guide is not None:
             self.guide.update(self._ticks, float(t), ee, voxels, q)
         self._ticks += 1
+        self._remember(self.limiter.q)
         if self.gains is None:
             self._first_frame(depth, camera, q, ee, timings)
         elif self._replan and not self.limiter.moving:
             self._replan = False
             self._plan_whole_way(depth, camera, q, timings)
+        waiting = False  # the committed path is clear but a mover comes across it
         for target in self._committed_targets(grid):
             motion, after, status, clearance = self._checked_motion(target, grid, timings)
             if status == "moving":
                 timings["plan_s"] = time.perf_counter() - t0 - timings["check_s"]
                 return self._move(motion, after, clearance, timings)
+            waiting = waiting or self._mover_only
+        if waiting:  # keep to the path: brake, back off if the mover comes at the arm
+            timings["plan_s"] = time.perf_counter() - t0
+            return self._stop_or_retreat(grid, timings)
         if self._drop_commitment() and self.whole_way_plans <= WHOLE_WAY_REPLANS:
             self._replan = True  # brake to rest, then plan the whole way from there
         if self._replan:
             timings["plan_s"] = time.perf_counter() - t0
-            return self._stop("stopped-unsafe", timings, np.inf)
+            return self._stop_or_retreat(grid, timings)
         target = self._target(q, ee, voxels, grid)
         if target is None:  # no way from here on this map
             timings["plan_s"] = time.perf_counter() - t0
-            return self._stop("stopped-unsafe", timings, np.inf)
+            return self._stop_or_retreat(grid, timings)
         motion, after, status, clearance = self._checked_motion(target, grid, timings)
         timings["plan_s"] = time.perf_counter() - t0 - timings["check_s"]
         if status != "moving":
-            return self._stop(status, timings, clearance)
+            return self._stop_or_retreat(grid, timings, status, clearance)
         return self._move(motion, after, clearance, timings)
+
+    def _remember(self, q: np.ndarray) -> None:
+        """Keep q (7,) as the way's latest state where the arm has moved since the last."""
+        if self._trail_n and np.abs(self._trail[(self._trail_n - 1) % TRAIL] - q).max() < 1e-3:
+            return
+        self._trail[self._trail_n % TRAIL] = q
+        self._trail_n += 1
+
+    def _stop_or_retreat(
+        self, grid, timings: dict, status: str = "stopped-unsafe", clearance: float = np.inf
+    ) -> Command:
+        """Stop (status); where the arm is at rest and a mover would reach it within
+        verify.loop_retreat_horizon, back off along the way it came (or toward the start)
+        where that motion and its stop are clear of the map and of the movers."""
+        movers = [m for m in self.movers.movers() if m.frames > 1]  # velocity known
+        if not self._predicts or self.limiter.moving or not movers:
+            return self._stop(status, timings, clearance)
+        here = self._mover_contact_time(self.limiter.q[None], movers)
+        if here == np.inf:  # nothing comes at the arm at rest
+            return self._stop(status, timings, clearance)
+        best, latest = None, here + RETREAT_GAIN
+        for target in self._retreat_targets():
+            motion, after, stretch = self._motion_and_stretch(target)
+            if self._check(stretch, grid)[0] == "moving" or self._mover_only:
+                met = self._mover_contact_time(stretch, movers)
+                if met > latest:
+                    best, latest = (motion, after), met
+        if best is None:
+            return self._stop(status, timings, clearance)
+        self.retreats += 1
+        return self._move(*best, clearance, timings)
+
+    def _retreat_targets(self):
+        """States of the way the arm came, RETREAT_BACK periods back (nearest first), then
+        the start."""
+        for back in RETREAT_BACK:
+            if back < min(self._trail_n, TRAIL):
+                yield self._trail[(self._trail_n - 1 - back) % TRAIL]
+        yield self._start
 
     def _checked_motion(self, target: np.ndarray, grid, timings: dict):
         """The limiter's motion toward target (7,) for one planning period, the stop after
         it, and its check against the map: (motion, stop, status, clearance)."""
-        motion = self.limiter.toward(target, self.cfg.planner.tick)
-        after = self.limiter.stopping(motion)
+        motion, after, stretch = self._motion_and_stretch(target)
         t0 = time.perf_counter()
-        stretch = np.vstack([self.limiter.q[None], motion.every(self._per_control)])
-        status, clearance = self._check(np.vstack([stretch, after.every(self._per_control)]), grid)
+        status, clearance = self._check(stretch, grid)
         timings["check_s"] = timings.get("check_s", 0.0) + time.perf_counter() - t0
         return motion, after, status, clearance
+
+    def _motion_and_stretch(self, target: np.ndarray):
+        """The limiter's motion toward target (7,) for one planning period, the stop after
+        it, and the states to check (per control period from the commanded state)."""
+        motion = self.limiter.toward(target, self.cfg.planner.tick)
+        after = self.limiter.stopping(motion)
+        every = self._per_control
+        stretch = np.vstack([self.limiter.q[None], motion.every(every), after.every(every)])
+        return motion, after, stretch
 
     def _move(self, motion: Samples, after: Samples, clearance: float, timings) -> Command:
         self.limiter.commit(motion)
@@ -333,12 +409,14 @@ class ReactivePlanner:
         targets = motion.every(self._per_control)
         return Command(targets, q.copy(), dq.copy(), status, clearance, timings, motion)
 
-    def _fuse(self, depth, camera, q) -> None:
+    def _fuse(self, depth, camera, q, t: float) -> None:
         arm = robot_mask(camera, q, depth)
         behind = None
         if self.cfg.verify.behind_arm == "continue":
             behind = behind_arm_depth(depth, arm, self.cfg.perception.ray_stride)
         self.map.update(depth, arm, camera.K, camera.base_T_camera, kin.arm_spheres(q), behind)
+        if self._predicts:
+            self.movers.update(*self.map.mover_cells(self.cfg.perception.mover_depth), t=t)
 
     def _first_gains(self, depth, camera, q, ee) -> np.ndarray | None:
         """The gains of the task, from the first frame that shows the workspace, as plan
@@ -378,8 +456,9 @@ class ReactivePlanner:
         """The stretch (7,) per control period (from the commanded state: this period's
         motion and the stop that may follow it) against the map: unsafe where the arm
         touches an occupied cell, unseen where it passes deeper into unseen space than
-        verify.unseen_tolerance."""
-        clearance = np.inf
+        verify.unseen_tolerance; with verify.loop_movers predict, unsafe too where it meets
+        a mover where the mover will be then (self._mover_only: only that)."""
+        clearance, self._mover_only = np.inf, False
         if grid is not None:
             checked = check_path(stretch, grid, fine=self.cfg.verify.fine_arm_check)
             clearance = checked.clearance_min
@@ -387,7 +466,34 @@ class ReactivePlanner:
                 return "stopped-unsafe", clearance
         if self._too_deep_unseen(stretch):
             return "stopped-unseen", clearance
+        if self._predicts and self._mover_clearance(stretch) < 0.0:
+            self._mover_only = True
+            return "stopped-unsafe", clearance
         return "moving", clearance
+
+    def _mover_clearance(self, stretch: np.ndarray) -> float:
+        """The arm's least clearance to the movers where they are predicted, along stretch
+        (T, 7), one state per control period from now, and then at rest at its end for
+        verify.loop_retreat_horizon s: where the arm stops must stay clear of what comes at
+        it, or it is hit while it waits (inf without movers)."""
+        movers = self.movers.movers()
+        if not movers:
+            return np.inf
+        return predicted_clearance(*self._held(stretch), movers, self.prediction)
+
+    def _mover_contact_time(self, stretch: np.ndarray, movers) -> float:
+        """When (s from now) the arm along stretch and then at rest meets a mover (inf: it
+        meets none within verify.loop_retreat_horizon after it stops)."""
+        return time_to_contact(*self._held(stretch), movers, self.prediction)
+
+    def _held(self, stretch: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The arm's spheres (T + H, S, 4) along stretch (T, 7) and then held at its end for
+        verify.loop_retreat_horizon s, and their times (T + H,) s from now."""
+        dt = self.cfg.rollout.control_dt
+        held = int(round(self.cfg.verify.loop_retreat_horizon / dt))
+        arm = np.stack([kin.arm_spheres(q) for q in stretch])
+        arm = np.concatenate([arm, np.repeat(arm[-1:], held, axis=0)])
+        return arm, dt * np.arange(len(arm))
 
     def _stop(self, status: str, timings: dict, clearance: float) -> Command:
         """Brake along the stop checked with the last command (held where the arm rests)."""

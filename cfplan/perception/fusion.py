@@ -82,6 +82,7 @@ class LiveMap:
         self.direct_free = np.zeros(self.dims, np.bool_)
         self.mover_margin, self.mover_window = float(mover_margin), int(mover_window)
         self.frames = 0
+        self._eye = np.zeros(3)  # the latest frame's camera centre
         self._visibility: VisibilityMap | None = None  # of the latest frame, once asked for
 
     def update(
@@ -106,6 +107,7 @@ class LiveMap:
         depth32 = np.ascontiguousarray(depth, np.float32)
         arm = np.ascontiguousarray(arm, np.bool_)
         K, T = np.asarray(K, np.float64), np.asarray(base_T_camera, np.float64)
+        self._eye = T[:3, 3].copy()
         _cast(
             depth32, arm, carry, K, T, self.lo, self.pitch, self.max_depth, self.stride,
             bool(self.no_return_free), self._observed, CARRIED_FREE,
@@ -138,6 +140,38 @@ class LiveMap:
             fresh = self.frames - 1 - self.appeared.reshape(-1)[cells] < self.mover_window
             out[fresh, 3] += self.mover_margin
         return out
+
+    def mover_cells(self, depth: float = 0.0):
+        """This frame's cells that hold a mover: returns in this frame where rays of their
+        own had seen free space (turned occupied within mover_window frames, or turning:
+        a cell seen free needs two or three frames of returns to be believed occupied,
+        a mover's cells are taken from the first). Returns (centres (N, 3) of their returns,
+        returns (N,) in each, cells (N, 3) int, behind (P, 3), owner (P,)): behind, points
+        every half cell along the camera's ray past each centre, up to `depth` m, while no
+        ray of this frame saw them free: the side of the mover the camera cannot see (the
+        space behind it was seen free before it came), owner the cell each continues."""
+        returning = self._counts >= self.min_hits
+        fresh = (self.frames - 1 - self.appeared < self.mover_window) & (self.belief > 0.0)
+        cells = np.flatnonzero(returning & (fresh | self.direct_free))
+        index = np.stack(np.unravel_index(cells, self.dims), axis=1)
+        centres = self.centroid.reshape(-1, 3)[cells].astype(np.float64)
+        behind, owner = self._behind(centres, depth)
+        return centres, self._counts.reshape(-1)[cells], index, behind, owner
+
+    def _behind(self, centres: np.ndarray, depth: float) -> tuple[np.ndarray, np.ndarray]:
+        steps = np.arange(1, int(np.ceil(depth / (self.pitch / 2))) + 1) * (self.pitch / 2)
+        if not len(steps) or not len(centres):
+            return np.zeros((0, 3)), np.zeros(0, np.int64)
+        rays = centres - self._eye
+        rays /= np.maximum(np.linalg.norm(rays, axis=1, keepdims=True), 1e-9)
+        points = centres[:, None, :] + rays[:, None, :] * steps[None, :, None]  # (N, K, 3)
+        cell = np.floor((points - self.lo) / self.pitch).astype(np.int64)
+        inside = np.all((cell >= 0) & (cell < np.array(self.dims)), axis=2)
+        cell = np.where(inside[..., None], cell, 0)
+        seen_free = self._observed[cell[..., 0], cell[..., 1], cell[..., 2]] == FREE
+        hidden = np.logical_and.accumulate(inside & ~seen_free, axis=1)
+        owner = np.broadcast_to(np.arange(len(centres))[:, None], hidden.shape)[hidden]
+        return points[hidden], owner
 
     def visibility(self) -> VisibilityMap:
         """The fused map as the whole-arm check reads it: a cell is occupied while believed

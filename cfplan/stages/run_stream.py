@@ -115,6 +115,7 @@ def run(request: RunStreamRequest, cfg: Config) -> StreamRun:
         "resyncs": loop.resyncs,
         "first_plan": loop.commitment,  # followed, blocked, none safe ('' if never planned)
         "whole_way_plans": loop.whole_way_plans,
+        "retreats": loop.retreats,
         "stream": str(request.stream),
     }
     if loop.guide is not None:  # verify.loop_guide: how the guides went

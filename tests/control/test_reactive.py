@@ -62,6 +62,62 @@ def test_a_box_dropped_into_the_way_is_never_touched(world):
     assert world.arm_min_distance(0.5) > 0.0  # held off the box it had not seen at first
 
 
+def test_a_box_that_crosses_the_way_is_waited_for_not_met(world):
+    """verify.loop_movers predict: a box crossing the way at 0.3 m/s, timed to meet the arm
+    near 60 % of it, is tracked from frame to frame and the arm keeps off where it will be;
+    checked against the map as the last frame showed it, the arm meets it."""
+    from cfplan.api import fixed_gains
+    from cfplan.config import replace_section
+
+    start = ee_position(HOME)
+    crossing = start + 0.6 * (GOAL - start)
+    side = np.cross(GOAL - start, (0.0, 0.0, 1.0))
+    side /= np.linalg.norm(side)
+
+    def cross(k):  # from 0.4 m beside the way, from 0.3 s on, gone 0.25 m past it
+        along = 0.4 - 0.3 * max(k * CFG.planner.tick - 0.3, 0.0)
+        at = crossing + along * side if along > -0.25 else np.array([3.0, 3.0, 3.0])
+        world.set_obstacles(SLAB.concat(make_primitive(BOX, at, (0.04, 0.04, 0.04))))
+
+    touched, reached = {}, {}
+    for movers in ("predict", "as-seen"):
+        cfg = replace_section(CFG, "verify", loop_movers=movers)
+        loop = ReactivePlanner(fixed_gains(default_gains(cfg.planner)), cfg)
+        loop.reset(GOAL, HOME)
+        commands, touched[movers] = drive_loop(world, loop, cfg, 60, cross)
+        reached[movers] = commands[-1].status == "reached"
+    assert not touched["predict"] and reached["predict"]
+    assert touched["as-seen"]
+
+
+def test_an_arm_that_a_box_comes_at_backs_off_the_way_it_came(world):
+    """A box coming down the way from beyond the goal at 0.25 m/s from 0.3 s on, settling
+    0.2 m ahead of the start: the arm stops, then backs off (retreats) before the box
+    reaches it, and goes round it; checked against the map as it was, the arm is hit."""
+    from cfplan.api import fixed_gains
+    from cfplan.config import replace_section
+
+    start = ee_position(HOME)
+    way = (GOAL - start) / np.linalg.norm(GOAL - start)
+    begin, end = GOAL + 0.1 * way, start + 0.2 * way
+
+    def come(k):
+        gone = 0.25 * max(k * CFG.planner.tick - 0.3, 0.0)
+        at = begin - way * min(gone, float(np.linalg.norm(end - begin)))
+        if k < 3:
+            at = np.array([3.0, 3.0, 3.0])
+        world.set_obstacles(SLAB.concat(make_primitive(BOX, at, (0.04, 0.04, 0.04))))
+
+    touched, loops = {}, {}
+    for movers in ("predict", "as-seen"):
+        cfg = replace_section(CFG, "verify", loop_movers=movers)
+        loops[movers] = ReactivePlanner(fixed_gains(default_gains(cfg.planner)), cfg)
+        loops[movers].reset(GOAL, HOME)
+        _, touched[movers] = drive_loop(world, loops[movers], cfg, 40, come)
+    assert not touched["predict"] and loops["predict"].retreats > 0
+    assert touched["as-seen"]
+
+
 def test_the_loop_follows_its_first_plan_while_the_map_keeps_it_clear(world):
     """verify.loop_commit: the first frame is planned the whole way as plan --depth plans it
     (with the loop's own unseen tolerance), and the arm follows that path (every commanded

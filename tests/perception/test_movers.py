@@ -1,0 +1,100 @@
+"""Movers from frame to frame: clusters of cells matched to the last frame's, their velocities
+from how their centroids moved, and the check of an arm's motion against where they will be;
+on rendered frames, a box that moves in is a mover from its first frame of returns, a box
+seen from the first frame is not."""
+
+import numpy as np
+
+from cfplan.config import load_config
+from cfplan.core.geometry import BOX, make_primitive
+from cfplan.perception.fusion import LiveMap
+from cfplan.perception.movers import MoverPrediction, MoverTracker, predicted_clearance
+from cfplan.perception.robot_mask import robot_mask
+from cfplan.sim.camera import Camera
+from cfplan.storage.camera import CameraFile
+
+PITCH, RADIUS = 0.04, 0.02
+CFG = load_config(None, ["camera.width=320", "camera.height=240"])
+HOME = np.array(CFG.robot.home_q)
+
+
+def box_cells(corner, size=3):
+    """A size^3 block of cells from corner (3,) int: (centres (N, 3), returns, cells)."""
+    cells = np.array(np.meshgrid(*[np.arange(size)] * 3, indexing="ij")).reshape(3, -1).T
+    cells = cells + np.asarray(corner)
+    return (cells + 0.5) * PITCH, np.full(len(cells), 5), cells
+
+
+def shifted(frame, offset):
+    centres, returns, cells = frame
+    return centres + offset, returns, cells
+
+
+def test_a_translating_cluster_gets_its_velocity_in_two_frames():
+    tracker = MoverTracker(RADIUS, PITCH)
+    frame = box_cells((10, 10, 10))
+    tracker.update(*frame, t=0.0)
+    first = tracker.movers()
+    assert len(first) == 1 and first[0].frames == 1 and not first[0].velocity.any()
+    tracker.update(*shifted(frame, (0.03, 0.0, -0.01)), t=0.1)
+    (mover,) = tracker.movers()
+    assert mover.frames == 2 and np.allclose(mover.velocity, (0.3, 0.0, -0.1))
+    assert mover.spheres.shape == (27, 4) and np.all(mover.spheres[:, 3] == RADIUS)
+
+
+def test_two_apart_are_two_movers_and_a_jump_is_a_new_one():
+    tracker = MoverTracker(RADIUS, PITCH)
+    a, b = box_cells((5, 5, 5)), box_cells((30, 30, 5), size=2)
+    both = [np.concatenate([x, y]) for x, y in zip(a, b, strict=True)]
+    tracker.update(*both, t=0.0)
+    assert [len(m.spheres) for m in tracker.movers()] == [27, 8]
+    tracker.update(*shifted(a, (0.5, 0.0, 0.0)), t=0.1)  # 5 m/s: no match, a new mover
+    (mover,) = tracker.movers()
+    assert mover.frames == 1 and not mover.velocity.any()
+
+
+def test_the_check_meets_a_mover_coming_at_the_arm_not_one_going_away():
+    arm = np.tile([[0.0, 0.0, 0.0, 0.05]], (26, 1, 1))  # one sphere at rest, 0.5 s
+    times = 0.02 * np.arange(26)
+    tracker = MoverTracker(RADIUS, PITCH)
+    for k, x in enumerate((0.30, 0.27)):  # 0.3 m/s towards the arm, 0.3 m off
+        tracker.update(np.array([[x, 0.0, 0.0]]), np.array([5]), np.array([[7, 0, 0]]), t=0.1 * k)
+    coming = predicted_clearance(arm, times, tracker.movers(), MoverPrediction())
+    assert coming < 0.0  # it covers the 0.2 m gap within 0.5 s
+    now = predicted_clearance(arm[:1], times[:1], tracker.movers(), MoverPrediction())
+    assert now > 0.15  # clear of where it is now
+    away = MoverTracker(RADIUS, PITCH)
+    for k, x in enumerate((0.27, 0.30)):
+        away.update(np.array([[x, 0.0, 0.0]]), np.array([5]), np.array([[7, 0, 0]]), t=0.1 * k)
+    assert predicted_clearance(arm, times, away.movers(), MoverPrediction()) > 0.15
+
+
+def test_a_mover_seen_once_is_grown_in_every_direction():
+    tracker = MoverTracker(RADIUS, PITCH)
+    tracker.update(np.array([[0.3, 0.0, 0.0]]), np.array([5]), np.array([[7, 0, 0]]), t=0.0)
+    arm = np.tile([[0.3, 0.2, 0.0, 0.05]], (26, 1, 1))  # beside it, 0.2 m off
+    times = 0.02 * np.arange(26)
+    assert predicted_clearance(arm, times, tracker.movers(), MoverPrediction()) < 0.0
+    slow = MoverPrediction(new_speed=0.1)
+    assert predicted_clearance(arm, times, tracker.movers(), slow) > 0.0
+
+
+def test_a_box_that_moves_in_is_a_mover_from_its_first_returns_a_static_one_never(world):
+    camera = Camera.from_config(CFG.camera)
+    frames = CameraFile(camera.width, camera.height, camera.K, 0.001, camera.base_T_camera)
+    pc = CFG.perception
+    live = LiveMap(pc.workspace.lo, pc.workspace.hi, pc.voxel_pitch, pc.voxel_radius, pc.max_depth)
+    static = make_primitive(BOX, (0.55, -0.25, 0.35), (0.05, 0.05, 0.05))
+    world.set_obstacles(static)
+    world.set_q(HOME)
+
+    def seen():
+        depth = camera.render(world).depth
+        live.update(depth, robot_mask(frames, HOME, depth), camera.K, camera.base_T_camera)
+        return live.mover_cells()[0]
+
+    for _ in range(4):  # the box's place seen free
+        assert len(seen()) == 0
+    world.set_obstacles(static.concat(make_primitive(BOX, (0.55, 0.25, 0.35), (0.05, 0.05, 0.05))))
+    centres = seen()
+    assert len(centres) > 3 and np.all(np.abs(centres - (0.55, 0.25, 0.35)).max(axis=1) < 0.1)
