@@ -186,6 +186,7 @@ class ReactivePlanner:
         self.map = LiveMap(
             lo, hi, pc.voxel_pitch, pc.voxel_radius, pc.max_depth, pc.ray_stride,
             mover_margin=pc.mover_margin, mover_window=pc.mover_window,
+            mover_depth=pc.mover_depth if self._predicts else 0.0,
         )  # fmt: skip
         self.gains, self._x, self._v = None, None, None
         self._braking, self._measured, self.resyncs = None, None, 0

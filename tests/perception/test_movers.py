@@ -98,3 +98,32 @@ def test_a_box_that_moves_in_is_a_mover_from_its_first_returns_a_static_one_neve
     world.set_obstacles(static.concat(make_primitive(BOX, (0.55, 0.25, 0.35), (0.05, 0.05, 0.05))))
     centres = seen()
     assert len(centres) > 3 and np.all(np.abs(centres - (0.55, 0.25, 0.35)).max(axis=1) < 0.1)
+
+
+def test_a_box_come_to_rest_keeps_a_hidden_side_where_space_was_seen_free(world):
+    """mover_depth: the space behind a box that moved in was seen free before it came;
+    while the box hides it the map holds spheres there (along the camera's rays), also once
+    the box is no longer new. Without it, only the faces the camera sees."""
+    camera = Camera.from_config(CFG.camera)
+    frames = CameraFile(camera.width, camera.height, camera.K, 0.001, camera.base_T_camera)
+    pc = CFG.perception
+    at = np.array([0.55, 0.25, 0.35])
+    maps = {
+        depth: LiveMap(pc.workspace.lo, pc.workspace.hi, pc.voxel_pitch, pc.voxel_radius,
+                       pc.max_depth, mover_window=3, mover_depth=depth)  # fmt: skip
+        for depth in (0.0, 0.1)
+    }
+    world.set_q(HOME)
+    for k in range(14):  # seen free for 4 frames, then the box for 10
+        if k == 4:
+            world.set_obstacles(make_primitive(BOX, at, (0.05, 0.05, 0.05)))
+        depth = camera.render(world).depth
+        for live in maps.values():
+            live.update(depth, robot_mask(frames, HOME, depth), camera.K, camera.base_T_camera)
+    eye = camera.base_T_camera[:3, 3]
+    farthest = {}
+    for depth, live in maps.items():
+        v = live.voxels()
+        near = v[np.abs(v[:, :3] - at).max(axis=1) < 0.2, :3]
+        farthest[depth] = float(np.linalg.norm(near - eye, axis=1).max())
+    assert farthest[0.1] > farthest[0.0] + 0.05
