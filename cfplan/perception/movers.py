@@ -155,7 +155,9 @@ def predicted_clearances(
     """Per state (T,), the clearance (m, surface to surface; negative: overlap) between the
     arm's spheres arm (T, S, 4) at times (T,) s from the frame and every mover where it is
     predicted then; inf without movers. Each state's arm spheres are grown by half the
-    farthest any of them moves to the next state (the motion between checks)."""
+    farthest any of them moves to the next state (the motion between checks). Exact where
+    an arm sphere comes within a mover's bounding sphere; elsewhere the clearance to that
+    bounding sphere (a lower bound, positive: no contact)."""
     least = np.full(len(arm), np.inf)
     if not movers or not len(arm):
         return least
@@ -164,17 +166,30 @@ def predicted_clearances(
         moved = np.linalg.norm(np.diff(arm[:, :, :3], axis=0), axis=2).max(axis=1) / 2
         step[:-1] = moved
         step[1:] = np.maximum(step[1:], moved)
+    reach = arm[:, :, 3] + step[:, None]  # (T, S) each arm sphere's radius, grown
     for mover in movers:
-        speed = float(np.linalg.norm(mover.velocity))
-        if mover.frames > 1:
-            shift = times[:, None] * mover.velocity[None, :]  # (T, 3)
-            growth = prediction.margin + prediction.error_share * speed * times
-        else:
-            shift = np.zeros((len(times), 3))
-            growth = prediction.margin + prediction.new_speed * times
-        centres = mover.spheres[None, :, :3] + shift[:, None, :]  # (T, M, 3)
-        radii = mover.spheres[None, :, 3] + growth[:, None]  # (T, M)
-        gaps = np.linalg.norm(arm[:, :, None, :3] - centres[:, None, :, :], axis=3)
-        clear = gaps - arm[:, :, None, 3] - radii[:, None, :] - step[:, None, None]
-        least = np.minimum(least, clear.min(axis=(1, 2)))
+        shift, growth = _predicted(mover, times, prediction)
+        middle = mover.spheres[:, :3].mean(axis=0)
+        bound = float(np.max(np.linalg.norm(mover.spheres[:, :3] - middle, axis=1)
+                             + mover.spheres[:, 3]))  # fmt: skip
+        to_middle = np.linalg.norm(arm[:, :, :3] - (middle + shift)[:, None, :], axis=2)
+        outer = to_middle - reach - bound - growth[:, None]  # (T, S)
+        t_near, s_near = np.nonzero(outer < 0.0)
+        per_state = np.where(outer < 0.0, np.inf, outer).min(axis=1)  # the far pairs' bound
+        if len(t_near):
+            centres = mover.spheres[None, :, :3] + shift[t_near, None, :]  # (P, M, 3)
+            gaps = np.linalg.norm(arm[t_near, s_near, None, :3] - centres, axis=2)
+            clear = gaps - reach[t_near, s_near, None] - mover.spheres[None, :, 3]
+            np.minimum.at(per_state, t_near, clear.min(axis=1) - growth[t_near])
+        least = np.minimum(least, per_state)
     return least
+
+
+def _predicted(mover: Mover, times: np.ndarray, prediction: MoverPrediction):
+    """Where a mover is taken to be at times (T,) s: its shift (T, 3) m and the growth of
+    its spheres (T,) m."""
+    if mover.frames > 1:
+        speed = float(np.linalg.norm(mover.velocity))
+        shift = times[:, None] * mover.velocity[None, :]
+        return shift, prediction.margin + prediction.error_share * speed * times
+    return np.zeros((len(times), 3)), prediction.margin + prediction.new_speed * times

@@ -4,6 +4,10 @@ breakdown (map: mask + fusion; plan: PMAF tick and tracking; check: the stretch 
 stopping distance against the map) per tick, one core.
 
     python scripts/benchmarks/bench_reactive.py [--width 640 --height 480] [--ticks 60]
+        [--mover] [--set verify.loop_movers=as-seen]
+
+--mover: a box crosses the way at 0.3 m/s from 0.3 s on (the loop tracks it, checks where it
+will be, waits for it).
 """
 
 from __future__ import annotations
@@ -31,9 +35,12 @@ def main() -> None:
     parser.add_argument("--width", type=int, default=640)
     parser.add_argument("--height", type=int, default=480)
     parser.add_argument("--ticks", type=int, default=60)
+    parser.add_argument("--mover", action="store_true")
+    parser.add_argument("--set", action="append", default=[])
     args = parser.parse_args()
     pin_one_core()
-    cfg = load_config(None, [f"camera.width={args.width}", f"camera.height={args.height}"])
+    size = [f"camera.width={args.width}", f"camera.height={args.height}"]
+    cfg = load_config(None, size + args.set)
     camera = Camera.from_config(cfg.camera)
     cam = CameraFile(camera.width, camera.height, camera.K, 0.001, camera.base_T_camera)
     rows = {"map (mask + fuse)": [], "plan": [], "check": [], "step (total)": []}
@@ -42,12 +49,16 @@ def main() -> None:
         # a box on the way and a slab under the workspace (a first frame that shows enough
         # of the workspace to plan the whole way on: verify.loop_commit)
         box = make_primitive(BOX, (0.55, 0.05, 0.30), (0.05, 0.12, 0.08))
-        world.set_obstacles(box.concat(make_primitive(BOX, (0.6, 0.0, -0.03), (0.3, 0.5, 0.02))))
+        scene = box.concat(make_primitive(BOX, (0.6, 0.0, -0.03), (0.3, 0.5, 0.02)))
+        world.set_obstacles(scene)
         loop = ReactivePlanner(fixed_gains(default_gains(cfg.planner)), cfg)
         for warm in (True, False):
             q = np.array(cfg.robot.home_q)
             loop.reset(GOAL, q)
             for k in range(3 if warm else args.ticks):
+                if args.mover:
+                    mover = crossing_box(q if k == 0 else None, k * cfg.planner.tick)
+                    world.set_obstacles(scene.concat(mover))
                 world.set_q(q)
                 depth = camera.render(world).depth
                 t0 = time.perf_counter()
@@ -73,6 +84,24 @@ def main() -> None:
     print(percentile_table(rows, "ms", 1e3))
     print(f"step p99 {np.percentile(rows['step (total)'], 99) * 1e3:.1f} ms "
           "(targets: median <= 30 ms, p99 <= 60 ms)")  # fmt: skip
+
+
+_WAY: list = []
+
+
+def crossing_box(q, t: float):
+    """A box crossing the straight way at 60 % of it at 0.3 m/s from 0.3 s on,
+    gone 0.25 m past it, at time t (s); q: the start pose at the first tick of a run."""
+    from cfplan.robot.kinematics import ee_position
+
+    if q is not None:
+        start = ee_position(q)
+        side = np.cross(GOAL - start, (0.0, 0.0, 1.0))
+        _WAY[:] = [start + 0.6 * (GOAL - start), side / np.linalg.norm(side)]
+    crossing, side = _WAY
+    along = 0.4 - 0.3 * max(t - 0.3, 0.0)
+    at = crossing + along * side if along > -0.25 else np.array([3.0, 3.0, 3.0])
+    return make_primitive(BOX, at, (0.04, 0.04, 0.04))
 
 
 if __name__ == "__main__":

@@ -114,6 +114,7 @@ def test_a_box_come_to_rest_keeps_a_hidden_side_where_space_was_seen_free(world)
         for depth in (0.0, 0.1)
     }
     world.set_q(HOME)
+    world.set_obstacles(make_primitive(BOX, (3.0, 3.0, 3.0), (0.01, 0.01, 0.01)))  # nothing
     for k in range(14):  # seen free for 4 frames, then the box for 10
         if k == 4:
             world.set_obstacles(make_primitive(BOX, at, (0.05, 0.05, 0.05)))
