@@ -128,3 +128,31 @@ def test_a_box_come_to_rest_keeps_a_hidden_side_where_space_was_seen_free(world)
         near = v[np.abs(v[:, :3] - at).max(axis=1) < 0.2, :3]
         farthest[depth] = float(np.linalg.norm(near - eye, axis=1).max())
     assert farthest[0.1] > farthest[0.0] + 0.05
+
+
+def test_the_culled_check_decides_as_every_sphere_against_every_sphere():
+    """predicted_clearances culls by each mover's bounding sphere: where the brute force
+    finds an overlap it finds the same one, and nowhere else any (200 random cases)."""
+    from cfplan.perception.movers import Mover, _predicted, predicted_clearances
+
+    rng = np.random.default_rng(1)
+    prediction = MoverPrediction()
+    for _ in range(200):
+        walk = rng.uniform(-0.3, 0.3, (30, 20, 3)).cumsum(axis=0) * 0.05
+        arm = np.concatenate([walk + rng.uniform(-0.3, 0.3, (1, 20, 3)),
+                              rng.uniform(0.02, 0.06, (30, 20, 1))], axis=2)  # fmt: skip
+        spheres = np.hstack([rng.uniform(-0.1, 0.1, (15, 3)) + rng.uniform(-0.4, 0.4, 3),
+                             np.full((15, 1), RADIUS)])  # fmt: skip
+        mover = Mover(spheres, rng.uniform(-0.5, 0.5, 3), int(rng.integers(1, 3)))
+        times = 0.02 * np.arange(30)
+        step = np.linalg.norm(np.diff(arm[:, :, :3], axis=0), axis=2).max(axis=1) / 2
+        step = np.maximum(np.r_[step, 0.0], np.r_[0.0, step])
+        shift, growth = _predicted(mover, times, prediction)
+        centres = spheres[None, :, :3] + shift[:, None, :]
+        gaps = np.linalg.norm(arm[:, :, None, :3] - centres[:, None], axis=3)
+        brute = (gaps - arm[:, :, None, 3] - spheres[None, None, :, 3]).min(axis=(1, 2))
+        brute -= step + growth
+        culled = predicted_clearances(arm, times, [mover], prediction)
+        touching = brute < 0.0
+        assert np.array_equal(culled < 0.0, touching)
+        assert np.allclose(culled[touching], brute[touching])
