@@ -158,7 +158,7 @@ class ReactivePlanner:
         self.whole_way_plans = 0  # planned the whole way this task (the first included)
         self._replan = False  # a whole-way plan is due once the arm is at rest
         pc, vc = cfg.perception, cfg.verify
-        self.movers = MoverTracker(pc.voxel_radius, pc.voxel_pitch)
+        self.movers = MoverTracker(pc.voxel_radius)
         self.prediction = MoverPrediction(new_speed=vc.loop_mover_speed)
         self._predicts = vc.loop_movers == "predict"
         self._mover_only = False  # the last refused stretch was clear but for a mover ahead
@@ -273,7 +273,7 @@ class ReactivePlanner:
         best, latest = None, here + RETREAT_GAIN
         for target in self._retreat_targets():
             motion, after, stretch = self._motion_and_stretch(target)
-            if self._check(stretch, grid)[0] == "moving" or self._mover_only:
+            if self._map_check(stretch, grid)[0] == "moving":
                 met = self._mover_contact_time(stretch, movers)
                 if met > latest:
                     best, latest = (motion, after), met
@@ -417,7 +417,7 @@ class ReactivePlanner:
             behind = behind_arm_depth(depth, arm, self.cfg.perception.ray_stride)
         self.map.update(depth, arm, camera.K, camera.base_T_camera, kin.arm_spheres(q), behind)
         if self._predicts:
-            self.movers.update(*self.map.mover_cells(self.cfg.perception.mover_depth), t=t)
+            self.movers.update(*self.map.mover_cells(), t=t)
 
     def _first_gains(self, depth, camera, q, ee) -> np.ndarray | None:
         """The gains of the task, from the first frame that shows the workspace, as plan
@@ -459,7 +459,18 @@ class ReactivePlanner:
         touches an occupied cell, unseen where it passes deeper into unseen space than
         verify.unseen_tolerance; with verify.loop_movers predict, unsafe too where it meets
         a mover where the mover will be then (self._mover_only: only that)."""
-        clearance, self._mover_only = np.inf, False
+        self._mover_only = False
+        status, clearance = self._map_check(stretch, grid)
+        if status != "moving":
+            return status, clearance
+        if self._predicts and self._mover_clearance(stretch) < 0.0:
+            self._mover_only = True
+            return "stopped-unsafe", clearance
+        return "moving", clearance
+
+    def _map_check(self, stretch: np.ndarray, grid) -> tuple[str, float]:
+        """_check against the map alone: its occupied cells and its unseen space."""
+        clearance = np.inf
         if grid is not None:
             checked = check_path(stretch, grid, fine=self.cfg.verify.fine_arm_check)
             clearance = checked.clearance_min
@@ -467,9 +478,6 @@ class ReactivePlanner:
                 return "stopped-unsafe", clearance
         if self._too_deep_unseen(stretch):
             return "stopped-unseen", clearance
-        if self._predicts and self._mover_clearance(stretch) < 0.0:
-            self._mover_only = True
-            return "stopped-unsafe", clearance
         return "moving", clearance
 
     def _mover_clearance(self, stretch: np.ndarray) -> float:

@@ -152,13 +152,13 @@ class LiveMap:
             out = np.vstack([out, hidden])
         return out
 
-    def mover_cells(self, depth: float = 0.0):
+    def mover_cells(self):
         """This frame's cells that hold a mover: returns in this frame where rays of their
         own had seen free space (turned occupied within mover_window frames, or turning:
         a cell seen free needs two or three frames of returns to be believed occupied,
         a mover's cells are taken from the first). Returns (centres (N, 3) of their returns,
         returns (N,) in each, cells (N, 3) int, behind (P, 3), owner (P,)): behind, points
-        every half cell along the camera's ray past each centre, up to `depth` m, while no
+        every half cell along the camera's ray past each centre, up to mover_depth, while no
         ray of this frame saw them free: the side of the mover the camera cannot see (the
         space behind it was seen free before it came), owner the cell each continues."""
         returning = self._counts >= self.min_hits
@@ -166,10 +166,13 @@ class LiveMap:
         cells = np.flatnonzero(returning & (fresh | self.direct_free))
         index = np.stack(np.unravel_index(cells, self.dims), axis=1)
         centres = self.centroid.reshape(-1, 3)[cells].astype(np.float64)
-        behind, owner = self._behind(centres, depth)
+        behind, owner = self._behind(centres, self.mover_depth)
         return centres, self._counts.reshape(-1)[cells], index, behind, owner
 
     def _behind(self, centres: np.ndarray, depth: float) -> tuple[np.ndarray, np.ndarray]:
+        """Points (P, 3) every half cell along the camera's rays past centres (N, 3), up to
+        depth m, while this frame saw none of their cells free; owner (P,) the centre each
+        continues."""
         steps = np.arange(1, int(np.ceil(depth / (self.pitch / 2))) + 1) * (self.pitch / 2)
         if not len(steps) or not len(centres):
             return np.zeros((0, 3)), np.zeros(0, np.int64)

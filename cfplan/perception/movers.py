@@ -51,8 +51,8 @@ class MoverTracker:
     """Movers from frame to frame (update per frame, after LiveMap.update); movers() those
     of the latest frame. Holds at most MAX_MOVERS, each at most MAX_CELLS spheres."""
 
-    def __init__(self, voxel_radius: float, pitch: float):
-        self.voxel_radius, self.pitch = float(voxel_radius), float(pitch)
+    def __init__(self, voxel_radius: float):
+        self.voxel_radius = float(voxel_radius)
         self._movers: list[Mover] = []
         self._centroids: list[np.ndarray] = []
         self._t: float | None = None

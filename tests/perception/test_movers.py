@@ -31,7 +31,7 @@ def shifted(frame, offset):
 
 
 def test_a_translating_cluster_gets_its_velocity_in_two_frames():
-    tracker = MoverTracker(RADIUS, PITCH)
+    tracker = MoverTracker(RADIUS)
     frame = box_cells((10, 10, 10))
     tracker.update(*frame, t=0.0)
     first = tracker.movers()
@@ -43,7 +43,7 @@ def test_a_translating_cluster_gets_its_velocity_in_two_frames():
 
 
 def test_two_apart_are_two_movers_and_a_jump_is_a_new_one():
-    tracker = MoverTracker(RADIUS, PITCH)
+    tracker = MoverTracker(RADIUS)
     a, b = box_cells((5, 5, 5)), box_cells((30, 30, 5), size=2)
     both = [np.concatenate([x, y]) for x, y in zip(a, b, strict=True)]
     tracker.update(*both, t=0.0)
@@ -56,21 +56,21 @@ def test_two_apart_are_two_movers_and_a_jump_is_a_new_one():
 def test_the_check_meets_a_mover_coming_at_the_arm_not_one_going_away():
     arm = np.tile([[0.0, 0.0, 0.0, 0.05]], (26, 1, 1))  # one sphere at rest, 0.5 s
     times = 0.02 * np.arange(26)
-    tracker = MoverTracker(RADIUS, PITCH)
+    tracker = MoverTracker(RADIUS)
     for k, x in enumerate((0.30, 0.27)):  # 0.3 m/s towards the arm, 0.3 m off
         tracker.update(np.array([[x, 0.0, 0.0]]), np.array([5]), np.array([[7, 0, 0]]), t=0.1 * k)
     coming = predicted_clearance(arm, times, tracker.movers(), MoverPrediction())
     assert coming < 0.0  # it covers the 0.2 m gap within 0.5 s
     now = predicted_clearance(arm[:1], times[:1], tracker.movers(), MoverPrediction())
     assert now > 0.15  # clear of where it is now
-    away = MoverTracker(RADIUS, PITCH)
+    away = MoverTracker(RADIUS)
     for k, x in enumerate((0.27, 0.30)):
         away.update(np.array([[x, 0.0, 0.0]]), np.array([5]), np.array([[7, 0, 0]]), t=0.1 * k)
     assert predicted_clearance(arm, times, away.movers(), MoverPrediction()) > 0.15
 
 
 def test_a_mover_seen_once_is_grown_in_every_direction():
-    tracker = MoverTracker(RADIUS, PITCH)
+    tracker = MoverTracker(RADIUS)
     tracker.update(np.array([[0.3, 0.0, 0.0]]), np.array([5]), np.array([[7, 0, 0]]), t=0.0)
     arm = np.tile([[0.3, 0.2, 0.0, 0.05]], (26, 1, 1))  # beside it, 0.2 m off
     times = 0.02 * np.arange(26)
