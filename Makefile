@@ -19,7 +19,7 @@ $(STAMP): requirements.txt requirements-dev.txt pyproject.toml
 
 test: setup
 	$(VENV)/bin/ruff check cfplan tests scripts examples
-	$(VENV)/bin/pytest -q -m "not slow" -n 2
+	$(VENV)/bin/pytest -q -m "not slow" -n 2 --dist loadfile
 
 test-slow: setup
 	$(VENV)/bin/pytest -q -m slow

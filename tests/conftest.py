@@ -2,6 +2,14 @@
 
 from __future__ import annotations
 
+import os
+
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    # The workers are the parallelism: one BLAS / OpenMP thread each. Two workers of two
+    # threads on two cores spin-wait on each other (a training test 2.8 s alone, 19 s so).
+    for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(_name, "1")
+
 import subprocess
 import sys
 import time

@@ -4,6 +4,7 @@ cli.main a shell runs), so the battery stays quick."""
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import shutil
 import sys
@@ -221,6 +222,7 @@ def out_dir(files: Path) -> str:
 S, L, M, G, CAM = "s.h5", "l.h5", "m.pt", "g.yaml", "camera_0.yaml"
 
 
+@functools.cache  # built once per folder: it writes the camera files it names
 def cases(f: Path) -> list[tuple[list[str], str]]:
     """(arguments, a phrase the one error line must hold)."""
     p = lambda name: str(f / name)  # noqa: E731
