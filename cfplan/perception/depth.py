@@ -264,7 +264,8 @@ def _cell_centroids(points, lo, pitch, dims, min_count):
     out = np.empty((used, 3))
     for s in range(used):
         if counts[s] >= min_count:
-            out[keep] = sums[s] / counts[s]
+            for k in range(3):
+                out[keep, k] = sums[s, k] / counts[s]
             keep += 1
     return out[:keep].copy()
 

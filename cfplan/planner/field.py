@@ -453,7 +453,9 @@ def predict_agents(x0, v0, goal, agents, memories, obstacles, horizon, params, s
             acc, clear = steering(x, v, goal, agent, memory, obstacles, params)
             min_clear = min(min_clear, clear)
             if arrived or s == n_steps:
-                paths[a, s + 1 :] = x  # arrived: the rest of the horizon stays put
+                for rest in range(s + 1, n_steps + 1):  # arrived: the rest stays put
+                    for k in range(3):
+                        paths[a, rest, k] = x[k]
                 break
             # integrate() in place, on scalars: this loop runs agents x steps per tick.
             step = 0.0

@@ -77,7 +77,9 @@ def _mul(A, B, out):
 def body_frames(q, joint_origins, link7_to_hand):
     """World frames (9, 4, 4) of bodies 0-8 at joint angles q (7,)."""
     F = np.empty((N_BODIES, 4, 4))
-    F[0] = np.eye(4)
+    F[0, :, :] = 0.0
+    for i in range(4):
+        F[0, i, i] = 1.0
     tmp = np.empty((4, 4))
     rot = np.eye(4)
     for i in range(7):

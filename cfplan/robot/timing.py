@@ -189,7 +189,9 @@ def _sample_excess(q, dt, vmax, amax, jmax):
     v, a, jerk = np.empty(n + 5), np.empty(n + 4), np.empty(n + 3)
     inv = 1.0 / dt
     for j in range(d):  # one joint at a time: plain loops over arrays, which vectorise
-        held[:3], held[3 : n + 3], held[n + 3 :] = q[0, j], q[:, j], q[n - 1, j]
+        held[:3], held[n + 3 :] = q[0, j], q[n - 1, j]
+        for m in range(n):
+            held[m + 3] = q[m, j]
         for m in range(n + 5):
             v[m] = (held[m + 1] - held[m]) * inv
         for m in range(n + 4):

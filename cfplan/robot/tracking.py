@@ -213,7 +213,10 @@ def track_targets(q0, targets, q_rest, grid, avoid, dt, gains, limits, arm, prim
     for i in range(n):
         q = tracking_step(q, targets[i], q_rest, grid, avoid, dt, gains, limits, arm)
         F = body_frames(q, joint_origins, link7_to_hand)
-        qs[i] = q
-        ees[i] = ee_point(F, ee_local)
+        ee = ee_point(F, ee_local)
+        for k in range(7):
+            qs[i, k] = q[k]
+        for k in range(3):
+            ees[i, k] = ee[k]
         near[i] = arm_primitive_clearance(spheres_in_world(F, body, local, radius), primitives)
     return qs, ees, near
