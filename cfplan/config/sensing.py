@@ -150,6 +150,9 @@ class PerceptionConfig:
     # camera's rays, where no ray of the frame sees free space; perception.movers): the
     # space behind it was seen free before it came, so the map alone holds only its near side.
     mover_depth: float = 0.10
+    # How deep (m) the closed loop's living map takes a static surface to reach behind what
+    # the camera sees of it, the same way (0: off, the space behind counts as unseen only).
+    surface_depth: float = 0.0
 
     def problems(self) -> Problems:
         out: Problems = []
@@ -159,6 +162,7 @@ class PerceptionConfig:
         _within(self, out, "mover_margin", 0.0, 0.5)
         _within(self, out, "mover_window", 0, 1000)
         _within(self, out, "mover_depth", 0.0, 1.0)
+        _within(self, out, "surface_depth", 0.0, 1.0)
         _check(out, self.n_points <= 100_000, "n_points", "must be at most 100,000")
         _within(self, out, "max_depth", 0.0, 100.0)
         _within(self, out, "downsample_pitch", 0.002, 1.0)

@@ -6,6 +6,11 @@ changes. Every cfplan kernel is therefore stamped with one hash of all the packa
 sources (the files that use this decorator): kernels live in the module of their concern,
 and an edit anywhere recompiles what depends on it. The caches stay where numba puts them
 (`__pycache__` beside the source, else the user-wide cache folder).
+
+Compile time counts on a fresh install (every process that finds no cache compiles: a
+cold `make test` spends most of its time here). Kernels copy arrays into rows element by
+element instead of assigning an array or tuple to a slice: for each such assignment numba
+compiles an error path that formats both shapes as text, 1-2 s a process.
 """
 
 from __future__ import annotations

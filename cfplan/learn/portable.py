@@ -114,7 +114,8 @@ def dense(x: np.ndarray, w: np.ndarray, b: np.ndarray, relu: bool) -> np.ndarray
     out = np.empty((rows, c_out), np.float32)
     for r in range(rows):
         row = out[r]
-        row[:] = b
+        for o in range(c_out):
+            row[o] = b[o]
         for i in range(c_in):
             xi = x[r, i]
             wi = w[i]

@@ -61,6 +61,7 @@ class LiveMap:
         mover_margin: float = 0.0,
         mover_window: int = 10,
         mover_depth: float = 0.0,
+        surface_depth: float = 0.0,
     ):
         self.lo = np.asarray(lo, np.float64)
         self.pitch = float(pitch)
@@ -82,7 +83,7 @@ class LiveMap:
         # front of, back in view, is no mover
         self.direct_free = np.zeros(self.dims, np.bool_)
         self.mover_margin, self.mover_window = float(mover_margin), int(mover_window)
-        self.mover_depth = float(mover_depth)
+        self.mover_depth, self.surface_depth = float(mover_depth), float(surface_depth)
         self.frames = 0
         self._eye = np.zeros(3)  # the latest frame's camera centre
         self._visibility: VisibilityMap | None = None  # of the latest frame, once asked for
@@ -136,7 +137,9 @@ class LiveMap:
         by mover_margin. With mover_depth, then spheres behind every occupied cell that
         ever turned occupied where seen free (a mover, moving or come to rest), along the
         camera's rays up to mover_depth where this frame sees no free space: the space
-        behind it was seen free before it came and would stay "free" while it hides it."""
+        behind it was seen free before it came and would stay "free" while it hides it.
+        With surface_depth, the same behind every other occupied cell, up to surface_depth:
+        what the camera sees of a static object is its near side."""
         cells = np.flatnonzero(self.occupied().reshape(-1))
         out = np.empty((len(cells), 4))
         out[:, :3] = self.centroid.reshape(-1, 3)[cells]
@@ -145,11 +148,13 @@ class LiveMap:
         if self.mover_margin > 0.0:
             fresh = self.frames - 1 - appeared < self.mover_window
             out[fresh, 3] += self.mover_margin
-        if self.mover_depth > 0.0:
-            behind, _ = self._behind(out[appeared != NEVER, :3], self.mover_depth)
-            hidden = np.empty((len(behind), 4))
-            hidden[:, :3], hidden[:, 3] = behind, self.voxel_radius
-            out = np.vstack([out, hidden])
+        moved = appeared != NEVER
+        for depth, which in ((self.mover_depth, moved), (self.surface_depth, ~moved)):
+            if depth > 0.0:
+                behind, _ = self._behind(out[: len(cells)][which, :3], depth)
+                hidden = np.empty((len(behind), 4))
+                hidden[:, :3], hidden[:, 3] = behind, self.voxel_radius
+                out = np.vstack([out, hidden])
         return out
 
     def mover_cells(self):

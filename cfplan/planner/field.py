@@ -366,7 +366,7 @@ def steering(x, v, goal, agent, memory, obstacles, params):
                     if axis_based and not has_axis[j]:
                         ax = axis_for(heuristic, xt, gt, (ux, uy, uz), topology[j], rt)
                         if freeze:
-                            axes[j] = ax
+                            axes[j, 0], axes[j, 1], axes[j, 2] = ax[0], ax[1], ax[2]
                             has_axis[j] = True
                         a0, a1, a2, known = ax[0], ax[1], ax[2], True
                     else:

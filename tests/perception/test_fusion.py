@@ -154,3 +154,33 @@ def test_a_static_box_the_arm_passed_in_front_of_is_no_mover(world):
     at_box = np.abs(v[:, :3] - BOX_AT).max(axis=1) < 0.1
     assert hidden.sum() > 100 and at_box.sum() > 5
     assert np.all(v[at_box, 3] == pc.voxel_radius)
+
+
+def test_surface_depth_gives_a_static_box_a_hidden_side_and_never_where_rays_saw_free(world):
+    """A box seen from the first frame is no mover: mover_depth adds nothing behind it;
+    surface_depth does, along the camera's rays, and only in cells this frame saw no ray
+    pass through."""
+    camera = Camera.from_config(CFG.camera)
+    pc = CFG.perception
+    maps = {
+        depth: LiveMap(pc.workspace.lo, pc.workspace.hi, pc.voxel_pitch, pc.voxel_radius,
+                       pc.max_depth, mover_depth=0.1, surface_depth=depth)  # fmt: skip
+        for depth in (0.0, 0.1)
+    }
+    world.set_obstacles(make_primitive(BOX, BOX_AT, (0.05, 0.05, 0.05)))
+    for _ in range(4):
+        depth, arm, _ = frame(world, camera, HOME)
+        for live in maps.values():
+            live.update(depth, arm, camera.K, camera.base_T_camera)
+    eye = camera.base_T_camera[:3, 3]
+    reach = {}
+    for depth, live in maps.items():
+        v = live.voxels()
+        near = v[np.abs(v[:, :3] - BOX_AT).max(axis=1) < 0.2, :3]
+        reach[depth] = float(np.linalg.norm(near - eye, axis=1).max())
+    assert reach[0.1] > reach[0.0] + 0.05
+    live = maps[0.1]
+    added = live.voxels()[int(live.occupied().sum()) :, :3]
+    cells = np.floor((added - live.lo) / live.pitch).astype(int)
+    seen_free = live.seen & ~live.occupied()
+    assert len(added) > 10 and not seen_free[cells[:, 0], cells[:, 1], cells[:, 2]].any()
