@@ -152,7 +152,10 @@ class PerceptionConfig:
     mover_depth: float = 0.10
     # How deep (m) the closed loop's living map takes a static surface to reach behind what
     # the camera sees of it, the same way (0: off, the space behind counts as unseen only).
-    surface_depth: float = 0.0
+    # Validation (docs/closed_loop.md, "A hidden side for what stands still"): 0 -> 0.05 m,
+    # static mixed (seed 7950) 92 -> 90 %, false successes 2 -> 0; moving (seed 7700) 65 %
+    # either way, 9 -> 8.
+    surface_depth: float = 0.05
 
     def problems(self) -> Problems:
         out: Problems = []
