@@ -36,6 +36,13 @@ def new_map() -> LiveMap:
     return LiveMap(pc.workspace.lo, pc.workspace.hi, pc.voxel_pitch, pc.voxel_radius, pc.max_depth)
 
 
+def farthest_from_eye(live: LiveMap, eye: np.ndarray, at) -> float:
+    """How far from the camera eye (3,) the map's voxels within 0.2 m of at (3,) reach."""
+    v = live.voxels()
+    near = v[np.abs(v[:, :3] - np.asarray(at)).max(axis=1) < 0.2, :3]
+    return float(np.linalg.norm(near - eye, axis=1).max())
+
+
 def near_box(voxels: np.ndarray) -> int:
     return int((np.abs(voxels[:, :3] - BOX_AT).max(axis=1) < 0.12).sum())
 
@@ -173,11 +180,7 @@ def test_surface_depth_gives_a_static_box_a_hidden_side_and_never_where_rays_saw
         for live in maps.values():
             live.update(depth, arm, camera.K, camera.base_T_camera)
     eye = camera.base_T_camera[:3, 3]
-    reach = {}
-    for depth, live in maps.items():
-        v = live.voxels()
-        near = v[np.abs(v[:, :3] - BOX_AT).max(axis=1) < 0.2, :3]
-        reach[depth] = float(np.linalg.norm(near - eye, axis=1).max())
+    reach = {depth: farthest_from_eye(live, eye, BOX_AT) for depth, live in maps.items()}
     assert reach[0.1] > reach[0.0] + 0.05
     live = maps[0.1]
     added = live.voxels()[int(live.occupied().sum()) :, :3]

@@ -12,6 +12,7 @@ from cfplan.perception.movers import MoverPrediction, MoverTracker, predicted_cl
 from cfplan.perception.robot_mask import robot_mask
 from cfplan.sim.camera import Camera
 from cfplan.storage.camera import CameraFile
+from tests.perception.test_fusion import farthest_from_eye
 
 PITCH, RADIUS = 0.04, 0.02
 CFG = load_config(None, ["camera.width=320", "camera.height=240"])
@@ -122,11 +123,7 @@ def test_a_box_come_to_rest_keeps_a_hidden_side_where_space_was_seen_free(world)
         for live in maps.values():
             live.update(depth, robot_mask(frames, HOME, depth), camera.K, camera.base_T_camera)
     eye = camera.base_T_camera[:3, 3]
-    farthest = {}
-    for depth, live in maps.items():
-        v = live.voxels()
-        near = v[np.abs(v[:, :3] - at).max(axis=1) < 0.2, :3]
-        farthest[depth] = float(np.linalg.norm(near - eye, axis=1).max())
+    farthest = {depth: farthest_from_eye(live, eye, at) for depth, live in maps.items()}
     assert farthest[0.1] > farthest[0.0] + 0.05
 
 
