@@ -39,6 +39,8 @@ HIT, MISS, BELIEF_MIN, BELIEF_MAX = 0.85, -0.4, -2.0, 1.5
 # filled again does not (it grew a box's corner by the margin for a second and made the
 # replanning baseline re-plan 12 times)
 MOVER_FROM = -1.2
+# In the first frames no cell can have been seen through three times: there a cell seen
+# free in every frame so far is enough (a box that moves in during the first 0.3 s).
 NEVER = -(2**40)  # appeared: the cell never turned occupied where seen free
 
 
@@ -122,7 +124,7 @@ class LiveMap:
         _fuse(
             self._observed, self._sums, self._counts, self.min_hits, self.belief, self.seen,
             self.centroid, HIT, MISS, BELIEF_MIN, BELIEF_MAX, self.appeared, self.direct_free,
-            MOVER_FROM, self.frames,
+            max(MOVER_FROM, MISS * (self.frames + 1)), self.frames,
         )  # fmt: skip
         self.frames += 1
         self._visibility = None

@@ -4,6 +4,7 @@ on rendered frames, a box that moves in is a mover from its first frame of retur
 seen from the first frame is not."""
 
 import numpy as np
+import pytest
 
 from cfplan.config import load_config
 from cfplan.core.geometry import BOX, make_primitive
@@ -98,6 +99,25 @@ def test_a_box_that_moves_in_is_a_mover_from_its_first_returns_a_static_one_neve
         assert len(seen()) == 0
     world.set_obstacles(static.concat(make_primitive(BOX, (0.55, 0.25, 0.35), (0.05, 0.05, 0.05))))
     centres = seen()
+    assert len(centres) > 3 and np.all(np.abs(centres - (0.55, 0.25, 0.35)).max(axis=1) < 0.1)
+
+
+@pytest.mark.parametrize("free_frames", [1, 2])
+def test_a_box_that_moves_in_within_the_first_frames_is_a_mover(world, free_frames):
+    """Seen free in every frame so far (once, twice) is enough at the start: nothing can
+    have been seen through three times yet."""
+    camera = Camera.from_config(CFG.camera)
+    frames = CameraFile(camera.width, camera.height, camera.K, 0.001, camera.base_T_camera)
+    pc = CFG.perception
+    live = LiveMap(pc.workspace.lo, pc.workspace.hi, pc.voxel_pitch, pc.voxel_radius, pc.max_depth)
+    world.set_obstacles(make_primitive(BOX, (0.55, -0.25, 0.35), (0.05, 0.05, 0.05)))
+    world.set_q(HOME)
+    for k in range(free_frames + 1):
+        if k == free_frames:
+            world.set_obstacles(make_primitive(BOX, (0.55, 0.25, 0.35), (0.05, 0.05, 0.05)))
+        depth = camera.render(world).depth
+        live.update(depth, robot_mask(frames, HOME, depth), camera.K, camera.base_T_camera)
+    centres = live.mover_cells()[0]
     assert len(centres) > 3 and np.all(np.abs(centres - (0.55, 0.25, 0.35)).max(axis=1) < 0.1)
 
 
