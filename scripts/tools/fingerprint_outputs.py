@@ -21,7 +21,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-CLOCK_WORDS = ("wall_time", "code_version", "seconds", "elapsed", "timings", "timing_s")
+CLOCK_WORDS = ("wall_time", "code_version", "seconds", "elapsed", "timings", "timing_s", "_ms")
 # inputs named by path: the same file lies elsewhere in another checkout
 PATH_KEYS = ("scenes_file", "labels_file", "model_file", "depth", "gains_source", "scenes")
 
@@ -72,6 +72,15 @@ def _drop_clock(tree):
     return tree
 
 
+def _csv_without_clock(text: str) -> str:
+    """The CSV without the columns a clock writes (run --stream's per-tick map_ms, ...)."""
+    rows = [line.split(",") for line in text.splitlines()]
+    if not rows:
+        return text
+    keep = [i for i, name in enumerate(rows[0]) if not _skipped(name)]
+    return "\n".join(",".join(row[i] for i in keep if i < len(row)) for row in rows)
+
+
 def fingerprint(folder: Path) -> list[str]:
     lines = []
     for path in sorted(folder.rglob("*")):
@@ -81,7 +90,9 @@ def fingerprint(folder: Path) -> list[str]:
         elif path.suffix == ".json":
             tree = _drop_clock(json.loads(path.read_text()))
             lines.append(f"{label} {_digest(json.dumps(tree, sort_keys=True))}")
-        elif path.suffix in (".csv", ".yaml"):
+        elif path.suffix == ".csv":
+            lines.append(f"{label} {_digest(_csv_without_clock(path.read_text()))}")
+        elif path.suffix == ".yaml":
             lines.append(f"{label} {_digest(path.read_bytes())}")
         elif path.suffix == ".pt":
             import torch
