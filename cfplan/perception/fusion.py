@@ -150,14 +150,16 @@ class LiveMap:
         if self.mover_margin > 0.0:
             fresh = self.frames - 1 - appeared < self.mover_window
             out[fresh, 3] += self.mover_margin
-        moved = appeared != NEVER
-        for depth, which in ((self.mover_depth, moved), (self.surface_depth, ~moved)):
-            if depth > 0.0:
-                behind, _ = self._behind(out[: len(cells)][which, :3], depth)
-                hidden = np.empty((len(behind), 4))
-                hidden[:, :3], hidden[:, 3] = behind, self.voxel_radius
-                out = np.vstack([out, hidden])
-        return out
+        centres, moved = out[:, :3], appeared != NEVER
+        hidden = [
+            self._behind(centres[which], depth)[0]
+            for depth, which in ((self.mover_depth, moved), (self.surface_depth, ~moved))
+            if depth > 0.0
+        ]
+        if not hidden:
+            return out
+        behind = np.vstack(hidden)
+        return np.vstack([out, np.column_stack([behind, np.full(len(behind), self.voxel_radius)])])
 
     def mover_cells(self):
         """This frame's cells that hold a mover: returns in this frame where rays of their
