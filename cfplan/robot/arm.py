@@ -9,6 +9,8 @@ saves most of a second per process.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from cfplan.core.jit import kernel
@@ -54,8 +56,8 @@ def sphere_silhouette(
 ) -> np.ndarray:
     """Depth (H, W) of the arm's sphere model at q (7,) as the camera (K (3, 3), optical
     frame base_T_camera (4, 4)) sees it: the nearest sphere front where a sphere covers the
-    pixel, inf elsewhere. Each sphere is drawn as the disc of radius f r / (z - r), which
-    holds its true outline (the model itself covers every link mesh)."""
+    pixel, inf elsewhere. Each sphere covers exactly the pixels whose ray meets it (the
+    model itself covers every link mesh)."""
     return sphere_depth_range(q, K, base_T_camera, width, height)[0]
 
 
@@ -78,21 +80,40 @@ def sphere_depth_range(
 
 @kernel
 def _draw_spheres(centres, radii, K, depth, back):
-    """Each sphere (centre in the camera frame, radius) as the disc of radius f r / (z - r)
-    round its projected centre: the nearest front into depth, the farthest back into back."""
+    """Each sphere (centre in the camera frame, radius) drawn on the pixels whose ray
+    through the pixel centre meets it: the nearest front z - r into depth, the farthest
+    back z + r into back. Off the optical axis a sphere's image is an ellipse stretched
+    away from the image centre, wider than the disc of radius f r / (z - r) round the
+    projected centre that was drawn before (it left 44 returns of link 5 at an image's
+    edge outside the robot mask: a phantom obstacle on the arm that held the closed loop
+    stopped): the pixels are bounded by the sphere's tangent planes through the camera's
+    axes, and each is tested exactly."""
     height, width = depth.shape
     fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
     for s in range(centres.shape[0]):
         x, y, z, r = centres[s, 0], centres[s, 1], centres[s, 2], radii[s]
-        front = z - r
-        if front <= 1e-3:  # at or behind the camera: not in the image
+        if z - r <= 1e-3:  # at or behind the camera: not in the image
             continue
-        u, v = fx * x / z + cx, fy * y / z + cy
-        ru, rv = fx * r / front, fy * r / front
-        u0, u1 = max(int(np.floor(u - ru)), 0), min(int(np.ceil(u + ru)), width - 1)
-        v0, v1 = max(int(np.floor(v - rv)), 0), min(int(np.ceil(v + rv)), height - 1)
+        u0, u1 = _tangent_span(x, z, r, fx, cx, width)
+        v0, v1 = _tangent_span(y, z, r, fy, cy, height)
+        c2 = x * x + y * y + z * z
         for vv in range(v0, v1 + 1):
+            dy = (vv - cy) / fy
             for uu in range(u0, u1 + 1):
-                if ((uu - u) / ru) ** 2 + ((vv - v) / rv) ** 2 <= 1.0:
-                    depth[vv, uu] = min(depth[vv, uu], front)
+                dx = (uu - cx) / fx
+                along = dx * x + dy * y + z  # d . c with d = (dx, dy, 1)
+                if c2 - along * along / (dx * dx + dy * dy + 1.0) <= r * r:
+                    depth[vv, uu] = min(depth[vv, uu], z - r)
                     back[vv, uu] = max(back[vv, uu], z + r)
+
+
+@kernel
+def _tangent_span(a, z, r, f, c, size):
+    """The pixels (first, last) between the two planes through the camera's axis that touch
+    the sphere of radius r at lateral offset a and depth z (z > r), on an axis of size
+    pixels with focal length f and principal point c."""
+    middle, half = math.atan2(a, z), math.asin(r / math.sqrt(a * a + z * z))
+    lo, hi = middle - half, middle + half
+    first = 0 if lo <= -0.5 * math.pi else int(math.floor(f * math.tan(lo) + c))
+    last = size - 1 if hi >= 0.5 * math.pi else int(math.ceil(f * math.tan(hi) + c))
+    return max(first, 0), min(last, size - 1)

@@ -47,3 +47,37 @@ def test_a_surface_in_front_of_the_arm_and_one_seen_through_its_outline_stay():
     depth2[past] = np.nanmax(np.where(arm, back, np.nan)) + 2 * DEPTH_NOISE
     assert not robot_mask(camera, Q, depth2.astype(np.float32))[past].any()
     assert ROBOT_MASK_MARGIN > 0
+
+
+def test_a_sphere_off_the_axis_covers_every_pixel_whose_ray_meets_it():
+    """The arm's spheres near the image's edge: every pixel whose ray through its centre
+    meets the sphere is drawn (a disc round the projected centre misses the outer side of
+    the ellipse an off-axis sphere projects to), and no pixel whose ray misses it."""
+    camera = read_camera(ROOT / "cfplan" / "assets" / "examples" / "camera_0.yaml")
+    K, T = camera.K, camera.base_T_camera
+    u, v = np.meshgrid(np.arange(640), np.arange(480))
+    rays = np.stack([(u - K[0, 2]) / K[0, 0], (v - K[1, 2]) / K[1, 1], np.ones(u.shape)], -1)
+    rays /= np.linalg.norm(rays, axis=-1, keepdims=True)
+    rng = np.random.default_rng(3)
+    from cfplan.robot import kinematics as kin
+
+    missed_by_disc = 0
+    for _ in range(6):
+        q = rng.uniform(-1.5, 1.5, 7)
+        front, _ = sphere_depth_range(q, K, T, 640, 480)
+        spheres = kin.arm_spheres(q)
+        centres = (spheres[:, :3] - T[:3, 3]) @ T[:3, :3]  # camera frame
+        hit = np.zeros((480, 640), bool)
+        disc = np.zeros((480, 640), bool)
+        for (x, y, z), r in zip(centres, spheres[:, 3], strict=True):
+            if z - r <= 1e-3:
+                continue
+            along = rays @ np.array([x, y, z])
+            hit |= (x * x + y * y + z * z - along**2 <= r * r) & (along > 0)
+            pu, pv = K[0, 0] * x / z + K[0, 2], K[1, 1] * y / z + K[1, 2]
+            radius = K[0, 0] * r / (z - r)
+            disc |= (u - pu) ** 2 + (v - pv) ** 2 <= radius**2
+        drawn = np.isfinite(front)
+        assert (drawn == hit).mean() > 0.9999 and hit[~drawn].sum() <= 2  # rounding at rims
+        missed_by_disc += int((hit & ~disc).sum())
+    assert missed_by_disc > 100  # the case the disc got wrong occurs in these poses
