@@ -5,6 +5,7 @@ outline stay in the scene."""
 import numpy as np
 
 from cfplan.perception.robot_mask import DEPTH_NOISE, ROBOT_MASK_MARGIN, robot_mask
+from cfplan.robot import kinematics as kin
 from cfplan.robot.arm import sphere_depth_range
 from cfplan.storage.camera import read_camera
 from tests.conftest import ROOT
@@ -59,8 +60,6 @@ def test_a_sphere_off_the_axis_covers_every_pixel_whose_ray_meets_it():
     rays = np.stack([(u - K[0, 2]) / K[0, 0], (v - K[1, 2]) / K[1, 1], np.ones(u.shape)], -1)
     rays /= np.linalg.norm(rays, axis=-1, keepdims=True)
     rng = np.random.default_rng(3)
-    from cfplan.robot import kinematics as kin
-
     missed_by_disc = 0
     for _ in range(6):
         q = rng.uniform(-1.5, 1.5, 7)
