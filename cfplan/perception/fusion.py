@@ -264,6 +264,8 @@ def _fuse(
                     seen[i, j, m] = True
                     for a in range(3):
                         centroid[i, j, m, a] = sums[i, j, m, a] / n
+                elif observed[i, j, m] == 3 and belief[i, j, m] > 0.0:
+                    seen[i, j, m] = True  # hidden by the arm: what was seen there stays
                 elif observed[i, j, m] == 1 or observed[i, j, m] == 3:  # a ray passed through
                     belief[i, j, m] = max(belief[i, j, m] + miss, low)
                     seen[i, j, m] = True

@@ -163,6 +163,28 @@ def test_a_static_box_the_arm_passed_in_front_of_is_no_mover(world):
     assert np.all(v[at_box, 3] == pc.voxel_radius)
 
 
+def test_a_box_the_arm_hides_stays_in_the_map_while_hidden(world):
+    """Rays carried past the arm (verify.behind_arm continue) assume free space behind the
+    arm where nothing was seen; they do not clear what frames saw there: a box the arm
+    moved in front of stays while hidden, but for the edge cells that rays beside it graze
+    (all 28 of its cells were cleared after four such frames before: the closed loop drove
+    the arm into a dropped box that its own arm hid)."""
+    camera = Camera.from_config(CFG.camera)
+    live = new_map()
+    world.set_obstacles(make_primitive(BOX, BOX_AT, (0.06, 0.06, 0.06)))
+    depth, arm, _ = frame(world, camera, HOME)
+    for _ in range(3):
+        live.update(depth, arm, camera.K, camera.base_T_camera)
+    seen_box = near_box(live.voxels())
+    hidden = (depth > 0) & ~arm & (depth < 1.6)
+    in_front = np.where(hidden, depth - 0.3, depth).astype(np.float32)
+    carry = np.where(hidden, depth + 0.4, np.nan).astype(np.float32)
+    for _ in range(8):
+        live.update(in_front, arm | hidden, camera.K, camera.base_T_camera, None, carry)
+    assert hidden.sum() > 100 and seen_box > 5
+    assert near_box(live.voxels()) >= seen_box // 2
+
+
 def test_surface_depth_gives_a_static_box_a_hidden_side_and_never_where_rays_saw_free(world):
     """A box seen from the first frame is no mover: mover_depth adds nothing behind it;
     surface_depth does, along the camera's rays, and only in cells this frame saw no ray
