@@ -4,10 +4,10 @@ breakdown (map: mask + fusion; plan: PMAF tick and tracking; check: the stretch 
 stopping distance against the map) per tick, one core.
 
     python scripts/benchmarks/bench_reactive.py [--width 640 --height 480] [--ticks 60]
-        [--mover] [--set verify.loop_movers=as-seen]
+        [--mover] [--slowest N] [--set verify.loop_movers=as-seen]
 
 --mover: a box crosses the way at 0.3 m/s from 0.3 s on (the loop tracks it, checks where it
-will be, waits for it).
+will be, waits for it). --slowest N: the N slowest ticks, each with its breakdown and status.
 """
 
 from __future__ import annotations
@@ -36,6 +36,7 @@ def main() -> None:
     parser.add_argument("--height", type=int, default=480)
     parser.add_argument("--ticks", type=int, default=60)
     parser.add_argument("--mover", action="store_true")
+    parser.add_argument("--slowest", type=int, default=0)
     parser.add_argument("--set", action="append", default=[])
     args = parser.parse_args()
     pin_one_core()
@@ -44,7 +45,7 @@ def main() -> None:
     camera = Camera.from_config(cfg.camera)
     cam = CameraFile(camera.width, camera.height, camera.K, 0.001, camera.base_T_camera)
     rows = {"map (mask + fuse)": [], "plan": [], "check": [], "step (total)": []}
-    statuses = []
+    statuses, ticks = [], []
     with SimWorld() as world:
         # a box on the way and a slab under the workspace (a first frame that shows enough
         # of the workspace to plan the whole way on: verify.loop_commit)
@@ -75,6 +76,7 @@ def main() -> None:
                 rows["map (mask + fuse)"].append(command.timings["map_s"])
                 rows["plan"].append(command.timings.get("plan_s", 0.0))
                 rows["check"].append(command.timings.get("check_s", 0.0))
+                ticks.append((total, k, command.status, dict(command.timings)))
                 if command.status == "reached":
                     break
     print(
@@ -84,6 +86,9 @@ def main() -> None:
     print(percentile_table(rows, "ms", 1e3))
     print(f"step p99 {np.percentile(rows['step (total)'], 99) * 1e3:.1f} ms "
           "(targets: median <= 30 ms, p99 <= 60 ms)")  # fmt: skip
+    for total, k, status, timings in sorted(ticks, key=lambda row: row[0])[::-1][: args.slowest]:
+        parts = ", ".join(f"{name[:-2]} {value * 1e3:.1f}" for name, value in timings.items())
+        print(f"tick {k}: {total * 1e3:.1f} ms, {status} ({parts} ms)")
 
 
 _WAY: list = []
