@@ -427,14 +427,20 @@ def gains_source(model: Path | None, gains: str | None, cfg: Config) -> GainsFn:
     return fixed_gains(load_gains(gains, cfg.planner))
 
 
+class FixedGains:
+    """A gains source that gives the same vector (36,) for every image and task (a class,
+    not a closure: the closed loop hands its source to a worker process)."""
+
+    def __init__(self, gains: np.ndarray):
+        self.gains = np.asarray(gains, float)
+
+    def __call__(self, points: np.ndarray, task: np.ndarray) -> np.ndarray:
+        return self.gains
+
+
 def fixed_gains(gains: np.ndarray) -> GainsFn:
     """A gains source that gives the same vector (36,) for every image and task."""
-    fixed = np.asarray(gains, float)
-
-    def constant(points: np.ndarray, task: np.ndarray) -> np.ndarray:
-        return fixed
-
-    return constant
+    return FixedGains(gains)
 
 
 class DepthPlanner:

@@ -233,6 +233,10 @@ class VerifyConfig:
     # keeps it clear; PMAF plans period by period where it is blocked or none was safe
     # (control.reactive; docs/closed_loop.md). false: PMAF from the first period on.
     loop_commit: bool = True
+    # Where the committed path is blocked the loop plans the whole way again once the arm is
+    # at rest: in a worker process, its answer taken up 0.3 s later (worker: no tick waits
+    # on the plan), or within that tick (inline: 70-300 ms; control.replanning).
+    loop_replan: Literal["worker", "inline"] = "worker"
     # How the closed loop checks a motion against movers (perception.movers: the cells that
     # turned occupied where rays had seen free space, clustered, their velocities from frame
     # to frame). predict: each commanded motion and its stop against every mover where it

@@ -34,10 +34,11 @@ from pathlib import Path
 
 import numpy as np
 
-from cfplan.api import GainsFn, PlanRequest, default_model, gains_source, plan_from_depth
+from cfplan.api import GainsFn, default_model, gains_source
 from cfplan.config import Config
 from cfplan.control.guidance import LoopGuide
 from cfplan.control.limiter import MotionLimiter, Samples
+from cfplan.control.replanning import WholeWayPlans, plan_whole_way
 from cfplan.core.validate import finite_vector, joint_configuration
 from cfplan.errors import CfplanError
 from cfplan.perception.depth import perceive
@@ -157,6 +158,7 @@ class ReactivePlanner:
         self.commitment = ""
         self.whole_way_plans = 0  # planned the whole way this task (the first included)
         self._replan = False  # a whole-way plan is due once the arm is at rest
+        self.whole_way = WholeWayPlans(gains_fn, self.cfg)  # after the first: verify.loop_replan
         pc, vc = cfg.perception, cfg.verify
         self.movers = MoverTracker(pc.voxel_radius)
         self.prediction = MoverPrediction(new_speed=vc.loop_mover_speed)
@@ -194,6 +196,7 @@ class ReactivePlanner:
         self._ticks = 0
         self._committed, self._along, self.commitment = None, 0, ""
         self.whole_way_plans, self._replan = 0, False
+        self.whole_way.pending = None  # a previous task's answer is not this one's
         self.movers.reset()
         self._mover_only, self._trail_n, self.retreats = False, 0, 0
         self._start = self.limiter.q.copy()
@@ -224,9 +227,9 @@ class ReactivePlanner:
         self._remember(self.limiter.q)
         if self.gains is None:
             self._first_frame(depth, camera, q, ee, timings)
-        elif self._replan and not self.limiter.moving:
-            self._replan = False
-            self._plan_whole_way(depth, camera, q, timings)
+        elif self._replan and not self.limiter.moving and self.whole_way.pending is None:
+            self._ask_whole_way(depth, camera, q, timings)
+        self._take_up_whole_way()
         waiting = False  # the committed path is clear but a mover comes across it
         for target in self._committed_targets(grid):
             motion, after, status, clearance = self._checked_motion(target, grid, timings)
@@ -319,6 +322,7 @@ class ReactivePlanner:
         verify.loop_commit, the path planned the whole way on it (timings' first_plan_s)."""
         self.gains = self._first_gains(depth, camera, q, ee)
         if self.gains is not None and self.cfg.verify.loop_commit:
+            self.whole_way.warm_up(depth, camera, self.goal, q)
             self._plan_whole_way(depth, camera, q, timings)
 
     def _plan_whole_way(self, depth, camera, q, timings: dict) -> None:
@@ -326,14 +330,37 @@ class ReactivePlanner:
         and commit to the path where it is safe (timings' first_plan_s)."""
         t0 = time.perf_counter()
         self.whole_way_plans += 1
-        request = PlanRequest(goal=self.goal, start_q=q)
-        try:
-            plan = plan_from_depth(depth, camera, request, self.gains_fn, self.cfg)
-        except CfplanError:  # e.g. the goal inside what this frame shows: PMAF plans
-            plan = None
+        path = plan_whole_way(depth, camera, self.goal, q, self.gains_fn, self.cfg)
         timings["first_plan_s"] = time.perf_counter() - t0
-        if plan is not None and plan.success:
-            self._committed, self._along, self.commitment = plan.rollout.q, 0, "followed"
+        self._commit(path)
+
+    def _ask_whole_way(self, depth, camera, q, timings: dict) -> None:
+        """A whole-way plan after the first (verify.loop_replan): inline, planned and
+        committed to now (timings' first_plan_s); in the worker, asked for (replan_ask_s)."""
+        t0 = time.perf_counter()
+        self.whole_way_plans += 1
+        path = self.whole_way.ask(depth, camera, self.goal, q, self._ticks)
+        if self.whole_way.in_worker:
+            timings["replan_ask_s"] = time.perf_counter() - t0
+            return
+        timings["first_plan_s"] = time.perf_counter() - t0
+        self._replan = False
+        self._commit(path)
+
+    def _take_up_whole_way(self) -> None:
+        """The worker's answer once it is due: committed to where the arm is still where it
+        was asked from (it may have backed off from a mover meanwhile)."""
+        taken, path, asked_at = self.whole_way.take_up(self._ticks)
+        if not taken:
+            return
+        self._replan = False
+        moved = np.abs(self.limiter.q - asked_at).max() > RESYNC_JOINT or self.limiter.moving
+        self._commit(None if moved else path)
+
+    def _commit(self, path: np.ndarray | None) -> None:
+        """Follow path (T, 7) from here on; None: no whole-way plan was safe."""
+        if path is not None:
+            self._committed, self._along, self.commitment = path, 0, "followed"
         else:
             self.commitment = "none safe"
 

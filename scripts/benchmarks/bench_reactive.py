@@ -1,7 +1,8 @@
 """The closed loop's tick (ReactivePlanner.step) in the simulator, as a robot program calls
 it: a frame rendered with the arm where it is, one step, the command executed. Prints the
 breakdown (map: mask + fusion; plan: PMAF tick and tracking; check: the stretch and the
-stopping distance against the map) per tick, one core.
+stopping distance against the map) per tick, one core (the whole-way re-plans' worker
+process, verify.loop_replan worker, beside it).
 
     python scripts/benchmarks/bench_reactive.py [--width 640 --height 480] [--ticks 60]
         [--mover] [--slowest N] [--set verify.loop_movers=as-seen]
@@ -39,7 +40,6 @@ def main() -> None:
     parser.add_argument("--slowest", type=int, default=0)
     parser.add_argument("--set", action="append", default=[])
     args = parser.parse_args()
-    pin_one_core()
     size = [f"camera.width={args.width}", f"camera.height={args.height}"]
     cfg = load_config(None, size + args.set)
     camera = Camera.from_config(cfg.camera)
@@ -53,6 +53,9 @@ def main() -> None:
         scene = box.concat(make_primitive(BOX, (0.6, 0.0, -0.03), (0.3, 0.5, 0.02)))
         world.set_obstacles(scene)
         loop = ReactivePlanner(fixed_gains(default_gains(cfg.planner)), cfg)
+        # the loop on one core; its re-plan worker (verify.loop_replan worker), started
+        # with the loop, is not pinned to it
+        pin_one_core()
         for warm in (True, False):
             q = np.array(cfg.robot.home_q)
             loop.reset(GOAL, q)
