@@ -94,7 +94,8 @@ def describe(world, rec, q, t, snapshots) -> str:
     to_goal = np.linalg.norm(kin.ee_position(q[i]) - rec.goal)
     return (
         f"{body}, link {point[3]} at t={t[i]:.2f} s (of {t[-1]:.2f}), {to_goal * 100:.1f} cm "
-        f"from the goal, {-point[8] * 100:.1f} cm deep there; the frame at {before['t']:.1f} s: "
+        f"from the goal, at {np.round(x, 3).tolist()}, {-point[8] * 100:.1f} cm deep there; "
+        f"the frame at {before['t']:.1f} s: "
         f"cell {STATE.get(int(before['state'][cell]), '?')}, nearest voxel sphere "
         f"{nearest * 100:.1f} cm, status {before['status']}; the cell first seen at "
         f"{'never' if first_seen is None else f'{first_seen:.1f} s'}"
