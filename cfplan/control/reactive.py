@@ -22,7 +22,8 @@ the whole way as plan --depth plans it (the model's candidates verified for the 
 against that frame's map and unseen space, the guide where none is safe, within
 verify.guide_iterations), the arm at rest meanwhile. The loop then follows that path while every
 frame's living map keeps its next COMMIT_HORIZON s clear; where the map shows it blocked the
-arm brakes to rest and plans the whole way again (WHOLE_WAY_REPLANS times at most), and
+arm brakes to rest and plans the whole way again (WHOLE_WAY_REPLANS times at most; in a
+worker process with verify.loop_replan worker, control.replanning), and
 PMAF plans period by period from where the arm is after that, or where no plan was safe.
 """
 
