@@ -6,13 +6,16 @@ answer is taken up `due` ticks after the request (verify.loop_guide_time plus a 
 planning periods), whatever the machine's speed, so that a run is repeatable. The tick
 then waits only where the worker is slower than that (it says so: `waited_s`). One request
 is in flight at a time; the worker is started with the first loop that may need it and
-serves every loop of the process; it dies with its parent (label.pool.die_with_parent)."""
+serves every loop of the process; it dies with its parent (label.pool.die_with_parent).
+Its process is started without running the caller's main script again (submit)."""
 
 from __future__ import annotations
 
 import atexit
+import contextlib
 import math
 import os
+import sys
 import time
 
 import numpy as np
@@ -45,6 +48,32 @@ def _worker():
     return _WORKER
 
 
+@contextlib.contextmanager
+def _main_not_rerun():
+    """A spawned process runs the parent's main script again (as __mp_main__) unless it has
+    no __spec__ and no __file__: a robot program without an `if __name__ == "__main__"`
+    guard would run its own top level, commands and all, in the worker. What the worker
+    is sent lives in cfplan, not in the main script."""
+    main = sys.modules.get("__main__")
+    saved = {k: main.__dict__[k] for k in ("__spec__", "__file__") if main and k in main.__dict__}
+    try:
+        if main is not None:
+            main.__dict__.pop("__file__", None)
+            if "__spec__" in main.__dict__:
+                main.__spec__ = None
+        yield
+    finally:
+        if main is not None:
+            main.__dict__.update(saved)
+
+
+def submit(function, *args):
+    """function(*args) in the process's worker (a concurrent.futures.Future); its process
+    is started here, on the first call, with the main script hidden from it."""
+    with _main_not_rerun():
+        return _worker().submit(function, *args)
+
+
 def plan_on_voxels(voxels: np.ndarray, q: np.ndarray, goal: np.ndarray, cfg: Config):
     """In the worker: RRT-Connect's joint path (T, 7) from q (7,) to goal (3,) among the
     voxel spheres (N, 4) seen so far, or None (no goal pose, or no path within
@@ -69,7 +98,7 @@ class LoopGuide:
         # (future, the tick its answer is taken up at); first the worker's warm-up (imports,
         # kernels) while the loop starts: the first real request is then answered in
         # RRT-Connect's time
-        warm_up = _worker().submit(plan_on_voxels, np.zeros((0, 4)), q, self.goal, cfg)
+        warm_up = submit(plan_on_voxels, np.zeros((0, 4)), q, self.goal, cfg)
         self.pending = (warm_up, -1)
 
     def update(self, tick: int, t: float, ee: np.ndarray, voxels: np.ndarray, q) -> None:
@@ -84,7 +113,7 @@ class LoopGuide:
             self._best, self._since = to_go, t
         elif t - self._since >= STALL_TIME and self.pending is None:
             args = (np.asarray(voxels, float), np.asarray(q, float), self.goal, self.cfg)
-            self.pending = (_worker().submit(plan_on_voxels, *args), tick + self.due)
+            self.pending = (submit(plan_on_voxels, *args), tick + self.due)
             self.asked += 1
             self._best, self._since = np.inf, t  # the stall watch starts again
 

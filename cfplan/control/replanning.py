@@ -18,7 +18,7 @@ import numpy as np
 
 from cfplan.api import GainsFn, PlanRequest, plan_from_depth
 from cfplan.config import Config
-from cfplan.control.guidance import _worker
+from cfplan.control.guidance import submit
 from cfplan.errors import CfplanError
 from cfplan.storage.camera import CameraFile
 
@@ -58,7 +58,16 @@ class WholeWayPlans:
         self.pending = None  # (future, the tick its answer is taken up at, q asked from)
         self.waited_s = 0.0
         if self.in_worker and gains_fn is not None:  # started while the loop starts
-            _worker().submit(_warm_up)
+            self._submit(_warm_up)
+
+    def _submit(self, function, *args):
+        """The worker's future, or None where the worker cannot be used (it could not start
+        or died; the gains source does not pickle): from then on this loop plans inline."""
+        try:
+            return submit(function, *args)
+        except Exception:
+            self.in_worker = False
+            return None
 
     def warm_up(self, depth, camera, goal, q) -> None:
         """Have the worker plan the task's first frame once (its answer dropped): it loads
@@ -66,25 +75,30 @@ class WholeWayPlans:
         global _WARMED
         if self.in_worker and not _WARMED:
             args = (np.array(depth, np.float32), camera, goal, q, self.gains_fn, self.cfg)
-            _worker().submit(plan_whole_way, *args)
+            self._submit(plan_whole_way, *args)
             _WARMED = True
 
     def ask(self, depth, camera, goal, q, tick: int) -> np.ndarray | None:
         """Plan from q at rest; inline, the path (or None) now; in the worker, None now and
         the answer from take_up once it is due."""
-        if not self.in_worker:
-            return plan_whole_way(depth, camera, goal, q, self.gains_fn, self.cfg)
         args = (np.array(depth, np.float32), camera, goal, q, self.gains_fn, self.cfg)
-        self.pending = (_worker().submit(plan_whole_way, *args), tick + REPLAN_DUE, q.copy())
+        future = self._submit(plan_whole_way, *args) if self.in_worker else None
+        if future is None:
+            return plan_whole_way(*args)
+        self.pending = (future, tick + REPLAN_DUE, q.copy(), args)
         return None
 
     def take_up(self, tick: int) -> tuple[bool, np.ndarray | None, np.ndarray | None]:
         """(whether an answer was taken up at tick, the path or None, the q it starts at)."""
         if self.pending is None or tick < self.pending[1]:
             return False, None, None
-        future, _, q = self.pending
+        future, _, q, args = self.pending
         t0 = time.perf_counter()
-        path = future.result()
+        try:
+            path = future.result()
+        except Exception:  # the worker died or could not take the request: plan here
+            self.in_worker = False
+            path = plan_whole_way(*args)
         self.waited_s += time.perf_counter() - t0
         self.pending = None
         return True, path, q

@@ -36,3 +36,46 @@ def test_the_worker_plans_what_the_tick_would_and_answers_when_due(world):
     taken, answer, asked_at = worker.take_up(5 + REPLAN_DUE)
     assert taken and np.array_equal(answer, path) and np.array_equal(asked_at, HOME)
     assert worker.pending is None
+
+
+def test_a_script_without_a_main_guard_is_not_run_again_by_the_worker(tmp_path):
+    """A robot program written as a plain script (no `if __name__ == "__main__"`): the
+    worker's process starts without running it again (spawn would, as __mp_main__)."""
+    import subprocess
+    import sys
+
+    from tests.conftest import ROOT
+
+    marker = tmp_path / "ran.txt"
+    script = tmp_path / "robot_program.py"
+    script.write_text(
+        "from cfplan.control.guidance import submit\n"
+        f"with open({str(marker)!r}, 'a') as f:\n"
+        "    f.write('top level\\n')\n"
+        "assert submit(abs, -3).result(timeout=120) == 3\n"
+    )
+    proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                          cwd=ROOT, timeout=300)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert marker.read_text().splitlines() == ["top level"]
+
+
+def test_a_gains_source_the_worker_cannot_take_is_planned_inline(world):
+    """A gains source that does not pickle (a closure): the request falls back to planning
+    within the tick, the same path."""
+    world.set_obstacles(SCENE)
+    camera = Camera.from_config(CFG.camera)
+    cam = CameraFile(camera.width, camera.height, camera.K, 0.001, camera.base_T_camera)
+    world.set_q(HOME)
+    depth = camera.render(world).depth
+    fixed = default_gains(CFG.planner)
+
+    def closure(points, task):
+        return fixed
+
+    inline = WholeWayPlans(fixed_gains(fixed), replace_section(CFG, "verify", loop_replan="inline"))
+    path = inline.ask(depth, cam, GOAL, HOME, tick=0)
+    plans = WholeWayPlans(closure, replace_section(CFG, "verify", loop_replan="worker"))
+    asked = plans.ask(depth, cam, GOAL, HOME, tick=0)
+    answer = asked if asked is not None else plans.take_up(REPLAN_DUE)[1]
+    assert np.array_equal(answer, path) and not plans.in_worker
