@@ -235,7 +235,8 @@ class VerifyConfig:
     loop_commit: bool = True
     # Where the committed path is blocked the loop plans the whole way again once the arm is
     # at rest: in a worker process, its answer taken up 0.3 s later (worker: no tick waits
-    # on the plan), or within that tick (inline: 70-300 ms; control.replanning).
+    # on the plan), or within that tick (inline: about 70 ms in bench_reactive, seconds
+    # where the guide runs; control.replanning).
     loop_replan: Literal["worker", "inline"] = "worker"
     # How the closed loop checks a motion against movers (perception.movers: the cells that
     # turned occupied where rays had seen free space, clustered, their velocities from frame

@@ -3,7 +3,8 @@ no tick waits on them.
 
 Where the committed path is blocked, the arm brakes to rest and the loop asks for a plan the
 whole way from there on that frame, as plan --depth plans (control.reactive). Inline, that
-tick takes the plan's time (70-300 ms: the slowest ticks of a loop with a mover). With
+tick takes the plan's time (about 70 ms in bench_reactive with a mover, the slowest of its
+ticks; seconds where the guide runs). With
 verify.loop_replan worker the request goes to the process's worker (control.guidance's,
 which dies with its parent) and its answer is taken up REPLAN_DUE planning periods later,
 whatever the machine's speed, so that a run is repeatable; the arm waits at rest meanwhile
@@ -55,7 +56,7 @@ class WholeWayPlans:
     def __init__(self, gains_fn: GainsFn, cfg: Config):
         self.gains_fn, self.cfg = gains_fn, cfg
         self.in_worker = cfg.verify.loop_replan == "worker"
-        self.pending = None  # (future, the tick its answer is taken up at, q asked from)
+        self.pending = None  # (future, the tick its answer is due, q asked from, the request)
         self.waited_s = 0.0
         if self.in_worker and gains_fn is not None:  # started while the loop starts
             self._submit(_warm_up)
@@ -81,9 +82,11 @@ class WholeWayPlans:
     def ask(self, depth, camera, goal, q, tick: int) -> np.ndarray | None:
         """Plan from q at rest; inline, the path (or None) now; in the worker, None now and
         the answer from take_up once it is due."""
+        if not self.in_worker:
+            return plan_whole_way(depth, camera, goal, q, self.gains_fn, self.cfg)
         args = (np.array(depth, np.float32), camera, goal, q, self.gains_fn, self.cfg)
-        future = self._submit(plan_whole_way, *args) if self.in_worker else None
-        if future is None:
+        future = self._submit(plan_whole_way, *args)
+        if future is None:  # the worker cannot be used: plan here
             return plan_whole_way(*args)
         self.pending = (future, tick + REPLAN_DUE, q.copy(), args)
         return None
