@@ -234,10 +234,13 @@ class VerifyConfig:
     # (control.reactive; docs/closed_loop.md). false: PMAF from the first period on.
     loop_commit: bool = True
     # Where the committed path is blocked the loop plans the whole way again once the arm is
-    # at rest: in a worker process, its answer taken up 0.3 s later (worker: no tick waits
-    # on the plan), or within that tick (inline: about 70 ms in bench_reactive, seconds
-    # where the guide runs; control.replanning).
-    loop_replan: Literal["worker", "inline"] = "worker"
+    # at rest (control.replanning), in a worker process: worker, its answer taken up 0.3 s
+    # later or at the first period after that where it is ready (no tick waits on it: a
+    # robot program's loop); lockstep, taken up exactly 0.3 s later, the tick waiting where
+    # the worker is slower (repeatable: evaluate and run --stream, whose frames come faster
+    # than real time, run a worker loop so); or inline, within that tick (about 70 ms in
+    # bench_reactive, seconds where the guide runs).
+    loop_replan: Literal["worker", "lockstep", "inline"] = "worker"
     # How the closed loop checks a motion against movers (perception.movers: the cells that
     # turned occupied where rays had seen free space, clustered, their velocities from frame
     # to frame). predict: each commanded motion and its stop against every mover where it

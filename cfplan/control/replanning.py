@@ -4,16 +4,21 @@ no tick waits on them.
 Where the committed path is blocked, the arm brakes to rest and the loop asks for a plan the
 whole way from there on that frame, as plan --depth plans (control.reactive). Inline, that
 tick takes the plan's time (about 70 ms in bench_reactive with a mover, the slowest of its
-ticks; seconds where the guide runs). With
-verify.loop_replan worker the request goes to the process's worker (control.guidance's,
-which dies with its parent) and its answer is taken up REPLAN_DUE planning periods later,
-whatever the machine's speed, so that a run is repeatable; the arm waits at rest meanwhile
-(backing off from a mover as ever). The tick waits only where the worker is slower than
-that, and says so (waited_s)."""
+ticks; seconds where the guide runs). With verify.loop_replan worker or lockstep the request
+goes to the process's worker (control.guidance's, which dies with its parent); the arm
+waits at rest meanwhile (backing off from a mover as ever). worker (a robot program's loop,
+frames at the real rate): the answer is taken up REPLAN_DUE planning periods later, or at
+the first period after that where it has come; no tick waits on it. lockstep (a loop driven
+faster than real time: evaluate's simulated frames, run --stream's recorded ones): taken
+up exactly REPLAN_DUE periods later whatever the machine's speed, so that a run repeats;
+the tick waits where the worker is slower (wait_s), and late_s says how much longer than
+the REPLAN_DUE periods the plan took: what a loop in real time would have waited at rest
+beyond them."""
 
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -42,6 +47,21 @@ def plan_whole_way(
     return plan.rollout.q if plan.success else None
 
 
+def _timed_plan(*args) -> tuple[np.ndarray | None, float]:
+    """In the worker: plan_whole_way's answer and the seconds it took there."""
+    t0 = time.perf_counter()
+    path = plan_whole_way(*args)
+    return path, time.perf_counter() - t0
+
+
+def lockstep(cfg: Config) -> Config:
+    """cfg for a loop driven faster than real time (simulated or recorded frames): a worker's
+    answers are taken up in lockstep with the frames (repeatable), not when they come."""
+    if cfg.verify.loop_replan != "worker":
+        return cfg
+    return replace(cfg, verify=replace(cfg.verify, loop_replan="lockstep"))
+
+
 _WARMED = False  # whether this process's worker has planned once (its kernels loaded)
 
 
@@ -55,9 +75,13 @@ class WholeWayPlans:
 
     def __init__(self, gains_fn: GainsFn, cfg: Config):
         self.gains_fn, self.cfg = gains_fn, cfg
-        self.in_worker = cfg.verify.loop_replan == "worker"
+        self.in_worker = cfg.verify.loop_replan in ("worker", "lockstep")
+        self.lockstep = cfg.verify.loop_replan == "lockstep"
         self.pending = None  # (future, the tick its answer is due, q asked from, the request)
-        self.waited_s = 0.0
+        self.waited_s = 0.0  # the ticks' waits for answers, all together
+        # of the last answer taken up: how long its tick waited for it (lockstep), and how
+        # much longer than REPLAN_DUE periods it took to plan
+        self.wait_s = self.late_s = 0.0
         if self.in_worker and gains_fn is not None:  # started while the loop starts
             self._submit(_warm_up)
 
@@ -85,7 +109,7 @@ class WholeWayPlans:
         if not self.in_worker:
             return plan_whole_way(depth, camera, goal, q, self.gains_fn, self.cfg)
         args = (np.array(depth, np.float32), camera, goal, q, self.gains_fn, self.cfg)
-        future = self._submit(plan_whole_way, *args)
+        future = self._submit(_timed_plan, *args)
         if future is None:  # the worker cannot be used: plan here
             return plan_whole_way(*args)
         self.pending = (future, tick + REPLAN_DUE, q.copy(), args)
@@ -96,12 +120,16 @@ class WholeWayPlans:
         if self.pending is None or tick < self.pending[1]:
             return False, None, None
         future, _, q, args = self.pending
+        if not self.lockstep and not future.done():
+            return False, None, None  # late: the loop goes on at rest, asks again next tick
         t0 = time.perf_counter()
         try:
-            path = future.result()
+            path, plan_s = future.result()
         except Exception:  # the worker died or could not take the request: plan here
             self.in_worker = False
-            path = plan_whole_way(*args)
-        self.waited_s += time.perf_counter() - t0
+            path, plan_s = _timed_plan(*args)
+        self.wait_s = time.perf_counter() - t0
+        self.waited_s += self.wait_s
+        self.late_s = max(0.0, plan_s - REPLAN_DUE * self.cfg.planner.tick)
         self.pending = None
         return True, path, q

@@ -111,6 +111,7 @@ def run_closed_loop(world: SimWorld, rec: SceneRecord, spec, cfg: Config) -> Met
     loop = spec.make_loop()
     loop.reset(rec.goal, rec.start_q)
     q, path, status, tick_walls, stops = np.asarray(rec.start_q, float), [], "", [], 0
+    late = 0.0
     path.append(q)
     sent = [loop.limiter.stopping()]  # the 1 kHz commands, from the start at rest
     times = [0.0]
@@ -122,7 +123,10 @@ def run_closed_loop(world: SimWorld, rec: SceneRecord, spec, cfg: Config) -> Met
         depth = camera.render(world).depth
         t0 = time.perf_counter()
         command = loop.step(depth, frames, q, k * cfg.planner.tick)
-        tick_walls.append(time.perf_counter() - t0)
+        # the loop's own time; not its lockstep wait for a late re-plan (replan_late says
+        # how late: a loop in real time would not wait, it would hold the arm at rest)
+        tick_walls.append(time.perf_counter() - t0 - command.timings.get("replan_wait_s", 0.0))
+        late = max(late, command.timings.get("replan_late_s", 0.0))
         stops += command.status.startswith("stopped")
         path.extend(command.q_path)
         sent.append(command.trajectory)
@@ -147,6 +151,7 @@ def run_closed_loop(world: SimWorld, rec: SceneRecord, spec, cfg: Config) -> Met
     ticks = {"stops": float(stops), "tick_p50": float(np.median(tick_walls))}
     ticks["tick_p99"] = float(np.percentile(tick_walls, 99))
     ticks["tick_first"] = float(tick_walls[0])
+    ticks["replan_late"] = late
     wall = float(np.sum(tick_walls))
     timing = {"times": times, "timed": timed, "ticks": ticks}
     return _judged(world, rec, q_path, ee, contact, cfg, wall, True, claimed, **timing)

@@ -238,8 +238,9 @@ class ClosedLoop:
         if self._make_loop is not None:
             return self._make_loop()
         from cfplan.control.reactive import ReactivePlanner
+        from cfplan.control.replanning import lockstep
 
-        return ReactivePlanner(self.gains_fn, self.cfg)
+        return ReactivePlanner(self.gains_fn, lockstep(self.cfg))  # frames faster than real
 
 
 class PerceivedRRT:

@@ -161,12 +161,15 @@ def _loop_section(arrays: dict) -> list[str]:
         "planner's time per tick (perception, map, plan, check; rendering excluded), the median "
         "over scenes of each scene's median and the largest scene's 99th percentile. First tick: "
         "where the loop plans the whole way on its first frame (verify.loop_commit), the arm at "
-        "rest; the median and largest over scenes. Time to goal: the commanded motion's "
-        "duration where it succeeded.",
+        "rest; the median and largest over scenes. Re-plan late: how much longer than the "
+        "0.3 s it is given the slowest whole-way re-plan took, the largest over scenes; the "
+        "simulated loop waits for it (frames come faster than real time; the wait is not in "
+        "the tick figures), a loop at 10 Hz in real time goes on at rest meanwhile. Time to "
+        "goal: the commanded motion's duration where it succeeded.",
         "",
         "| method | stops p50 | stops max | tick p50 [ms] | tick p99 [ms] | first tick p50 / max "
-        "[ms] | time to goal p50 [s] |",
-        "| --- | --- | --- | --- | --- | --- | --- |",
+        "[ms] | re-plan late max [s] | time to goal p50 [s] |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for name, a in loops.items():
         done = a["duration"][a["success"] > 0]
@@ -174,9 +177,14 @@ def _loop_section(arrays: dict) -> list[str]:
         lines.append(
             f"| {name} | {np.median(a['stops']):.0f} | {a['stops'].max():.0f} "
             f"| {1e3 * np.median(a['tick_p50']):.1f} | {1e3 * a['tick_p99'].max():.1f} "
-            f"| {_first_tick(a['tick_first'])} | {to_goal} |"
+            f"| {_first_tick(a['tick_first'])} | {_late(a['replan_late'])} | {to_goal} |"
         )
     return [*lines, ""]
+
+
+def _late(seconds: np.ndarray) -> str:
+    """The largest in s; '-' where the results predate the metric."""
+    return "-" if np.all(np.isnan(seconds)) else f"{np.nanmax(seconds):.2f}"
 
 
 def _first_tick(seconds: np.ndarray) -> str:

@@ -13,6 +13,7 @@ import numpy as np
 from cfplan.config import Config
 from cfplan.control.limiter import sent_trajectory
 from cfplan.control.reactive import ReactivePlanner
+from cfplan.control.replanning import lockstep
 from cfplan.errors import CfplanError
 from cfplan.robot.kinematics import arm_spheres, ee_position
 from cfplan.robot.timing import ee_path, limit_problem
@@ -70,7 +71,8 @@ def run(request: RunStreamRequest, cfg: Config) -> StreamRun:
     goal = request.goal if request.goal is not None else stream.goal
     if goal is None:
         raise CfplanError(f"--stream {request.stream} holds no task.yaml: give --goal X Y Z")
-    loop = ReactivePlanner.load(request.model, request.gains, cfg)
+    # the recorded frames come faster than real time: the worker's answers in lockstep
+    loop = ReactivePlanner.load(request.model, request.gains, lockstep(cfg))
     loop.reset(goal, stream.q[0])
     rows, statuses, steps = [",".join(COMMAND_COLUMNS)], [], []
     sent = [loop.limiter.stopping()]  # the state it starts from, at rest

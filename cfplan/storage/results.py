@@ -38,8 +38,14 @@ METRICS = (
     "tick_p50",
     "tick_p99",
     "tick_first",
+    # a closed loop's: how much longer than the REPLAN_DUE periods it is given its slowest
+    # whole-way re-plan took (s; 0: none late), what a loop in real time would have held
+    # the arm at rest beyond them (the ticks' times leave out the lockstep wait for it)
+    "replan_late",
 )
-NO_TICKS = {k: float("nan") for k in ("stops", "tick_p50", "tick_p99", "tick_first")}
+NO_TICKS = {
+    k: float("nan") for k in ("stops", "tick_p50", "tick_p99", "tick_first", "replan_late")
+}
 
 
 def method_key(name: str) -> str:

@@ -30,12 +30,47 @@ def test_the_worker_plans_what_the_tick_would_and_answers_when_due(world):
     inline = WholeWayPlans(gains, replace_section(CFG, "verify", loop_replan="inline"))
     path = inline.ask(depth, cam, GOAL, HOME, tick=5)
     assert path is not None and inline.take_up(6) == (False, None, None)
-    worker = WholeWayPlans(gains, replace_section(CFG, "verify", loop_replan="worker"))
-    assert worker.ask(depth, cam, GOAL, HOME, tick=5) is None
-    assert not worker.take_up(5 + REPLAN_DUE - 1)[0]  # not before it is due
-    taken, answer, asked_at = worker.take_up(5 + REPLAN_DUE)
+    lock = WholeWayPlans(gains, replace_section(CFG, "verify", loop_replan="lockstep"))
+    assert lock.ask(depth, cam, GOAL, HOME, tick=5) is None
+    assert not lock.take_up(5 + REPLAN_DUE - 1)[0]  # not before it is due
+    taken, answer, asked_at = lock.take_up(5 + REPLAN_DUE)  # then, waiting for it
     assert taken and np.array_equal(answer, path) and np.array_equal(asked_at, HOME)
-    assert worker.pending is None
+    assert lock.pending is None and lock.late_s >= 0.0
+
+
+def test_a_real_time_loop_never_waits_for_the_worker(world):
+    """verify.loop_replan worker: no take_up blocks; a late answer is taken up at the first
+    tick after it has come, the same path as planned inline."""
+    world.set_obstacles(SCENE)
+    camera = Camera.from_config(CFG.camera)
+    cam = CameraFile(camera.width, camera.height, camera.K, 0.001, camera.base_T_camera)
+    world.set_q(HOME)
+    depth = camera.render(world).depth
+    gains = fixed_gains(default_gains(CFG.planner))
+    path = WholeWayPlans(gains, replace_section(CFG, "verify", loop_replan="inline")).ask(
+        depth, cam, GOAL, HOME, tick=0
+    )
+    worker = WholeWayPlans(gains, CFG)
+    assert CFG.verify.loop_replan == "worker" and worker.ask(depth, cam, GOAL, HOME, 0) is None
+    assert not worker.take_up(REPLAN_DUE - 1)[0]
+    answer, slowest = when_ready(worker, REPLAN_DUE)
+    assert np.array_equal(answer, path) and worker.wait_s < 0.05 and slowest < 0.05
+
+
+def when_ready(plans: WholeWayPlans, first: int):
+    """Tick on from first (10 ms apart) until the answer is taken up: (the answer, the
+    slowest take_up call in s)."""
+    import time
+
+    slowest = 0.0
+    for tick in range(first, first + 3000):
+        t0 = time.perf_counter()
+        taken, answer, _ = plans.take_up(tick)
+        slowest = max(slowest, time.perf_counter() - t0)
+        if taken:
+            return answer, slowest
+        time.sleep(0.01)
+    raise AssertionError("no answer within 3,000 ticks")
 
 
 def test_a_script_without_a_main_guard_is_not_run_again_by_the_worker(tmp_path):
@@ -77,5 +112,5 @@ def test_a_gains_source_the_worker_cannot_take_is_planned_inline(world):
     path = inline.ask(depth, cam, GOAL, HOME, tick=0)
     plans = WholeWayPlans(closure, replace_section(CFG, "verify", loop_replan="worker"))
     asked = plans.ask(depth, cam, GOAL, HOME, tick=0)
-    answer = asked if asked is not None else plans.take_up(REPLAN_DUE)[1]
+    answer = asked if asked is not None else when_ready(plans, REPLAN_DUE)[0]
     assert np.array_equal(answer, path) and not plans.in_worker

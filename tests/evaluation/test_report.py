@@ -70,12 +70,13 @@ def test_a_closed_loop_gets_its_ticks_reported_and_methods_planned_once_do_not()
     loop |= {"tick_p50": np.array([0.02, 0.022, 0.018, 0.03]), "tick_p99": np.full(4, 0.031)}
     loop["tick_p99"][2] = 0.055
     loop["tick_first"] = np.array([0.2, 0.3, 0.25, 1.5])
+    loop["replan_late"] = np.array([0.0, 0.0, 1.25, 0.0])
     text = report_markdown(
         {"default": method([1, 0, 1, 1]), "closed-loop": loop}, np.array(["shelf"] * 4), ""
     )
     section = text.split("## Closed loop: ticks")[1].split("\n## ")[0]
     rows = [line for line in section.splitlines() if line.startswith("| ") and "---" not in line]
-    assert rows[1:] == ["| closed-loop | 2 | 5 | 21.0 | 55.0 | 275.0 / 1500.0 | 4.00 |"]
+    assert rows[1:] == ["| closed-loop | 2 | 5 | 21.0 | 55.0 | 275.0 / 1500.0 | 1.25 | 4.00 |"]
     assert "## Closed loop" not in report_markdown({"default": method([1])}, np.array(["bin"]), "")
 
 
