@@ -90,11 +90,6 @@ COMMIT_SLACK = 0.005
 # brakes to rest along the stop checked with its last command and plans the whole way again
 # from there on that frame (PMAF takes over once these are spent or none is safe)
 WHOLE_WAY_REPLANS = 2
-# s: where only what came into view after the first frame (a mover) blocks the committed
-# path, the arm waits on it this long (at rest, backing off where the mover comes at it)
-# before it gives the path up: a whole-way plan on a frame with a mover crossing the way
-# is blocked again when its answer comes
-MOVER_WAIT = 3.0
 # planning periods back along the arm's own way that a retreat from a mover aims at, nearest
 # first (then the start); TRAIL periods of the way are kept
 RETREAT_BACK, TRAIL = (3, 6, 12, 24), 48
@@ -164,8 +159,6 @@ class ReactivePlanner:
         self.commitment = ""
         self.whole_way_plans = 0  # planned the whole way this task (the first included)
         self._replan = False  # a whole-way plan is due once the arm is at rest
-        # planning periods the arm has waited on its committed path for a mover to clear it
-        self._mover_wait, self._blocked_by_mover = 0, False
         self.whole_way = WholeWayPlans(gains_fn, self.cfg)  # after the first: verify.loop_replan
         pc, vc = cfg.perception, cfg.verify
         self.movers = MoverTracker(pc.voxel_radius)
@@ -204,7 +197,6 @@ class ReactivePlanner:
         self._ticks = 0
         self._committed, self._along, self.commitment = None, 0, ""
         self.whole_way_plans, self._replan = 0, False
-        self._mover_wait, self._blocked_by_mover = 0, False
         self.whole_way.pending = None  # a previous task's answer is not this one's
         self.movers.reset()
         self._mover_only, self._trail_n, self.retreats = False, 0, 0
@@ -240,15 +232,13 @@ class ReactivePlanner:
             self._ask_whole_way(depth, camera, q, timings)
         self._take_up_whole_way(timings)
         waiting = False  # the committed path is clear but a mover comes across it
-        self._blocked_by_mover = False
         for target in self._committed_targets(grid):
             motion, after, status, clearance = self._checked_motion(target, grid, timings)
             if status == "moving":
                 timings["plan_s"] = time.perf_counter() - t0 - timings["check_s"]
                 return self._move(motion, after, clearance, timings)
             waiting = waiting or self._mover_only
-        if waiting or self._blocked_by_mover:  # keep to the path: brake, back off if the
-            # mover comes at the arm
+        if waiting:  # keep to the path: brake, back off if the mover comes at the arm
             timings["plan_s"] = time.perf_counter() - t0
             return self._stop_or_retreat(grid, timings)
         if self._drop_commitment() and self.whole_way_plans <= WHOLE_WAY_REPLANS:
@@ -392,26 +382,10 @@ class ReactivePlanner:
         if self._along == len(path) - 1 and not self.limiter.moving:
             return  # at the path's end short of the goal: PMAF goes on from there
         horizon = int(round(COMMIT_HORIZON / self.cfg.rollout.control_dt))
-        rest = path[self._along : self._along + horizon + 1]
-        if not self._still_clear(rest, grid):
-            self._blocked_by_mover = self._waits_for_mover(rest)
+        if not self._still_clear(path[self._along : self._along + horizon + 1], grid):
             return
-        self._mover_wait = 0
         for ahead in COMMIT_LOOKAHEAD:
             yield path[min(self._along + ahead * per_tick, len(path) - 1)]
-
-    def _waits_for_mover(self, rest: np.ndarray) -> bool:
-        """Whether the arm waits on its committed path, blocked ahead (rest (n, 7)) only by
-        what came into view after the first frame (a mover, moving or come to rest): for
-        MOVER_WAIT s per block at most, then the path is given up and planned again."""
-        if self._mover_wait >= round(MOVER_WAIT / self.cfg.planner.tick):
-            return False
-        static = self.map.voxels(movers=False)
-        grid = VoxelGrid.build(static) if len(static) else None
-        if not self._still_clear(rest, grid):
-            return False
-        self._mover_wait += 1
-        return True
 
     def _still_clear(self, rest: np.ndarray, grid) -> bool:
         """Whether the committed path's stretch ahead (n, 7) keeps clear of the map's voxels

@@ -148,8 +148,9 @@ def run_closed_loop(world: SimWorld, rec: SceneRecord, spec, cfg: Config) -> Met
     claimed = status == "reached"
     motion = sent_trajectory(sent)  # what the robot ran: its limits and its time to the goal
     timed = {"within_limits": float(not limit_problem(motion)), "duration": motion.duration}
-    ticks = {"stops": float(stops), "tick_p50": float(np.median(tick_walls))}
-    ticks["tick_p99"] = float(np.percentile(tick_walls, 99))
+    steady = tick_walls[1:] or tick_walls  # the first tick plans the whole way: its own figure
+    ticks = {"stops": float(stops), "tick_p50": float(np.median(steady))}
+    ticks["tick_p99"] = float(np.percentile(steady, 99))
     ticks["tick_first"] = float(tick_walls[0])
     ticks["replan_late"] = late
     wall = float(np.sum(tick_walls))

@@ -158,8 +158,9 @@ def _loop_section(arrays: dict) -> list[str]:
         "## Closed loop: ticks",
         "",
         "Stops: ticks whose command stopped the arm (unsafe or unseen), per scene. Tick: the "
-        "planner's time per tick (perception, map, plan, check; rendering excluded), the median "
-        "over scenes of each scene's median and the largest scene's 99th percentile. First tick: "
+        "planner's time per tick after the first (perception, map, plan, check; rendering "
+        "excluded), the median over scenes of each scene's median and the largest scene's 99th "
+        "percentile. First tick: "
         "where the loop plans the whole way on its first frame (verify.loop_commit), the arm at "
         "rest; the median and largest over scenes. Re-plan late: how much longer than the "
         "0.3 s it is given the slowest whole-way re-plan took, the largest over scenes; the "

@@ -133,7 +133,7 @@ class LiveMap:
         """(X, Y, Z) bool: the cells believed occupied."""
         return self.belief > 0.0
 
-    def voxels(self, movers: bool = True) -> np.ndarray:
+    def voxels(self) -> np.ndarray:
         """(V, 4) voxel spheres (centre, radius) of the occupied cells, in cell order; a
         mover's cells (turned occupied where seen free, within mover_window frames) grown
         by mover_margin. With mover_depth, then spheres behind every occupied cell that
@@ -141,13 +141,8 @@ class LiveMap:
         camera's rays up to mover_depth where this frame sees no free space: the space
         behind it was seen free before it came and would stay "free" while it hides it.
         With surface_depth, the same behind every other occupied cell, up to surface_depth:
-        what the camera sees of a static object is its near side. movers=False: only the
-        cells that never turned occupied where seen free, with their hidden side (the map
-        without what came into view)."""
-        occupied = self.occupied()
-        if not movers:
-            occupied = occupied & (self.appeared == NEVER)
-        cells = np.flatnonzero(occupied.reshape(-1))
+        what the camera sees of a static object is its near side."""
+        cells = np.flatnonzero(self.occupied().reshape(-1))
         out = np.empty((len(cells), 4))
         out[:, :3] = self.centroid.reshape(-1, 3)[cells]
         out[:, 3] = self.voxel_radius

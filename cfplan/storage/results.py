@@ -32,8 +32,9 @@ METRICS = (
     "within_limits",
     "duration",
     # a closed loop's: its ticks that stopped the arm (unsafe or unseen), the median and
-    # 99th percentile of its ticks' planner time (s), and its first tick's (where the loop
-    # plans the whole way first: verify.loop_commit); NaN for a method planned once
+    # 99th percentile of its ticks' planner time after the first (s), and its first tick's
+    # (where the loop plans the whole way first: verify.loop_commit); NaN for a method
+    # planned once
     "stops",
     "tick_p50",
     "tick_p99",

@@ -54,10 +54,9 @@ def test_a_box_dropped_into_the_way_is_never_touched(world):
             ahead = ee_position(HOME) + 0.7 * (GOAL - ee_position(HOME))
             world.set_obstacles(SLAB.concat(make_primitive(BOX, ahead, (0.05, 0.05, 0.05))))
 
-    statuses, touched, q, loop = closed_loop(world, camera, 60, drop)
+    statuses, touched, q, loop = closed_loop(world, camera, 30, drop)
     assert not touched and set(statuses) <= set(STATUSES)
-    # the first plan's path ran through where it fell: the arm braked, waited for it to
-    # leave (reactive.MOVER_WAIT) and, as it stayed, planned again
+    # the first plan's path ran through where it fell: the arm braked and planned again
     assert loop.whole_way_plans >= 2
     world.set_q(q)
     assert world.arm_min_distance(0.5) > 0.0  # held off the box it had not seen at first
@@ -117,23 +116,6 @@ def test_an_arm_that_a_box_comes_at_backs_off_the_way_it_came(world):
         _, touched[movers] = drive_loop(world, loops[movers], cfg, 40, come)
     assert not touched["predict"] and loops["predict"].retreats > 0
     assert touched["as-seen"]
-
-
-def test_a_box_that_blocks_the_committed_path_for_a_while_is_waited_for(world):
-    """A box set down on the committed path at 0.2 s and taken away at 1.2 s: the arm
-    brakes and waits on its path (reactive.MOVER_WAIT) instead of giving it up, then follows
-    it to the goal: one whole-way plan, never touched."""
-    start = ee_position(HOME)
-    ahead = start + 0.7 * (GOAL - start)
-
-    def block(k):
-        box = make_primitive(BOX, ahead, (0.04, 0.04, 0.04))
-        world.set_obstacles(SLAB.concat(box) if 2 <= k < 12 else SLAB)
-
-    statuses, touched, _, loop = closed_loop(world, Camera.from_config(CFG.camera), 80, block)
-    assert statuses[-1] == "reached" and not touched
-    assert "stopped-unsafe" in statuses[2:12]  # it did wait
-    assert loop.commitment == "followed" and loop.whole_way_plans == 1
 
 
 def test_the_loop_follows_its_first_plan_while_the_map_keeps_it_clear(world):

@@ -173,28 +173,3 @@ def test_the_culled_check_decides_as_every_sphere_against_every_sphere():
         touching = brute < 0.0
         assert np.array_equal(culled < 0.0, touching)
         assert np.allclose(culled[touching], brute[touching])
-
-
-def test_the_map_without_movers_leaves_out_what_came_into_view(world):
-    """voxels(movers=False): the cells seen from the first frame and their hidden side, not
-    those of a box that moved in where the camera had seen free space."""
-    camera = Camera.from_config(CFG.camera)
-    frames = CameraFile(camera.width, camera.height, camera.K, 0.001, camera.base_T_camera)
-    pc = CFG.perception
-    live = LiveMap(pc.workspace.lo, pc.workspace.hi, pc.voxel_pitch, pc.voxel_radius,
-                   pc.max_depth, surface_depth=0.05)  # fmt: skip
-    static_at, mover_at = np.array([0.55, -0.25, 0.35]), np.array([0.55, 0.25, 0.35])
-    static = make_primitive(BOX, static_at, (0.05, 0.05, 0.05))
-    world.set_q(HOME)
-    for k in range(8):  # the static box alone for 4 frames, then the other moves in
-        scene = static if k < 4 else static.concat(make_primitive(BOX, mover_at, (0.05,) * 3))
-        world.set_obstacles(scene)
-        depth = camera.render(world).depth
-        live.update(depth, robot_mask(frames, HOME, depth), camera.K, camera.base_T_camera)
-
-    def near(voxels, at):
-        return int((np.abs(voxels[:, :3] - at).max(axis=1) < 0.1).sum())
-
-    every, without = live.voxels(), live.voxels(movers=False)
-    assert near(every, mover_at) > 3 and near(without, mover_at) == 0
-    assert near(without, static_at) == near(every, static_at) > 3
