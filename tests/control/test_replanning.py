@@ -20,12 +20,17 @@ SCENE = make_primitive(BOX, (0.6, 0.0, -0.03), (0.3, 0.5, 0.02)).concat(
 )
 
 
-def test_the_worker_plans_what_the_tick_would_and_answers_when_due(world):
+def first_frame(world) -> tuple[CameraFile, np.ndarray]:
+    """The camera and the frame it sees of SCENE with the arm at HOME."""
     world.set_obstacles(SCENE)
     camera = Camera.from_config(CFG.camera)
-    cam = CameraFile(camera.width, camera.height, camera.K, 0.001, camera.base_T_camera)
     world.set_q(HOME)
-    depth = camera.render(world).depth
+    cam = CameraFile(camera.width, camera.height, camera.K, 0.001, camera.base_T_camera)
+    return cam, camera.render(world).depth
+
+
+def test_the_worker_plans_what_the_tick_would_and_answers_when_due(world):
+    cam, depth = first_frame(world)
     gains = fixed_gains(default_gains(CFG.planner))
     inline = WholeWayPlans(gains, replace_section(CFG, "verify", loop_replan="inline"))
     path = inline.ask(depth, cam, GOAL, HOME, tick=5)
@@ -41,11 +46,7 @@ def test_the_worker_plans_what_the_tick_would_and_answers_when_due(world):
 def test_a_real_time_loop_never_waits_for_the_worker(world):
     """verify.loop_replan worker: no take_up blocks; a late answer is taken up at the first
     tick after it has come, the same path as planned inline."""
-    world.set_obstacles(SCENE)
-    camera = Camera.from_config(CFG.camera)
-    cam = CameraFile(camera.width, camera.height, camera.K, 0.001, camera.base_T_camera)
-    world.set_q(HOME)
-    depth = camera.render(world).depth
+    cam, depth = first_frame(world)
     gains = fixed_gains(default_gains(CFG.planner))
     path = WholeWayPlans(gains, replace_section(CFG, "verify", loop_replan="inline")).ask(
         depth, cam, GOAL, HOME, tick=0
@@ -98,11 +99,7 @@ def test_a_script_without_a_main_guard_is_not_run_again_by_the_worker(tmp_path):
 def test_a_gains_source_the_worker_cannot_take_is_planned_inline(world):
     """A gains source that does not pickle (a closure): the request falls back to planning
     within the tick, the same path."""
-    world.set_obstacles(SCENE)
-    camera = Camera.from_config(CFG.camera)
-    cam = CameraFile(camera.width, camera.height, camera.K, 0.001, camera.base_T_camera)
-    world.set_q(HOME)
-    depth = camera.render(world).depth
+    cam, depth = first_frame(world)
     fixed = default_gains(CFG.planner)
 
     def closure(points, task):
