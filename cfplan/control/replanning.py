@@ -121,14 +121,15 @@ class WholeWayPlans:
             return False, None, None
         future, _, q, args = self.pending
         if not self.lockstep and not future.done():
-            return False, None, None  # late: the loop goes on at rest, asks again next tick
+            return False, None, None  # late: the loop goes on at rest, looks again next tick
         t0 = time.perf_counter()
         try:
             path, plan_s = future.result()
+            self.wait_s = time.perf_counter() - t0
         except Exception:  # the worker died or could not take the request: plan here
             self.in_worker = False
+            self.wait_s = time.perf_counter() - t0  # the plan here is the tick's own time
             path, plan_s = _timed_plan(*args)
-        self.wait_s = time.perf_counter() - t0
         self.waited_s += self.wait_s
         self.late_s = max(0.0, plan_s - REPLAN_DUE * self.cfg.planner.tick)
         self.pending = None
