@@ -78,7 +78,6 @@ class WholeWayPlans:
         self.in_worker = cfg.verify.loop_replan in ("worker", "lockstep")
         self.lockstep = cfg.verify.loop_replan == "lockstep"
         self.pending = None  # (future, the tick its answer is due, q asked from, the request)
-        self.waited_s = 0.0  # the ticks' waits for answers, all together
         # of the last answer taken up: how long its tick waited for it (lockstep), and how
         # much longer than REPLAN_DUE periods it took to plan
         self.wait_s = self.late_s = 0.0
@@ -124,13 +123,14 @@ class WholeWayPlans:
             return False, None, None  # late: the loop goes on at rest, looks again next tick
         t0 = time.perf_counter()
         try:
-            path, plan_s = future.result()
-            self.wait_s = time.perf_counter() - t0
+            answer = future.result()
         except Exception:  # the worker died or could not take the request: plan here
+            answer = None
+        self.wait_s = time.perf_counter() - t0
+        if answer is None:
             self.in_worker = False
-            self.wait_s = time.perf_counter() - t0  # the plan here is the tick's own time
-            path, plan_s = _timed_plan(*args)
-        self.waited_s += self.wait_s
+            answer = _timed_plan(*args)  # within the tick: its own time, not a wait
+        path, plan_s = answer
         self.late_s = max(0.0, plan_s - REPLAN_DUE * self.cfg.planner.tick)
         self.pending = None
         return True, path, q
