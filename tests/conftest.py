@@ -19,25 +19,17 @@ import pytest
 
 from cfplan.config import load_config
 from cfplan.stages.gen_scenes import run as generate_scenes
-from tests import compile_once
+from tests import scheduling
 
 ROOT = Path(__file__).resolve().parent.parent
 SMOKE = ROOT / "configs" / "smoke.yaml"
-
-if os.environ.get("PYTEST_XDIST_WORKER"):
-    compile_once.install(os.getppid())  # the workers are the xdist controller's children
 
 
 @pytest.hookimpl(optionalhook=True)  # a hook of pytest-xdist's, absent without it
 def pytest_xdist_make_scheduler(config, log):
     if config.getoption("dist") == "loadfile":
-        return compile_once.make_scheduler(config, log)
+        return scheduling.make_scheduler(config, log)
     return None
-
-
-def pytest_unconfigure(config):
-    if not os.environ.get("PYTEST_XDIST_WORKER"):
-        compile_once.remove(os.getpid())
 
 
 @pytest.fixture(scope="session")

@@ -1,6 +1,13 @@
-"""The package-wide cache stamp: any kernel source change invalidates every cached kernel."""
+"""The package-wide cache stamp: any kernel source change invalidates every cached kernel;
+and processes compile each kernel once between them."""
 
+import os
 import shutil
+import subprocess
+import sys
+import time
+
+import pytest
 
 from cfplan.core import jit
 from cfplan.robot import kinematics
@@ -25,3 +32,31 @@ def test_every_kernel_is_cached_under_the_package_stamp():
             locator, jit.InTreeLocator | jit.UserWideLocator | jit.UserProvidedLocator
         )
         assert locator.get_source_stamp() == jit.package_stamp()
+
+
+CHILD = """
+from cfplan.core import jit
+from cfplan.robot import kinematics
+kinematics.ee_position([0.0] * 7)
+frames = kinematics.body_frames
+print(jit.lock_path(frames, frames.signatures[0]), sum(frames.stats.cache_hits.values()))
+"""
+
+
+def test_a_kernel_whose_lock_is_held_waits_for_it_then_loads_from_the_cache(tmp_path):
+    fcntl = pytest.importorskip("fcntl")  # POSIX file locks; elsewhere each compiles alone
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+
+    def run():
+        command = [sys.executable, "-c", CHILD]
+        return subprocess.Popen(command, env=env, stdout=subprocess.PIPE, text=True)
+
+    lock, hits = run().communicate(timeout=300)[0].split()
+    assert hits == "0"  # compiled and saved
+    with open(lock, "a") as held:
+        fcntl.flock(held.fileno(), fcntl.LOCK_EX)
+        waiting = run()
+        time.sleep(3.0)
+        assert waiting.poll() is None  # blocked on the lock, not compiling
+        fcntl.flock(held.fileno(), fcntl.LOCK_UN)
+    assert waiting.communicate(timeout=300)[0].split() == [lock, "1"]  # from the cache
