@@ -278,10 +278,9 @@ class ReactivePlanner:
         best, latest = None, here + RETREAT_GAIN
         for target in self._retreat_targets():
             motion, after, stretch = self._motion_and_stretch(target)
-            if self._map_check(stretch, grid)[0] == "moving":
-                met = self._mover_contact_time(stretch, movers)
-                if met > latest:
-                    best, latest = (motion, after), met
+            met = self._mover_contact_time(stretch, movers)  # first: the cheaper check
+            if met > latest and self._map_check(stretch, grid)[0] == "moving":
+                best, latest = (motion, after), met
         if best is None:
             return self._stop(status, timings, clearance)
         self.retreats += 1

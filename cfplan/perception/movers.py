@@ -4,16 +4,20 @@ in this frame are grouped into clusters; each cluster is matched to the nearest 
 frame's and its velocity is estimated from how its returns' centroid moved. A motion is
 checked against every mover shifted along its velocity to each instant of the motion, its
 spheres grown with the time ahead (the estimate's error), or, for a mover seen in one frame
-only, grown at an assumed speed in every direction. Pure numpy; no I/O.
+only, grown at an assumed speed in every direction. numpy, the check of the arm against
+one mover a numba kernel (it runs for every candidate motion of a tick with movers); no I/O.
 
 Shapes: spheres (M, 4) centre and radius in m, base frame; velocity (3,) m/s.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from cfplan.core.jit import kernel
 
 # a cluster is matched to the last frame's nearest within this (m); farther: a new mover
 MATCH_GATE = 0.25
@@ -172,17 +176,39 @@ def predicted_clearances(
         middle = mover.spheres[:, :3].mean(axis=0)
         bound = float(np.max(np.linalg.norm(mover.spheres[:, :3] - middle, axis=1)
                              + mover.spheres[:, 3]))  # fmt: skip
-        to_middle = np.linalg.norm(arm[:, :, :3] - (middle + shift)[:, None, :], axis=2)
-        outer = to_middle - reach - bound - growth[:, None]  # (T, S)
-        t_near, s_near = np.nonzero(outer < 0.0)
-        per_state = np.where(outer < 0.0, np.inf, outer).min(axis=1)  # the far pairs' bound
-        if len(t_near):
-            centres = mover.spheres[None, :, :3] + shift[t_near, None, :]  # (P, M, 3)
-            gaps = np.linalg.norm(arm[t_near, s_near, None, :3] - centres, axis=2)
-            clear = gaps - reach[t_near, s_near, None] - mover.spheres[None, :, 3]
-            np.minimum.at(per_state, t_near, clear.min(axis=1) - growth[t_near])
+        per_state = _clearances_to_mover(arm, reach, mover.spheres, shift, growth, middle, bound)
         least = np.minimum(least, per_state)
     return least
+
+
+@kernel
+def _clearances_to_mover(arm, reach, spheres, shift, growth, middle, bound):
+    """Per state (T,), the clearance of the arm's spheres arm (T, S, 4), radii grown to
+    reach (T, S), to one mover's spheres (M, 4) shifted by shift (T, 3) and grown by growth
+    (T,): exact for the arm spheres within the mover's bounding sphere (middle (3,), radius
+    bound), the clearance to that sphere for the others. The arithmetic in numpy's order
+    (a norm's squares summed x, y, z), so it decides bit for bit as the numpy it replaced."""
+    n_states, n_arm = reach.shape
+    out = np.empty(n_states)
+    for t in range(n_states):
+        mx, my, mz = middle[0] + shift[t, 0], middle[1] + shift[t, 1], middle[2] + shift[t, 2]
+        far, near = np.inf, np.inf
+        for s in range(n_arm):
+            dx, dy, dz = arm[t, s, 0] - mx, arm[t, s, 1] - my, arm[t, s, 2] - mz
+            outer = math.sqrt(dx * dx + dy * dy + dz * dz) - reach[t, s] - bound - growth[t]
+            if not outer < 0.0:
+                far = min(far, outer)
+                continue
+            closest = np.inf
+            for m in range(spheres.shape[0]):
+                gx = arm[t, s, 0] - (spheres[m, 0] + shift[t, 0])
+                gy = arm[t, s, 1] - (spheres[m, 1] + shift[t, 1])
+                gz = arm[t, s, 2] - (spheres[m, 2] + shift[t, 2])
+                gap = math.sqrt(gx * gx + gy * gy + gz * gz) - reach[t, s] - spheres[m, 3]
+                closest = min(closest, gap)
+            near = min(near, closest - growth[t])
+        out[t] = min(far, near)
+    return out
 
 
 def _predicted(mover: Mover, times: np.ndarray, prediction: MoverPrediction):
