@@ -48,27 +48,42 @@ def _beyond(x, reach, grid):
 def cell_floors(cell_box, grid_lo, dims, cell_size):
     """(C,): for each grid cell, the smallest distance from its box to the bounding box of
     any cell's spheres (cell_box (C, 6): lo, hi; empty cells inf), a lower bound on the
-    distance from any point of the cell to any sphere's surface (a sphere lies in its box)."""
+    distance from any point of the cell to any sphere's surface (a sphere lies in its box).
+    The squared gap along each axis depends on the cell's index along that axis only: it is
+    computed once per index and box, and a box whose gap along the first axis alone is no
+    smaller than the best so far is passed over (the same minimum, bit for bit)."""
     n = dims[0] * dims[1] * dims[2]
     full = np.flatnonzero(cell_box[:, 0] <= cell_box[:, 3])
+    gap0 = _axis_gaps(cell_box, full, grid_lo[0], dims[0], cell_size, 0)
+    gap1 = _axis_gaps(cell_box, full, grid_lo[1], dims[1], cell_size, 1)
+    gap2 = _axis_gaps(cell_box, full, grid_lo[2], dims[2], cell_size, 2)
     floor = np.full(n, np.inf)
     for c in range(n):
         i0, rest = c // (dims[1] * dims[2]), c % (dims[1] * dims[2])
         i1, i2 = rest // dims[2], rest % dims[2]
-        lo0, lo1, lo2 = (
-            grid_lo[0] + i0 * cell_size,
-            grid_lo[1] + i1 * cell_size,
-            grid_lo[2] + i2 * cell_size,
-        )
         best = np.inf
-        for k in full:
-            b = cell_box[k]
-            g = _interval_gap(lo0, lo0 + cell_size, b[0], b[3]) ** 2
-            g += _interval_gap(lo1, lo1 + cell_size, b[1], b[4]) ** 2
-            g += _interval_gap(lo2, lo2 + cell_size, b[2], b[5]) ** 2
+        for k in range(full.shape[0]):
+            g = gap0[i0, k]
+            if g >= best:
+                continue
+            g += gap1[i1, k]
+            g += gap2[i2, k]
             best = min(best, g)
         floor[c] = math.sqrt(best)
     return floor
+
+
+@kernel
+def _axis_gaps(cell_box, full, lo, n_cells, cell_size, axis):
+    """(n_cells, F): the squared gap along axis between the grid cells with each index and
+    the boxes cell_box[full] (F,)."""
+    gaps = np.empty((n_cells, full.shape[0]))
+    for i in range(n_cells):
+        a_lo = lo + i * cell_size
+        for k in range(full.shape[0]):
+            b = cell_box[full[k]]
+            gaps[i, k] = _interval_gap(a_lo, a_lo + cell_size, b[axis], b[axis + 3]) ** 2
+    return gaps
 
 
 @kernel
