@@ -173,3 +173,42 @@ def test_the_culled_check_decides_as_every_sphere_against_every_sphere():
         touching = brute < 0.0
         assert np.array_equal(culled < 0.0, touching)
         assert np.allclose(culled[touching], brute[touching])
+
+
+def numpy_clearances(arm, reach, spheres, shift, growth):
+    """The arm (T, S, 4), radii grown to reach (T, S), against one mover's spheres (M, 4)
+    shifted by shift (T, 3), grown by growth (T,): culled by the mover's bounding sphere as
+    the kernel culls, in numpy (the implementation the kernel replaced)."""
+    middle = spheres[:, :3].mean(axis=0)
+    bound = float(np.max(np.linalg.norm(spheres[:, :3] - middle, axis=1) + spheres[:, 3]))
+    to_middle = np.linalg.norm(arm[:, :, :3] - (middle + shift)[:, None, :], axis=2)
+    outer = to_middle - reach - bound - growth[:, None]
+    t_near, s_near = np.nonzero(outer < 0.0)
+    per_state = np.where(outer < 0.0, np.inf, outer).min(axis=1)
+    if len(t_near):
+        centres = spheres[None, :, :3] + shift[t_near, None, :]
+        gaps = np.linalg.norm(arm[t_near, s_near, None, :3] - centres, axis=2)
+        clear = gaps - reach[t_near, s_near, None] - spheres[None, :, 3]
+        np.minimum.at(per_state, t_near, clear.min(axis=1) - growth[t_near])
+    return per_state, middle, bound
+
+
+def test_the_compiled_check_against_a_mover_equals_numpy_bit_for_bit():
+    """perception.movers' kernel returns the clearances of the numpy it replaced, bit for
+    bit (200 random arms and movers, 1-80 states, 1-60 arm spheres, 1-90 mover spheres)."""
+    from cfplan.perception.movers import _clearances_to_mover
+
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        n_t, n_s, n_m = (int(rng.integers(1, k)) for k in (80, 60, 90))
+        walk = rng.uniform(-0.3, 0.3, (n_t, n_s, 3)).cumsum(axis=0) * 0.05
+        arm = np.concatenate([walk + rng.uniform(-0.3, 0.3, (1, n_s, 3)),
+                              rng.uniform(0.02, 0.06, (n_t, n_s, 1))], axis=2)  # fmt: skip
+        reach = arm[:, :, 3] + rng.uniform(0.0, 0.01, (n_t, 1))
+        spheres = np.hstack([rng.uniform(-0.1, 0.1, (n_m, 3)) + rng.uniform(-0.4, 0.4, 3),
+                             np.full((n_m, 1), RADIUS)])  # fmt: skip
+        shift = rng.uniform(-0.5, 0.5, 3)[None, :] * (0.02 * np.arange(n_t))[:, None]
+        growth = rng.uniform(0.0, 0.02) + 0.1 * 0.02 * np.arange(n_t)
+        want, middle, bound = numpy_clearances(arm, reach, spheres, shift, growth)
+        got = _clearances_to_mover(arm, reach, spheres, shift, growth, middle, bound)
+        assert np.array_equal(got, want)

@@ -90,6 +90,31 @@ def test_cell_floors_bound_the_distance_to_every_sphere_from_anywhere_in_the_cel
     assert np.mean(grid.floor[flat] > 0.05) > 0.2  # and it is not trivially 0
 
 
+def test_cell_floors_equal_the_minimum_over_every_box_bit_for_bit():
+    """The pruned floors are the plain minimum over every occupied cell's box of the
+    squared gaps summed x, y, z, bit for bit (30 random grids, three cell sizes)."""
+    from cfplan.core.grid import grid_of
+    from cfplan.robot.clearance import cell_floors
+    from cfplan.robot.distance import cell_boxes
+
+    rng = np.random.default_rng(4)
+    for _ in range(30):
+        n = int(rng.integers(1, 1500))
+        centres = rng.uniform(-0.8, 0.8, (n, 3)) * rng.uniform(0.2, 1.0, 3)
+        radii = rng.uniform(0.005, 0.05, n)
+        size = float(rng.choice([0.05, 0.1, 0.13]))
+        start, order, lo, dims = grid_of(centres, size)
+        box = cell_boxes(centres, radii, start, order)
+        full = box[box[:, 0] <= box[:, 3]]
+        index = np.indices(dims).reshape(3, -1).T  # (C, 3), the flat order of the grid
+        cell_lo = lo + index * size
+        gaps = [np.maximum(0.0, np.maximum(full[None, :, a] - (cell_lo[:, a, None] + size),
+                                           cell_lo[:, a, None] - full[None, :, a + 3])) ** 2
+                for a in range(3)]  # fmt: skip
+        want = np.sqrt((gaps[0] + gaps[1] + gaps[2]).min(axis=1))
+        assert np.array_equal(cell_floors(box, lo, dims, size), want)
+
+
 def test_culled_clearances_and_normals_equal_brute_force_at_short_range():
     """At the dampers' short horizon the grid lookup must find every voxel within it,
     voxels straddling it included, and weigh the normals as the definition says."""
