@@ -15,7 +15,9 @@ from cfplan.sim.camera import Camera
 from cfplan.storage.camera import CameraFile
 from tests.conftest import drive_loop, run_python
 
-CFG = load_config(None, ["camera.width=320", "camera.height=240"])
+# frames come faster than real time here: the re-plan worker's answers are taken up in
+# lockstep with them, so what a test sees does not depend on the machine's speed
+CFG = load_config(None, ["camera.width=320", "camera.height=240", "verify.loop_replan=lockstep"])
 HOME = np.array(CFG.robot.home_q)
 GOAL = np.array([0.45, 0.35, 0.35])
 # a slab below the workspace (top 1 cm under the base): a first frame that shows enough of
