@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import atexit
 import contextlib
+import functools
 import os
 import shlex
 import sys
@@ -17,6 +18,7 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
+from cfplan.core import first_compile
 from cfplan.errors import CfplanError
 
 if TYPE_CHECKING:  # the config loads numpy: imported by the commands that use it
@@ -504,12 +506,27 @@ def _plan_scene(scenes, index, gains, cfg: Config, out, seed, gif, rate) -> None
         raise typer.Exit(EXIT_FAILED)
 
 
+COMPILING = (
+    "note: compiling cfplan's kernels for this machine; the first run after an install or "
+    "an update takes about a minute longer, later runs load them"
+)
+
+
+def tell_of_compiling(stream) -> None:
+    """One line at a command's first kernel compile, for a person at a terminal only: a
+    pipe or a log gets the command's own output unchanged."""
+    isatty = getattr(stream, "isatty", None)
+    if isatty is not None and isatty():
+        print(COMPILING, file=stream, flush=True)
+
+
 def main() -> None:
     """Console entry point: usage errors and CfplanError become one line and exit code 2."""
     from typer.exceptions import TyperException
 
     if len(sys.argv) == 1:  # no command: the overview, as a request for help
         sys.argv.append("--help")
+    first_compile.tell(functools.partial(tell_of_compiling, sys.stderr))
     try:
         code = app(standalone_mode=False)
     except TyperException as exc:  # usage errors: missing or malformed options

@@ -30,7 +30,9 @@ import time
 from pathlib import Path
 
 import numba
-from numba.core import caching
+from numba.core import caching, event
+
+from cfplan.core import first_compile
 
 PACKAGE = Path(__file__).resolve().parents[1]
 MARKER = b"from cfplan.core.jit import"
@@ -141,7 +143,20 @@ def _lock(fcntl, fd: int) -> bool:
             time.sleep(0.01)
 
 
+class _FirstCompile(event.Listener):
+    """Tells cfplan.core.first_compile when a cfplan kernel's compile starts (numba sends
+    the event only after its cache had nothing to load)."""
+
+    def on_start(self, ev) -> None:
+        if _in_package(ev.data["dispatcher"].py_func.__code__.co_filename):
+            first_compile.started()
+
+    def on_end(self, ev) -> None:
+        pass
+
+
 def _install() -> None:
+    event.register("numba:compile", _FirstCompile())
     locators = caching.CacheImpl._locator_classes
     for locator in (UserWideLocator, InTreeLocator, UserProvidedLocator):  # first ends first
         if locator not in locators:

@@ -143,7 +143,10 @@ def _intrinsics(reader, infos, frame: str, folder: Path):
         for c, _, raw in reader.messages(connections=[conn]):
             msg = reader.deserialize(raw, c.msgtype)
             if msg.header.frame_id == frame or len(infos) == 1:
-                return np.asarray(msg.k, float).reshape(3, 3), int(msg.width), int(msg.height)
+                # a copy: the message's view of the bag is read-only, and a read-only K
+                # would make numba compile each perception kernel once more (2-3 s)
+                K = np.array(msg.k, float).reshape(3, 3)
+                return K, int(msg.width), int(msg.height)
             break
     raise CfplanError(f"--stream {folder}: no sensor_msgs/CameraInfo for frame '{frame}'")
 

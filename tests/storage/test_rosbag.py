@@ -28,6 +28,8 @@ def test_a_bag_reads_back_as_the_folder_stream_it_was_written_from(folder, tmp_p
     np.testing.assert_allclose(bag.t, folder.t[:6] - folder.t[0], atol=1e-9)
     np.testing.assert_allclose(bag.q, folder.q[:6], atol=1e-12)
     np.testing.assert_array_equal(bag.camera.K, folder.camera.K)
+    # writable, as a folder stream's: a read-only K would compile the perception kernels twice
+    assert bag.camera.K.flags.writeable
     np.testing.assert_allclose(bag.camera.base_T_camera, folder.camera.base_T_camera, atol=1e-12)
     assert bag.goal is None  # a bag holds no task: run --stream takes --goal
     for (_, want, _), (_, got, _) in zip(frames, bag.frames(), strict=True):
