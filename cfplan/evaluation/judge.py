@@ -16,11 +16,12 @@ from cfplan.control.limiter import sent_trajectory
 from cfplan.core.geometry import clearance
 from cfplan.evaluation.methods import scene_visibility
 from cfplan.planner.gains import default_gains
+from cfplan.robot import kinematics as kin
 from cfplan.robot.distance import VoxelGrid
 from cfplan.robot.panda import COMMAND_RATE
 from cfplan.robot.timing import JointLimits, limit_problem, retime
 from cfplan.sim.camera import Camera
-from cfplan.sim.check import arm_clearance_along, judged_rollout, recheck_contact
+from cfplan.sim.check import RECHECK_STEP, arm_clearance_along, judged_rollout, recheck_contact
 from cfplan.sim.rollout import Rollout, path_cost, run_rollout
 from cfplan.sim.world import SimWorld, world_validity
 from cfplan.storage.camera import CameraFile
@@ -69,11 +70,13 @@ def run_gains(world: SimWorld, rec: SceneRecord, gains: np.ndarray, cfg: Config)
     """The rollout of gains on the true scene (the planner on the robot, stopped by a
     contact), densely re-checked."""
     r = judged_rollout(world, rec, gains, cfg)
-    arm = arm_clearance_along(world, r.q)
     timed, trajectory = _timed_trajectory(r.q, r.t, cfg)
-    contact = r.contact
+    contact, arm = r.contact, arm_clearance_along(world, r.q)
     if rec.mover is not None and world.mover is not None:  # the robot runs it as re-timed
-        contact = contact or _mover_touches_trajectory(world, rec.mover, trajectory)
+        # the rollout met the mover where it starts; judged: what stands still, densely,
+        # and the mover where it is at each instant
+        contact, _, _ = _static_recheck(world, r.q)
+        contact, arm = _against_the_mover(world, rec, r.q, *_every_20_ms(trajectory), contact)
     metrics = _metrics(r.ee, r.clearance, arm, rec.goal, contact, cfg, r.wall_time)
     return MethodRun(metrics | timed | NO_TICKS, r.ee)
 
@@ -84,7 +87,7 @@ def run_planned(
     """A plan made against the perceived voxels (a verified method's), judged as a robot
     would run what `plan --depth` hands it: its own joint path, re-checked densely on the
     true scene (not a new rollout there, which could part from the verified path)."""
-    contact, _, _ = recheck_contact(world, r.q)
+    contact, _, _ = _static_recheck(world, r.q)
     return _judged(world, rec, r.q, r.ee, contact, cfg, wall, True, claimed=True)
 
 
@@ -94,7 +97,7 @@ def refused(
     """No path handed on: the robot stays at the start (a failure, with no contact).
     unseen: refused for space the camera did not see (a path clear of what it saw)."""
     start = np.asarray(rec.start_q, float)[None]
-    contact, _, ee = recheck_contact(world, start)
+    contact, _, ee = _static_recheck(world, start)
     return _judged(world, rec, start, ee, contact, cfg, wall, False, False, unseen)
 
 
@@ -144,7 +147,7 @@ def run_closed_loop(world: SimWorld, rec: SceneRecord, spec, cfg: Config) -> Met
     if moving:
         world.move_obstacle(world.mover, rec.mover.position_at(0.0))
     q_path = np.array(path)
-    contact, _, ee = recheck_contact(world, q_path)
+    contact, _, ee = _static_recheck(world, q_path)
     claimed = status == "reached"
     motion = sent_trajectory(sent)  # what the robot ran: its limits and its time to the goal
     timed = {"within_limits": float(not limit_problem(motion)), "duration": motion.duration}
@@ -170,7 +173,7 @@ def run_rrt_perceived(world: SimWorld, rec: SceneRecord, spec, cfg: Config) -> M
     wall = time.perf_counter() - t0
     if res is None or not res.solved:
         return refused(world, rec, cfg, wall)
-    contact, _, ee = recheck_contact(world, res.q)
+    contact, _, ee = _static_recheck(world, res.q)
     return _judged(world, rec, res.q, ee, contact, cfg, wall, True, claimed=True)
 
 
@@ -183,7 +186,7 @@ def run_joint_path(
     world: SimWorld, rec: SceneRecord, q: np.ndarray, cfg: Config, wall: float, solved: bool
 ) -> MethodRun:
     """A joint path (T, 7) judged on the true scene: densely re-checked for contact."""
-    contact, _, ee = recheck_contact(world, q)
+    contact, _, ee = _static_recheck(world, q)
     return _judged(world, rec, q, ee, contact, cfg, wall, solved)
 
 
@@ -196,34 +199,84 @@ def _judged(
     robot runs q at `times` (T,) s, or as re-timed by robot.timing when times is None.
     timed: within_limits and duration when the method timed its motion itself at `times`
     (else q is re-timed as plan --depth re-times it); ticks: a closed loop's (NO_TICKS)."""
-    arm = arm_clearance_along(world, q)
     clear = clearance(ee, rec.primitives)
     if timed is None:
         timed, trajectory = _timed_trajectory(q, None, cfg)
-    if rec.mover is not None and world.mover is not None and not contact:
-        if times is None:
-            contact = _mover_touches_trajectory(world, rec.mover, trajectory)
-        else:
-            contact = moving_contact(world, rec.mover, q, np.asarray(times, float))
+    if rec.mover is not None and world.mover is not None:
+        run = _every_20_ms(trajectory) if times is None else (q, np.asarray(times, float))
+        contact, arm = _against_the_mover(world, rec, q, *run, contact)
+    else:
+        arm = arm_clearance_along(world, q)
     metrics = _metrics(ee, clear, arm, rec.goal, contact, cfg, wall, solved, claimed, unseen)
     return MethodRun(metrics | timed | (NO_TICKS if ticks is None else ticks), ee)
 
 
-def _mover_touches_trajectory(world: SimWorld, mover, trajectory) -> bool:
-    """moving_contact along a re-timed trajectory, every 20 ms of the robot's motion."""
+def _static_recheck(world: SimWorld, q_path: np.ndarray):
+    """recheck_contact against what stands still: the mover, if any, out of the scene (left
+    where it starts, it would be met there at every instant of the path)."""
+    with world.mover_away():
+        return recheck_contact(world, q_path)
+
+
+def _every_20_ms(trajectory) -> tuple[np.ndarray, np.ndarray]:
+    """A re-timed trajectory's joint path and times every 20 ms of the robot's motion."""
     step = max(1, int(trajectory.rate / 50))
-    return moving_contact(world, mover, trajectory.q[::step], trajectory.t[::step])
+    return trajectory.q[::step], trajectory.t[::step]
+
+
+def _against_the_mover(world, rec, q, q_run, t_run, contact: bool) -> tuple[bool, float]:
+    """(contact, arm clearance) of a path q (T, 7) that the robot runs as q_run at t_run s,
+    in a scene with a mover: contact (what stands still, judged before) or the mover met
+    at some instant; the arm's clearance to what stands still along q and to the whole
+    scene, the mover where it is, along q_run."""
+    with world.mover_away():
+        arm = arm_clearance_along(world, q)
+    arm = min(arm, moving_arm_clearance(world, rec.mover, q_run, t_run))
+    return contact or moving_contact(world, rec.mover, q_run, t_run), arm
+
+
+def moving_samples(mover, q_path: np.ndarray, times: np.ndarray, step: float = RECHECK_STEP):
+    """(q (7,), t) along a joint path q_path (T, 7) run at times (T,) s: each sample, and
+    between two samples enough instants (the arm linear in joint space, the mover along
+    its path) that neither the end effector nor the mover moves more than step m from one
+    to the next."""
+    q_path, times = np.asarray(q_path, float), np.asarray(times, float)
+    yield q_path[0], float(times[0])
+    ee, at = kin.ee_position(q_path[0]), mover.position_at(float(times[0]))
+    for i in range(1, len(q_path)):
+        ee_next, at_next = kin.ee_position(q_path[i]), mover.position_at(float(times[i]))
+        travel = max(np.linalg.norm(ee_next - ee), np.linalg.norm(at_next - at))
+        n = max(1, int(np.ceil(travel / step)))
+        for s in np.linspace(0.0, 1.0, n + 1)[1:]:
+            q = q_path[i - 1] + s * (q_path[i] - q_path[i - 1])
+            yield q, float(times[i - 1] + s * (times[i] - times[i - 1]))
+        ee, at = ee_next, at_next
 
 
 def moving_contact(world: SimWorld, mover, q_path: np.ndarray, times: np.ndarray) -> bool:
-    """Whether the arm at q_path (T, 7) touches the moving obstacle where it is at `times`
-    (T,) s; the mover is put back where it starts."""
+    """Whether the arm run along q_path (T, 7) at `times` (T,) s touches the scene, the
+    moving obstacle where it is at that instant, at any of moving_samples; the mover is put
+    back where it starts."""
     try:
-        for q, t in zip(q_path, times, strict=True):
-            world.move_obstacle(world.mover, mover.position_at(float(t)))
+        for q, t in moving_samples(mover, q_path, times):
+            world.move_obstacle(world.mover, mover.position_at(t))
             if world.contact_at(q):
                 return True
         return False
+    finally:
+        world.move_obstacle(world.mover, mover.position_at(0.0))
+
+
+def moving_arm_clearance(world: SimWorld, mover, q_path, times, cap: float = 0.5) -> float:
+    """The arm's smallest distance (m, capped at cap; negative: penetration) to the scene
+    over q_path (T, 7) run at times (T,) s, the mover where it is at each sample."""
+    best = cap
+    try:
+        for q, t in zip(q_path, times, strict=True):
+            world.move_obstacle(world.mover, mover.position_at(float(t)))
+            world.set_q(q)
+            best = min(best, world.arm_min_distance(cap))
+        return float(best)
     finally:
         world.move_obstacle(world.mover, mover.position_at(0.0))
 

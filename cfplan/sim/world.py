@@ -7,6 +7,9 @@ arm's links and the obstacle bodies.
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator
+
 import numpy as np
 
 from cfplan.core.geometry import BOX, CYLINDER, SPHERE, Primitives
@@ -26,6 +29,7 @@ ARM_JOINTS = tuple(range(7))
 FINGER_JOINTS = (9, 10)
 EE_LINK = 11  # panda_grasptarget: the point between the fingertips
 PANDA_URDF = "franka_panda/panda.urdf"
+AWAY = (0.0, 0.0, -50.0)  # m: where the moving obstacle waits while what stands still is checked
 
 
 class SimWorld:
@@ -119,6 +123,21 @@ class SimWorld:
         moved = np.asarray(position, float)[None]
         self._primitive_of[body] = Primitives(prim.kind, moved, prim.quaternion, prim.size)
         self._truth = None
+
+    @contextlib.contextmanager
+    def mover_away(self) -> Iterator[None]:
+        """The moving obstacle out of the scene meanwhile (checks against what stands
+        still: a mover frozen where it is now would be met where it no longer is), then
+        put back where it was."""
+        if self.mover is None:
+            yield
+            return
+        was = self._primitive_of[self.mover].position[0].copy()
+        self.move_obstacle(self.mover, np.array(AWAY))
+        try:
+            yield
+        finally:
+            self.move_obstacle(self.mover, was)
 
     def remove_obstacle(self, body: int) -> None:
         self.client.removeBody(body)

@@ -73,3 +73,49 @@ def test_a_path_is_checked_against_a_moving_box_where_it_is(world):
     assert not moving_contact(world, mover, path, times)  # gone before it arrives
     assert moving_contact(world, mover, np.array([home]), np.array([1.0]))  # there when it is
     np.testing.assert_allclose(world.primitive_args[1][-1], far)  # put back at its start
+
+
+def _box_mover_at_the_hand(world, t, p):
+    """A 4 cm box moving through the points p (K, 3) at times t (K,), added where it starts;
+    the arm at home (its hand is p's reference)."""
+    from cfplan.core.geometry import BOX, make_primitive
+    from cfplan.scenes.motion import Mover
+
+    world.set_obstacles(make_primitive(BOX, (3.0, 3.0, 3.0), (0.01, 0.01, 0.01)))
+    mover = Mover("cross", np.full(3, 0.04), np.asarray(t, float), np.asarray(p, float))
+    world.add_mover(make_primitive(BOX, mover.p[0], mover.half))
+    return mover
+
+
+def test_what_stands_still_is_checked_without_the_mover_where_it_started(world):
+    from cfplan.evaluation.judge import _static_recheck
+    from cfplan.robot.kinematics import ee_position
+    from cfplan.sim.check import recheck_contact
+
+    home = np.array(load_config().robot.home_q)
+    hand = ee_position(home)
+    # the box starts at the hand and is gone 0.5 s later: a path that reaches the hand
+    # at 1 s meets nothing, though it meets the box left where it starts
+    mover = _box_mover_at_the_hand(world, [0.0, 0.5], [hand, hand + [0.0, 0.6, 0.0]])
+    assert recheck_contact(world, home[None])[0]
+    assert not _static_recheck(world, home[None])[0]
+    np.testing.assert_allclose(world.primitive_args[1][-1], hand)  # put back where it was
+    from cfplan.evaluation.judge import moving_contact
+
+    assert not moving_contact(world, mover, np.array([home, home]), np.array([1.0, 2.0]))
+
+
+def test_a_mover_that_passes_the_arm_between_two_samples_is_met(world):
+    from cfplan.evaluation.judge import moving_arm_clearance, moving_contact
+    from cfplan.robot.kinematics import ee_position
+
+    home = np.array(load_config().robot.home_q)
+    hand = ee_position(home)
+    side = np.array([0.0, 0.6, 0.0])
+    # 1.2 m/s through the hand: 0.6 m away at both samples, at the hand half-way between
+    mover = _box_mover_at_the_hand(world, [0.0, 1.0], [hand - side, hand + side])
+    path, times = np.array([home, home]), np.array([0.0, 1.0])
+    assert moving_contact(world, mover, path, times)
+    assert moving_arm_clearance(world, mover, path, times) > 0.3  # at the samples: far
+    assert moving_arm_clearance(world, mover, home[None], np.array([0.5])) < 0.0
+    np.testing.assert_allclose(world.primitive_args[1][-1], hand - side)  # back at its start
