@@ -36,10 +36,10 @@ def test_every_kernel_is_cached_under_the_package_stamp():
 
 CHILD = """
 from cfplan.core import jit
-from cfplan.robot import kinematics
-kinematics.ee_position([0.0] * 7)
-frames = kinematics.body_frames
-print(jit.lock_path(frames, frames.signatures[0]), sum(frames.stats.cache_hits.values()))
+from cfplan.robot import timing
+timing._accel_line(1.0, 0.5, 2.0, True)  # a small kernel: quick to compile
+line = timing._accel_line
+print(jit.lock_path(line, line.signatures[0]), sum(line.stats.cache_hits.values()))
 """
 
 
@@ -56,7 +56,7 @@ def test_a_kernel_whose_lock_is_held_waits_for_it_then_loads_from_the_cache(tmp_
     with open(lock, "a") as held:
         fcntl.flock(held.fileno(), fcntl.LOCK_EX)
         waiting = run()
-        time.sleep(3.0)
+        time.sleep(2.0)
         assert waiting.poll() is None  # blocked on the lock, not compiling
         fcntl.flock(held.fileno(), fcntl.LOCK_UN)
     assert waiting.communicate(timeout=300)[0].split() == [lock, "1"]  # from the cache

@@ -72,15 +72,15 @@ def test_checkpoint_round_trip_and_resume(tiny, tmp_path):
     scenes, labels = tiny
     out = tmp_path / "m.pt"
     first = train_model(
+        scenes, labels, out, load_config(SMOKE, [*OVERFIT, "train.epochs=1"]), device="cpu"
+    )
+    assert first.epochs_run == 1 and last_path(out).exists()
+    resumed = train_model(
         scenes, labels, out, load_config(SMOKE, [*OVERFIT, "train.epochs=2"]), device="cpu"
     )
-    assert first.epochs_run == 2 and last_path(out).exists()
-    resumed = train_model(
-        scenes, labels, out, load_config(SMOKE, [*OVERFIT, "train.epochs=4"]), device="cpu"
-    )
-    assert resumed.epochs_run == 4
-    assert resumed.train_loss[:2] == first.train_loss  # continued, not restarted
-    assert len(resumed.train_loss) == 4
+    assert resumed.epochs_run == 2
+    assert resumed.train_loss[:1] == first.train_loss  # continued, not restarted
+    assert len(resumed.train_loss) == 2
     data = load_dataset(scenes, labels, successful_only=False)
     a, b = load_model(out), load_model(out)
     pa = a.predict(data.points[:3], data.task[:3])

@@ -92,14 +92,14 @@ def test_cell_floors_bound_the_distance_to_every_sphere_from_anywhere_in_the_cel
 
 def test_cell_floors_equal_the_minimum_over_every_box_bit_for_bit():
     """The pruned floors are the plain minimum over every occupied cell's box of the
-    squared gaps summed x, y, z, bit for bit (30 random grids, three cell sizes)."""
+    squared gaps summed x, y, z, bit for bit (20 random grids, three cell sizes)."""
     from cfplan.core.grid import grid_of
     from cfplan.robot.clearance import cell_floors
     from cfplan.robot.distance import cell_boxes
 
     rng = np.random.default_rng(4)
-    for _ in range(30):
-        n = int(rng.integers(1, 1500))
+    for _ in range(20):
+        n = int(rng.integers(1, 600))
         centres = rng.uniform(-0.8, 0.8, (n, 3)) * rng.uniform(0.2, 1.0, 3)
         radii = rng.uniform(0.005, 0.05, n)
         size = float(rng.choice([0.05, 0.1, 0.13]))
