@@ -41,6 +41,14 @@ DEFINITIONS = (
     "limits x robot.limit_scale) passes the 1 kHz finite-difference test; duration: its "
     "time rest to rest."
 )
+# Added where a scene has a moving obstacle.
+MOVING_DEFINITIONS = (
+    "With a moving obstacle: what stands still is re-checked densely without it, the "
+    "mover where it is at each instant as the robot runs the path (between samples too: "
+    "neither the hand nor the mover moves over 1 cm from one check to the next); arm "
+    "clearance: to what stands still along the path and to the mover where it is at "
+    "each sample."
+)
 
 
 def report_markdown(
@@ -56,11 +64,12 @@ def report_markdown(
     kinds = ", ".join(f"{n} {name}" for name, n in zip(names, counts, strict=True))
     made = f" Made by: `{command}`" if command else ""
     lines = ["# cfplan evaluation", "", f"{n_scenes} held-out scenes ({kinds}).{made}", ""]
-    lines += [DEFINITIONS, ""]
+    moves = motion is not None and bool(np.any(np.asarray(motion) != "none"))
+    lines += [DEFINITIONS + (" " + MOVING_DEFINITIONS if moves else ""), ""]
     groups = family_groups(family)
     if len(groups) > 1:
         lines += ["## Success by family", "", _success_matrix(arrays, groups), ""]
-    if motion is not None and np.any(motion != "none"):
+    if moves:
         moving = family_groups(np.asarray(motion))
         lines += ["## Success by moving obstacle", "", _success_matrix(arrays, moving), ""]
     if "default" in arrays and len(arrays) > 1:

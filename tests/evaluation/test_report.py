@@ -87,3 +87,13 @@ def test_each_methods_success_carries_its_bootstrap_interval():
     text = report_markdown(arrays, np.array(["shelf"] * 4), "")
     rows = {line.split(" | ")[0]: line for line in text.splitlines() if line.startswith("| ")}
     assert "| 75% [" in rows["| default"] and "| 100% [100%, 100%] |" in rows["| learned"]
+
+
+def test_scenes_with_a_mover_say_how_it_was_judged():
+    from cfplan.evaluation.report import MOVING_DEFINITIONS, report_markdown
+
+    runs, family = {"default": method([1, 0])}, np.array(["bin", "bin"])
+    moving = report_markdown(runs, family, "", np.array(["cross", "none"]))
+    assert MOVING_DEFINITIONS in moving and "## Success by moving obstacle" in moving
+    for motion in (None, np.array(["none", "none"])):
+        assert MOVING_DEFINITIONS not in report_markdown(runs, family, "", motion)
