@@ -71,12 +71,13 @@ def run_gains(world: SimWorld, rec: SceneRecord, gains: np.ndarray, cfg: Config)
     contact), densely re-checked."""
     r = judged_rollout(world, rec, gains, cfg)
     timed, trajectory = _timed_trajectory(r.q, r.t, cfg)
-    contact, arm = r.contact, arm_clearance_along(world, r.q)
     if rec.mover is not None and world.mover is not None:  # the robot runs it as re-timed
         # the rollout met the mover where it starts; judged: what stands still, densely,
         # and the mover where it is at each instant
         contact, _, _ = _static_recheck(world, r.q)
         contact, arm = _against_the_mover(world, rec, r.q, *_every_20_ms(trajectory), contact)
+    else:
+        contact, arm = r.contact, arm_clearance_along(world, r.q)
     metrics = _metrics(r.ee, r.clearance, arm, rec.goal, contact, cfg, r.wall_time)
     return MethodRun(metrics | timed | NO_TICKS, r.ee)
 
@@ -228,10 +229,12 @@ def _against_the_mover(world, rec, q, q_run, t_run, contact: bool) -> tuple[bool
     """(contact, arm clearance) of a path q (T, 7) that the robot runs as q_run at t_run s,
     in a scene with a mover: contact (what stands still, judged before) or the mover met
     at some instant; the arm's clearance to what stands still along q and to the whole
-    scene, the mover where it is, along q_run."""
-    with world.mover_away():
-        arm = arm_clearance_along(world, q)
-    arm = min(arm, moving_arm_clearance(world, rec.mover, q_run, t_run))
+    scene, the mover where it is, along q_run (where q_run is q, the second alone: it
+    holds the first)."""
+    arm = moving_arm_clearance(world, rec.mover, q_run, t_run)
+    if q_run is not q:
+        with world.mover_away():
+            arm = min(arm, arm_clearance_along(world, q))
     return contact or moving_contact(world, rec.mover, q_run, t_run), arm
 
 
