@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -266,6 +266,16 @@ class PlanRequest:
 
 
 @dataclass(frozen=True)
+class KnownScene:
+    """What a caller already knows of the scene (a closed loop's living map, fused over
+    many frames): voxels (V, 4) and the seen/free/unseen map, planned and checked against
+    in place of one image's own (that image still gives the model its points)."""
+
+    voxels: np.ndarray
+    visibility: VisibilityMap
+
+
+@dataclass(frozen=True)
 class _Scene:
     """What perception made of one image: the seen map, the voxel grid, the arm's start."""
 
@@ -276,7 +286,12 @@ class _Scene:
 
 
 def plan_from_depth(
-    depth: np.ndarray, camera: CameraFile, request: PlanRequest, gains_fn: GainsFn, cfg: Config
+    depth: np.ndarray,
+    camera: CameraFile,
+    request: PlanRequest,
+    gains_fn: GainsFn,
+    cfg: Config,
+    known: KnownScene | None = None,
 ) -> DepthPlan:
     """Plan from one depth image (H, W) metres as `request` asks; the chosen path is re-timed
     within the datasheet limits x robot.limit_scale and checked again as re-timed.
@@ -284,7 +299,8 @@ def plan_from_depth(
     that proposes several (`candidates_of`), up to K gain vectors are planned and checked,
     and the chosen one (see sim.verify) is returned, else the cheapest plan. No simulator:
     the arm is the numba model (robot.arm.KinematicArm), the voxels the only geometry.
-    Writes nothing."""
+    known: obstacles and a seen/unseen map to plan and check against instead of the
+    image's (KnownScene). Writes nothing."""
     goal = finite_vector(request.goal, 3, "--goal")
     q0 = cfg.robot.home_q if request.start_q is None else request.start_q
     start_q = joint_configuration(q0, PLAN_Q_LOWER, PLAN_Q_UPPER)
@@ -293,7 +309,7 @@ def plan_from_depth(
     check_guide_available(cfg)
     rate = output_rate(request.rate, cfg.rollout.control_dt)
     timings: dict[str, float] = {}
-    scene = _perceived(depth, camera, start_q, goal, cfg, request.seed, timings)
+    scene = _perceived(depth, camera, start_q, goal, cfg, request.seed, timings, known)
     t0 = time.perf_counter()
     k = resolve_candidates(request.candidates, gains_fn)
     task = np.concatenate([scene.start_ee, goal])
@@ -323,9 +339,12 @@ def plan_from_depth(
     )
 
 
-def _perceived(depth, camera, start_q, goal, cfg: Config, seed: int, timings: dict) -> _Scene:
-    """The robot masked at start_q, the voxels and the seen/free/unseen map of the image;
-    CfplanError where the image shows too little, or the goal or start sits in the scene."""
+def _perceived(
+    depth, camera, start_q, goal, cfg: Config, seed: int, timings: dict, known=None
+) -> _Scene:
+    """The robot masked at start_q, the voxels and the seen/free/unseen map of the image
+    (known's where given); CfplanError where the image shows too little, or the goal or
+    start sits in the scene."""
     world = KinematicArm()
     t0 = time.perf_counter()
     arm_pixels = robot_mask(camera, start_q, depth)
@@ -340,7 +359,10 @@ def _perceived(depth, camera, start_q, goal, cfg: Config, seed: int, timings: di
         raise CfplanError(f"perception failed: {exc}") from None
     timings["perception_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    visibility = see(depth, arm_pixels, camera, start_q, cfg)
+    if known is None:
+        visibility = see(depth, arm_pixels, camera, start_q, cfg)
+    else:
+        seen, visibility = replace(seen, voxels=known.voxels), known.visibility
     timings["visibility_s"] = time.perf_counter() - t0
     check_coverage(seen.n_cloud, depth.size, cfg.perception.min_valid_share)
     check_goal(goal, seen.voxels, cfg.perception.workspace)

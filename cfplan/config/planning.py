@@ -241,6 +241,18 @@ class VerifyConfig:
     # than real time, run a worker loop so); or inline, within that tick (about 70 ms in
     # bench_reactive, seconds where the guide runs).
     loop_replan: Literal["worker", "lockstep", "inline"] = "worker"
+    # What a whole-way plan after the first is planned and checked against: living, the
+    # loop's fused map (its voxels with the hidden sides of what stands still, its
+    # seen/unseen space; the frame gives the model its points), so that a surface an earlier
+    # frame saw and the arm now hides is planned round, and the path is one the loop's own
+    # checks keep; frame, that frame alone as plan --depth sees it (the behaviour before:
+    # such paths ran into the living map's surfaces and were dropped). Chosen on validation
+    # scenes (docs/closed_loop.md, "Re-plans where the field stalls").
+    loop_replan_map: Literal["frame", "living"] = "living"
+    # The clearance (m) each commanded stretch and its stop keep to the movers where they
+    # are predicted (verify.loop_movers predict); chosen on validation scenes (the same
+    # section).
+    loop_mover_clearance: float = 0.02
     # How the closed loop checks a motion against movers (perception.movers: the cells that
     # turned occupied where rays had seen free space, clustered, their velocities from frame
     # to frame). predict: each commanded motion and its stop against every mover where it
@@ -257,6 +269,7 @@ class VerifyConfig:
         _non_negative(self, out, "give_way_time")
         _within(self, out, "unseen_tolerance", 0.0, 1.0)
         _within(self, out, "loop_margin", 0.0, 0.2)
+        _within(self, out, "loop_mover_clearance", 0.0, 0.2)
         _within(self, out, "loop_unseen_tolerance", 0.0, 1.0)
         _within(self, out, "guide_iterations", 1, 1_000_000)
         _within(self, out, "loop_guide_iterations", 1, 1_000_000)

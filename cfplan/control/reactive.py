@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cfplan.api import GainsFn, default_model, gains_source
+from cfplan.api import GainsFn, KnownScene, default_model, gains_source
 from cfplan.config import Config
 from cfplan.control.guidance import LoopGuide
 from cfplan.control.limiter import MotionLimiter, Samples
@@ -88,8 +88,15 @@ COMMIT_HORIZON, COMMIT_CHECK_EVERY, COMMIT_CHECK_STEP = 1.0, 3, 0.05
 COMMIT_SLACK = 0.005
 # whole-way plans after the first, per task: where the committed path is blocked the arm
 # brakes to rest along the stop checked with its last command and plans the whole way again
-# from there on that frame (PMAF takes over once these are spent or none is safe)
+# from there (on the living map: verify.loop_replan_map; PMAF takes over once these are
+# spent or none is safe)
 WHOLE_WAY_REPLANS = 2
+# Where PMAF drives (no committed path) and has brought the end effector no
+# rollout.stall_progress nearer the goal for STALL_REPLAN_TIME s, the arm brakes to rest and
+# plans the whole way again from there, STALL_REPLANS times a task at most: in front of a
+# shelf or a cage the field stalls where a mover sent it, and the scene that is left once
+# the mover has gone may have a way in that the sampler's guide finds
+STALL_REPLAN_TIME, STALL_REPLANS = 2.0, 2
 # planning periods back along the arm's own way that a retreat from a mover aims at, nearest
 # first (then the start); TRAIL periods of the way are kept
 RETREAT_BACK, TRAIL = (3, 6, 12, 24), 48
@@ -169,6 +176,8 @@ class ReactivePlanner:
         self._trail_n = 0
         self._start = np.zeros(7)
         self.retreats = 0  # periods that backed off from a mover this task
+        self.stall_replans = 0  # whole-way plans asked where PMAF stalled, this task
+        self._nearest, self._nearest_at = np.inf, 0.0  # the stall watch: best distance, when
 
     @staticmethod
     def load(
@@ -201,6 +210,7 @@ class ReactivePlanner:
         self.movers.reset()
         self._mover_only, self._trail_n, self.retreats = False, 0, 0
         self._start = self.limiter.q.copy()
+        self.stall_replans, self._nearest, self._nearest_at = 0, np.inf, 0.0
         on = self.follows_guides and self.cfg.verify.loop_guide
         self.guide = LoopGuide(self.cfg, self.goal, self.limiter.q) if on else None
 
@@ -243,6 +253,8 @@ class ReactivePlanner:
             return self._stop_or_retreat(grid, timings)
         if self._drop_commitment() and self.whole_way_plans <= WHOLE_WAY_REPLANS:
             self._replan = True  # brake to rest, then plan the whole way from there
+        if self._stalled(ee, float(t)):
+            self._replan = True
         if self._replan:
             timings["plan_s"] = time.perf_counter() - t0
             return self._stop_or_retreat(grid, timings)
@@ -335,11 +347,15 @@ class ReactivePlanner:
         self._commit(path)
 
     def _ask_whole_way(self, depth, camera, q, timings: dict) -> None:
-        """A whole-way plan after the first (verify.loop_replan): inline, planned and
-        committed to now (timings' first_plan_s); in the worker, asked for (replan_ask_s)."""
+        """A whole-way plan after the first (verify.loop_replan), on the living map or the
+        frame (verify.loop_replan_map): inline, planned and committed to now (timings'
+        first_plan_s); in the worker, asked for (replan_ask_s)."""
         t0 = time.perf_counter()
         self.whole_way_plans += 1
-        path = self.whole_way.ask(depth, camera, self.goal, q, self._ticks)
+        known = None
+        if self.cfg.verify.loop_replan_map == "living":
+            known = KnownScene(self.map.voxels(), self.map.visibility())
+        path = self.whole_way.ask(depth, camera, self.goal, q, self._ticks, known)
         if self.whole_way.in_worker:
             timings["replan_ask_s"] = time.perf_counter() - t0
             return
@@ -404,6 +420,20 @@ class ReactivePlanner:
         times = np.arange(len(states), dtype=float)
         exposure = unseen_exposure(states, times, self.map.visibility(), 0.0)
         return exposure.exceeds(self.cfg.verify.unseen_tolerance)
+
+    def _stalled(self, ee: np.ndarray, t: float) -> bool:
+        """Whether PMAF, driving with no committed path, has brought ee no nearer the goal
+        for STALL_REPLAN_TIME s (a whole-way plan is then due; STALL_REPLANS a task)."""
+        to_go = float(np.linalg.norm(ee - self.goal))
+        watching = self._committed is None and self.whole_way.pending is None
+        if not watching or to_go < self._nearest - self.cfg.rollout.stall_progress:
+            self._nearest, self._nearest_at = to_go, t
+            return False
+        if t - self._nearest_at < STALL_REPLAN_TIME or self.stall_replans >= STALL_REPLANS:
+            return False
+        self.stall_replans += 1
+        self._nearest, self._nearest_at = np.inf, t
+        return True
 
     def _drop_commitment(self) -> bool:
         """PMAF plans from here on: the planner's point restarts at the end effector. Whether
@@ -495,7 +525,7 @@ class ReactivePlanner:
         status, clearance = self._map_check(stretch, grid)
         if status != "moving":
             return status, clearance
-        if self._predicts and self._mover_clearance(stretch) < 0.0:
+        if self._predicts and self._mover_clearance(stretch) < self.cfg.verify.loop_mover_clearance:
             self._mover_only = True
             return "stopped-unsafe", clearance
         return "moving", clearance

@@ -1,8 +1,10 @@
 """The closed loop's whole-way plans after the first: planned in a worker process, so that
 no tick waits on them.
 
-Where the committed path is blocked, the arm brakes to rest and the loop asks for a plan the
-whole way from there on that frame, as plan --depth plans (control.reactive). Inline, that
+Where the committed path is blocked (or PMAF has stalled), the arm brakes to rest and the
+loop asks for a plan the whole way from there, as plan --depth plans (control.reactive), on
+the loop's living map (verify.loop_replan_map living: its voxels and seen/unseen space, the
+frame giving the model its points) or on that frame alone (frame). Inline, that
 tick takes the plan's time (about 70 ms in bench_reactive with a mover, the slowest of its
 ticks; seconds where the guide runs). With verify.loop_replan worker or lockstep the request
 goes to the process's worker (control.guidance's, which dies with its parent); the arm
@@ -22,7 +24,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from cfplan.api import GainsFn, PlanRequest, plan_from_depth
+from cfplan.api import GainsFn, KnownScene, PlanRequest, plan_from_depth
 from cfplan.config import Config
 from cfplan.control.guidance import submit
 from cfplan.errors import CfplanError
@@ -35,13 +37,14 @@ REPLAN_DUE = 3
 
 def plan_whole_way(
     depth: np.ndarray, camera: CameraFile, goal: np.ndarray, q: np.ndarray, gains_fn: GainsFn,
-    cfg: Config,
+    cfg: Config, known: KnownScene | None = None,
 ) -> np.ndarray | None:  # fmt: skip
     """The joint path (T, 7) plan --depth plans from q (7,) at rest to goal (3,) on the frame
-    depth (H, W) m, where it is safe; None where none is (or the frame gives no plan)."""
+    depth (H, W) m (against known's voxels and map where given), where it is safe; None
+    where none is (or the frame gives no plan)."""
     request = PlanRequest(goal=np.asarray(goal, float), start_q=np.asarray(q, float))
     try:
-        plan = plan_from_depth(depth, camera, request, gains_fn, cfg)
+        plan = plan_from_depth(depth, camera, request, gains_fn, cfg, known)
     except CfplanError:  # e.g. the goal inside what this frame shows: PMAF plans
         return None
     return plan.rollout.q if plan.success else None
@@ -102,12 +105,12 @@ class WholeWayPlans:
             self._submit(plan_whole_way, *args)
             _WARMED = True
 
-    def ask(self, depth, camera, goal, q, tick: int) -> np.ndarray | None:
-        """Plan from q at rest; inline, the path (or None) now; in the worker, None now and
-        the answer from take_up once it is due."""
+    def ask(self, depth, camera, goal, q, tick: int, known=None) -> np.ndarray | None:
+        """Plan from q at rest (on known, a KnownScene, where given); inline, the path (or
+        None) now; in the worker, None now and the answer from take_up once it is due."""
         if not self.in_worker:
-            return plan_whole_way(depth, camera, goal, q, self.gains_fn, self.cfg)
-        args = (np.array(depth, np.float32), camera, goal, q, self.gains_fn, self.cfg)
+            return plan_whole_way(depth, camera, goal, q, self.gains_fn, self.cfg, known)
+        args = (np.array(depth, np.float32), camera, goal, q, self.gains_fn, self.cfg, known)
         future = self._submit(_timed_plan, *args)
         if future is None:  # the worker cannot be used: plan here
             return plan_whole_way(*args)

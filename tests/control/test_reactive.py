@@ -266,3 +266,24 @@ def test_steps_allocate_nothing_that_grows_with_time(world):
     tracemalloc.stop()
     assert command.status != "reached"
     assert held[25] - held[10] < 256 * 1024
+
+
+def test_where_the_field_stalls_a_whole_way_plan_is_due_a_few_times_a_task():
+    """No committed path and the end effector no nearer the goal for STALL_REPLAN_TIME s: a
+    whole-way plan is due (the watch restarts after it), STALL_REPLANS times a task at most;
+    an arm that closes in, or one that follows a committed path, is no stall."""
+    from cfplan.control.reactive import STALL_REPLAN_TIME, STALL_REPLANS
+
+    loop = planner()
+    loop.reset(GOAL, HOME)
+    times = np.round(np.arange(0.0, 12.0, 0.1), 1)
+    due = [t for t in times if loop._stalled(ee_position(HOME), t)]
+    assert len(due) == STALL_REPLANS and due[0] == STALL_REPLAN_TIME
+    assert due[1] - due[0] >= STALL_REPLAN_TIME
+    loop.reset(GOAL, HOME)
+    away = np.array([0.0, 0.0, 0.5])
+    closing = [GOAL + away * (1.0 - 0.008 * k) for k in range(len(times))]
+    assert not any(loop._stalled(ee, t) for ee, t in zip(closing, times, strict=True))
+    loop.reset(GOAL, HOME)
+    loop._committed = np.tile(HOME, (10, 1))
+    assert not any(loop._stalled(ee_position(HOME), t) for t in times)

@@ -111,3 +111,28 @@ def test_a_gains_source_the_worker_cannot_take_is_planned_inline(world):
     asked = plans.ask(depth, cam, GOAL, HOME, tick=0)
     answer = asked if asked is not None else when_ready(plans, REPLAN_DUE)[0]
     assert np.array_equal(answer, path) and not plans.in_worker
+
+
+def test_a_plan_on_a_known_scene_keeps_clear_of_what_the_frame_does_not_show(world):
+    """A re-plan on the living map (KnownScene): a wall the loop knows of, which this frame
+    does not show (hidden by the arm, say), is planned round or refused, never passed
+    through as the frame's own plan passes through it."""
+    from cfplan.api import KnownScene, PlanRequest, plan_from_depth
+    from cfplan.perception.robot_mask import robot_mask, see
+    from cfplan.robot.distance import VoxelGrid, check_path
+    from cfplan.robot.kinematics import ee_position
+
+    cam, depth = first_frame(world)
+    gains = fixed_gains(default_gains(CFG.planner))
+    plan = plan_from_depth(depth, cam, PlanRequest(goal=GOAL, start_q=HOME), gains, CFG)
+    assert plan.success
+    middle = ee_position(plan.rollout.q[len(plan.rollout.q) // 2])
+    offsets = np.stack(np.meshgrid(*[np.linspace(-0.06, 0.06, 4)] * 3), -1).reshape(-1, 3)
+    wall = np.column_stack([middle + offsets, np.full(len(offsets), 0.02)])
+    assert check_path(plan.rollout.q, VoxelGrid.build(wall)).contact
+    known = KnownScene(
+        np.vstack([plan.voxels, wall]), see(depth, robot_mask(cam, HOME, depth), cam, HOME, CFG)
+    )
+    inline = WholeWayPlans(gains, replace_section(CFG, "verify", loop_replan="inline"))
+    path = inline.ask(depth, cam, GOAL, HOME, tick=0, known=known)
+    assert path is None or not check_path(path, VoxelGrid.build(known.voxels)).contact
