@@ -239,7 +239,7 @@ class ReactivePlanner:
         if self.gains is None:
             self._first_frame(depth, camera, q, ee, timings)
         elif self._replan and not self.limiter.moving and self.whole_way.pending is None:
-            self._ask_whole_way(depth, camera, q, timings)
+            self._ask_whole_way(depth, camera, q, timings, voxels)
         self._take_up_whole_way(timings)
         waiting = False  # the committed path is clear but a mover comes across it
         for target in self._committed_targets(grid):
@@ -346,15 +346,16 @@ class ReactivePlanner:
         timings["first_plan_s"] = time.perf_counter() - t0
         self._commit(path)
 
-    def _ask_whole_way(self, depth, camera, q, timings: dict) -> None:
+    def _ask_whole_way(self, depth, camera, q, timings: dict, voxels: np.ndarray) -> None:
         """A whole-way plan after the first (verify.loop_replan), on the living map or the
         frame (verify.loop_replan_map): inline, planned and committed to now (timings'
-        first_plan_s); in the worker, asked for (replan_ask_s)."""
+        first_plan_s); in the worker, asked for (replan_ask_s). voxels (V, 4): the living
+        map's this tick."""
         t0 = time.perf_counter()
         self.whole_way_plans += 1
         known = None
         if self.cfg.verify.loop_replan_map == "living":
-            known = KnownScene(self.map.voxels(), self.map.visibility())
+            known = KnownScene(voxels, self.map.visibility())
         path = self.whole_way.ask(depth, camera, self.goal, q, self._ticks, known)
         if self.whole_way.in_worker:
             timings["replan_ask_s"] = time.perf_counter() - t0
