@@ -108,6 +108,7 @@ LATER_KEYS = (
     "perception.visibility_pitch",
     "perception.ray_stride",
     "perception.no_return",
+    "perception.mover_again",
     "camera.shoulder_share",
     "camera.shoulder_azimuth_deg",
     "camera.shoulder_distance",

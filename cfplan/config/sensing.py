@@ -156,6 +156,14 @@ class PerceptionConfig:
     # static mixed (seed 7950) 92 -> 90 %, false successes 2 -> 0; moving (seed 7700) 65 %
     # either way, 9 -> 8.
     surface_depth: float = 0.05
+    # A cell of the living map that turns occupied again, where an earlier frame believed
+    # something stood: mover, a mover like any cell that turns occupied where rays saw free
+    # space; static, what stood there (a surface's edge that grazing rays cleared for a
+    # while, which the loop otherwise tracks as a new mover grown at
+    # verify.loop_mover_speed in every direction), at the price of a mover that comes back
+    # through cells something held before: mapped, not predicted. Opt-in: on validation
+    # static scenes it gained, with movers it touched once more (docs/closed_loop.md).
+    mover_again: Literal["static", "mover"] = "mover"
 
     def problems(self) -> Problems:
         out: Problems = []

@@ -199,7 +199,7 @@ class ReactivePlanner:
             lo, hi, pc.voxel_pitch, pc.voxel_radius, pc.max_depth, pc.ray_stride,
             mover_margin=pc.mover_margin, mover_window=pc.mover_window,
             mover_depth=pc.mover_depth if self._predicts else 0.0,
-            surface_depth=pc.surface_depth,
+            surface_depth=pc.surface_depth, held_static=pc.mover_again == "static",
         )  # fmt: skip
         self.gains, self._x, self._v = None, None, None
         self._braking, self._measured, self.resyncs = None, None, 0

@@ -64,6 +64,7 @@ class LiveMap:
         mover_window: int = 10,
         mover_depth: float = 0.0,
         surface_depth: float = 0.0,
+        held_static: bool = False,
     ):
         self.lo = np.asarray(lo, np.float64)
         self.pitch = float(pitch)
@@ -84,6 +85,11 @@ class LiveMap:
         # past the arm, nor as the arm's own cells): a static surface the arm passed in
         # front of, back in view, is no mover
         self.direct_free = np.zeros(self.dims, np.bool_)
+        # believed occupied in some earlier frame: with held_static, a cell that turns
+        # occupied again holds what stood there (a surface's edge that grazing rays cleared
+        # for a while), no mover
+        self.held = np.zeros(self.dims, np.bool_)
+        self.held_static = bool(held_static)
         self.mover_margin, self.mover_window = float(mover_margin), int(mover_window)
         self.mover_depth, self.surface_depth = float(mover_depth), float(surface_depth)
         self.frames = 0
@@ -126,6 +132,9 @@ class LiveMap:
             self.centroid, HIT, MISS, BELIEF_MIN, BELIEF_MAX, self.appeared, self.direct_free,
             max(MOVER_FROM, MISS * (self.frames + 1)), self.frames,
         )  # fmt: skip
+        if self.held_static:
+            self.appeared[(self.appeared == self.frames) & self.held] = NEVER
+            np.logical_or(self.held, self.belief > 0.0, out=self.held)
         self.frames += 1
         self._visibility = None
 
@@ -172,7 +181,8 @@ class LiveMap:
         space behind it was seen free before it came), owner the cell each continues."""
         returning = self._counts >= self.min_hits
         fresh = (self.frames - 1 - self.appeared < self.mover_window) & (self.belief > 0.0)
-        cells = np.flatnonzero(returning & (fresh | self.direct_free))
+        direct = self.direct_free & ~self.held if self.held_static else self.direct_free
+        cells = np.flatnonzero(returning & (fresh | direct))
         index = np.stack(np.unravel_index(cells, self.dims), axis=1)
         centres = self.centroid.reshape(-1, 3)[cells].astype(np.float64)
         behind, owner = self._behind(centres, self.mover_depth)

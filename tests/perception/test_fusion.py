@@ -209,3 +209,30 @@ def test_surface_depth_gives_a_static_box_a_hidden_side_and_never_where_rays_saw
     cells = np.floor((added - live.lo) / live.pitch).astype(int)
     seen_free = live.seen & ~live.occupied()
     assert len(added) > 10 and not seen_free[cells[:, 0], cells[:, 1], cells[:, 2]].any()
+
+
+def test_a_cell_that_turns_occupied_again_where_a_box_stood_is_no_mover_when_held_static(world):
+    """A box seen, then gone (its place seen free), then back: its cells turn occupied where
+    rays saw free space. With held_static (perception.mover_again static) they held
+    something before and count as what stood there, not a mover; without it, a mover."""
+    camera = Camera.from_config(CFG.camera)
+    pc = CFG.perception
+    maps = {
+        held: LiveMap(pc.workspace.lo, pc.workspace.hi, pc.voxel_pitch, pc.voxel_radius,
+                      pc.max_depth, held_static=held)  # fmt: skip
+        for held in (True, False)
+    }
+    box = make_primitive(BOX, BOX_AT, (0.06, 0.06, 0.06))
+    gone = make_primitive(BOX, (3.0, 3.0, -1.0), (0.01, 0.01, 0.01))  # out of view
+    for scene, frames in ((box, 4), (gone, 9), (box, 4)):
+        world.set_obstacles(scene)
+        for _ in range(frames):
+            depth, arm, _ = frame(world, camera, HOME)
+            for live in maps.values():
+                live.update(depth, arm, camera.K, camera.base_T_camera)
+    for held, live in maps.items():
+        at_box = np.abs(live.voxels()[:, :3] - BOX_AT).max(axis=1) < 0.1
+        assert at_box.any()
+        movers = live.mover_cells()[0]
+        near = np.abs(movers - BOX_AT).max(axis=1) < 0.1 if len(movers) else np.zeros(0, bool)
+        assert near.any() != held
