@@ -85,9 +85,9 @@ class LiveMap:
         # past the arm, nor as the arm's own cells): a static surface the arm passed in
         # front of, back in view, is no mover
         self.direct_free = np.zeros(self.dims, np.bool_)
-        # believed occupied in some earlier frame: with held_static, a cell that turns
-        # occupied again holds what stood there (a surface's edge that grazing rays cleared
-        # for a while), no mover
+        # believed occupied in some earlier frame (kept with held_static only, else never
+        # set): a cell that turns occupied again holds what stood there (a surface's edge
+        # that grazing rays cleared for a while), no mover
         self.held = np.zeros(self.dims, np.bool_)
         self.held_static = bool(held_static)
         self.mover_margin, self.mover_window = float(mover_margin), int(mover_window)
@@ -181,8 +181,7 @@ class LiveMap:
         space behind it was seen free before it came), owner the cell each continues."""
         returning = self._counts >= self.min_hits
         fresh = (self.frames - 1 - self.appeared < self.mover_window) & (self.belief > 0.0)
-        direct = self.direct_free & ~self.held if self.held_static else self.direct_free
-        cells = np.flatnonzero(returning & (fresh | direct))
+        cells = np.flatnonzero(returning & (fresh | (self.direct_free & ~self.held)))
         index = np.stack(np.unravel_index(cells, self.dims), axis=1)
         centres = self.centroid.reshape(-1, 3)[cells].astype(np.float64)
         behind, owner = self._behind(centres, self.mover_depth)
