@@ -168,8 +168,8 @@ class ReactivePlanner:
         self._replan = False  # a whole-way plan is due once the arm is at rest
         self.whole_way = WholeWayPlans(gains_fn, self.cfg)  # after the first: verify.loop_replan
         pc, vc = cfg.perception, cfg.verify
-        self.movers = MoverTracker(pc.voxel_radius)
         self.prediction = MoverPrediction(new_speed=vc.loop_mover_speed)
+        self.movers = MoverTracker(pc.voxel_radius, self.prediction)
         self._predicts = vc.loop_movers == "predict"
         self._mover_only = False  # the last refused stretch was clear but for a mover ahead
         self._trail = np.zeros((TRAIL, 7))  # the arm's state at the last TRAIL periods
@@ -230,7 +230,7 @@ class ReactivePlanner:
         if np.linalg.norm(ee - self.goal) <= self.cfg.rollout.stop_distance:
             return self._stop("reached", timings, np.inf)
         t0 = time.perf_counter()
-        voxels = self.map.voxels()
+        voxels = self.obstacles()
         grid = VoxelGrid.build(voxels) if len(voxels) else None
         if self.guide is not None:
             self.guide.update(self._ticks, float(t), ee, voxels, q)
@@ -478,9 +478,20 @@ class ReactivePlanner:
         behind = None
         if self.cfg.verify.behind_arm == "continue":
             behind = behind_arm_depth(depth, arm, self.cfg.perception.ray_stride)
-        self.map.update(depth, arm, camera.K, camera.base_T_camera, kin.arm_spheres(q), behind)
+        spheres = kin.arm_spheres(q)
+        self.map.update(depth, arm, camera.K, camera.base_T_camera, spheres, behind)
         if self._predicts:
-            self.movers.update(*self.map.mover_cells(), t=t)
+            cells = self.map.mover_cells()
+            self.movers.update(*cells, t=t, seen_through=self.map.seen_through, arm=spheres)
+
+    def obstacles(self) -> np.ndarray:
+        """(V, 4) the obstacles of this tick: the map's voxel spheres and, with movers
+        predicted, where a mover went unseen and may have stopped (its trace)."""
+        voxels = self.map.voxels()
+        if not self._predicts:
+            return voxels
+        trace = self.movers.trace()
+        return np.vstack([voxels, trace]) if len(trace) else voxels
 
     def _first_gains(self, depth, camera, q, ee) -> np.ndarray | None:
         """The gains of the task, from the first frame that shows the workspace, as plan

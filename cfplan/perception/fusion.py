@@ -219,6 +219,22 @@ class LiveMap:
     def unseen_share(self) -> float:
         return float(1.0 - self.seen.mean())
 
+    def seen_through(self, points: np.ndarray) -> np.ndarray:
+        """(N,) bool: which of points (N, 3) a ray of the latest frame's own saw through: the
+        cell one pitch past each point along the camera's ray (a point on a surface lies in
+        the cell in front of it as often as not) holds no return and a ray passed through
+        it (seen free: not a ray carried past the arm, not the arm's own cells); outside
+        the map: False."""
+        points = np.asarray(points, np.float64)
+        rays = points - self._eye
+        rays /= np.maximum(np.linalg.norm(rays, axis=1, keepdims=True), 1e-9)
+        cell = np.floor((points + self.pitch * rays - self.lo) / self.pitch).astype(np.int64)
+        inside = np.all((cell >= 0) & (cell < np.array(self.dims)), axis=1)
+        out = np.zeros(len(cell), np.bool_)
+        i, j, m = cell[inside].T
+        out[inside] = (self._observed[i, j, m] == FREE) & (self._counts[i, j, m] == 0)
+        return out
+
 
 @kernel
 def _returns(depth, arm, K, T, lo, pitch, max_depth, sums, counts):

@@ -27,16 +27,28 @@ MAX_SPEED = 1.5
 SMOOTHING = 0.6
 MAX_MOVERS = 8  # the largest clusters; what a workcell holds at once, with margin
 MAX_CELLS = 256  # cells per mover kept for the check (its largest share of returns)
+# A tracked mover that this frame shows no mover cells of moves on at its velocity for up
+# to this long (s) unless this frame sees through where it would be now: behind the arm,
+# which hides what comes at it from a camera behind the robot, unseen is not gone.
+COAST_TIME = 1.0
+COAST_SPEED = 0.05  # m/s: one slower is taken to have stopped, and the map holds what it hides
+COAST_GONE = 0.8  # the share of its predicted spheres seen through that makes it gone
+# Where a mover went unseen it may have stopped anywhere along the way: the spheres it
+# passed through unseen stay (a mover at rest, the trace) until a frame sees through them
+# or the arm stands in them; at most this many.
+MAX_TRACE = 4096
 
 
 @dataclass(frozen=True)
 class Mover:
-    """One mover seen in this frame: its cells' spheres now (M, 4), its velocity (3,) m/s
-    and how many frames it has been tracked for (1: no velocity yet)."""
+    """One mover: its cells' spheres now (M, 4), its velocity (3,) m/s, how many frames it
+    has been tracked for (1: no velocity yet) and for how long (s) it has moved on unseen
+    (0: seen in this frame; its spheres then where its velocity took it)."""
 
     spheres: np.ndarray
     velocity: np.ndarray
     frames: int
+    unseen_for: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -55,14 +67,17 @@ class MoverTracker:
     """Movers from frame to frame (update per frame, after LiveMap.update); movers() those
     of the latest frame. Holds at most MAX_MOVERS, each at most MAX_CELLS spheres."""
 
-    def __init__(self, voxel_radius: float):
+    def __init__(self, voxel_radius: float, prediction: MoverPrediction | None = None):
         self.voxel_radius = float(voxel_radius)
+        self.prediction = prediction or MoverPrediction()  # how the trace's spheres grow
         self._movers: list[Mover] = []
         self._centroids: list[np.ndarray] = []
         self._t: float | None = None
+        self._trace = np.zeros((0, 4))  # spheres (K, 4) a mover passed through unseen
 
     def reset(self) -> None:
         self._movers, self._centroids, self._t = [], [], None
+        self._trace = np.zeros((0, 4))
 
     def update(
         self,
@@ -72,16 +87,21 @@ class MoverTracker:
         behind: np.ndarray | None = None,
         owner: np.ndarray | None = None,
         t: float = 0.0,
+        seen_through=None,
+        arm: np.ndarray | None = None,
     ) -> None:
         """This frame's mover cells (LiveMap.mover_cells): centres (N, 3) of their returns,
         weights (N,) the returns in each, cells (N, 3) int their grid indices; behind (P, 3)
         points of the side the camera cannot see, owner (P,) the cell each belongs to
-        (spheres too, not in the centroid); t (s) the frame's time."""
+        (spheres too, not in the centroid); t (s) the frame's time; seen_through: points
+        (P, 3) -> (P,) bool, where this frame saw free space (LiveMap.seen_through; None:
+        a mover without cells in this frame is gone); arm (S, 4): the arm's spheres at
+        the frame's pose (no mover stands where the arm does)."""
         clusters = _clusters(cells)[:MAX_MOVERS]
         dt = None if self._t is None or t <= self._t else t - self._t
         if behind is None or owner is None:
             behind, owner = np.zeros((0, 3)), np.zeros(0, np.int64)
-        movers, centroids = [], []
+        movers, centroids, matched = [], [], set()
         for members in clusters:
             w = weights[members].astype(float)
             centroid = (centres[members] * w[:, None]).sum(0) / w.sum()
@@ -89,28 +109,78 @@ class MoverTracker:
             points = np.vstack([centres[keep], behind[np.isin(owner, keep)]])
             spheres = np.empty((len(points), 4))
             spheres[:, :3], spheres[:, 3] = points, self.voxel_radius
-            velocity, frames = self._matched(centroid, dt)
+            velocity, frames, k = self._matched(centroid, dt)
+            matched.add(k)
             movers.append(Mover(spheres, velocity, frames))
             centroids.append(centroid)
+        if seen_through is not None and dt is not None:
+            for k, last in enumerate(self._movers):
+                if k not in matched and len(movers) < MAX_MOVERS:
+                    self._coast(last, self._centroids[k], dt, seen_through, movers, centroids)
+            self._keep_trace(seen_through, arm)
         self._movers, self._centroids, self._t = movers, centroids, float(t)
 
-    def _matched(self, centroid: np.ndarray, dt: float | None) -> tuple[np.ndarray, int]:
-        """The velocity and frame count of the mover at centroid (3,): the last frame's
-        nearest within MATCH_GATE, moved on; a new one (no velocity) otherwise."""
+    def _coast(self, last: Mover, centroid, dt: float, seen_through, movers, centroids) -> None:
+        """Move `last` on by dt s at its velocity into movers and centroids unless this
+        frame sees through where it would be now (COAST_GONE) or it has moved on unseen for
+        COAST_TIME; where it was and where it is taken to be now join the trace."""
+        if last.frames < 2 or np.linalg.norm(last.velocity) < COAST_SPEED:
+            return
+        if not last.unseen_for:  # last seen in the frame before: where it may have stopped
+            self._add_trace(last.spheres, last, 0.0)
+        if last.unseen_for + dt > COAST_TIME:
+            return
+        shift = last.velocity * dt
+        spheres = last.spheres.copy()
+        spheres[:, :3] += shift
+        if seen_through(spheres[:, :3]).mean() >= COAST_GONE:  # seen where it would be: gone
+            return
+        movers.append(Mover(spheres, last.velocity, last.frames, last.unseen_for + dt))
+        centroids.append(centroid + shift)
+        self._add_trace(spheres, last, last.unseen_for + dt)
+
+    def _add_trace(self, spheres: np.ndarray, mover: Mover, unseen_for: float) -> None:
+        """Add spheres (M, 4) of `mover` after unseen_for s unseen, grown as the check grows
+        a mover's by then (MoverPrediction: margin + error share x speed x time)."""
+        grown = spheres.copy()
+        speed = float(np.linalg.norm(mover.velocity))
+        p = self.prediction
+        grown[:, 3] += p.margin + p.error_share * speed * unseen_for
+        self._trace = np.vstack([self._trace, grown])[-MAX_TRACE:]
+
+    def _keep_trace(self, seen_through, arm: np.ndarray | None) -> None:
+        """Drop the trace's spheres that this frame sees through or that the arm holds."""
+        if not len(self._trace):
+            return
+        keep = ~seen_through(self._trace[:, :3])
+        if arm is not None and len(arm):
+            gap = np.linalg.norm(self._trace[:, None, :3] - arm[None, :, :3], axis=2)
+            keep &= ~np.any(gap < arm[None, :, 3], axis=1)
+        self._trace = self._trace[keep]
+
+    def _matched(self, centroid: np.ndarray, dt: float | None) -> tuple[np.ndarray, int, int]:
+        """The velocity and frame count of the mover at centroid (3,) and the index of the
+        last frame's mover it continues (-1: none): the last frame's nearest within
+        MATCH_GATE, moved on; a new one (no velocity) otherwise."""
         if dt is None or not self._centroids:
-            return np.zeros(3), 1
+            return np.zeros(3), 1, -1
         gaps = [float(np.linalg.norm(centroid - c)) for c in self._centroids]
         k = int(np.argmin(gaps))
         measured = (centroid - self._centroids[k]) / dt
         if gaps[k] > MATCH_GATE or np.linalg.norm(measured) > MAX_SPEED:
-            return np.zeros(3), 1
+            return np.zeros(3), 1, -1
         last = self._movers[k]
         if last.frames == 1:
-            return measured, 2
-        return SMOOTHING * measured + (1 - SMOOTHING) * last.velocity, last.frames + 1
+            return measured, 2, k
+        return SMOOTHING * measured + (1 - SMOOTHING) * last.velocity, last.frames + 1, k
 
     def movers(self) -> list[Mover]:
         return list(self._movers)
+
+    def trace(self) -> np.ndarray:
+        """(K, 4) spheres where movers went unseen and may have stopped: obstacles at rest
+        (the loop adds them to the map's voxels)."""
+        return self._trace.copy()
 
 
 def _clusters(cells: np.ndarray) -> list[np.ndarray]:
@@ -214,8 +284,9 @@ def _clearances_to_mover(arm, reach, spheres, shift, growth, middle, bound):
 def _predicted(mover: Mover, times: np.ndarray, prediction: MoverPrediction):
     """Where a mover is taken to be at times (T,) s: its shift (T, 3) m and the growth of
     its spheres (T,) m."""
-    if mover.frames > 1:
+    if mover.frames > 1:  # the estimate's error grows with the time it has not been seen
         speed = float(np.linalg.norm(mover.velocity))
         shift = times[:, None] * mover.velocity[None, :]
-        return shift, prediction.margin + prediction.error_share * speed * times
+        ahead = times + mover.unseen_for
+        return shift, prediction.margin + prediction.error_share * speed * ahead
     return np.zeros((len(times), 3)), prediction.margin + prediction.new_speed * times

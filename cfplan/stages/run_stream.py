@@ -82,7 +82,7 @@ def run(request: RunStreamRequest, cfg: Config) -> StreamRun:
         sent.append(c.trajectory)
         if request.gif:
             snapshots.append(
-                Snapshot(t, c.status, loop.map.voxels(), arm_spheres(c.q), ee_position(c.q))
+                Snapshot(t, c.status, loop.obstacles(), arm_spheres(c.q), ee_position(c.q))
             )
         ms = {k: 1e3 * c.timings.get(f"{k}_s", 0.0) for k in ("map", "plan", "check")}
         steps.append(sum(ms.values()))

@@ -236,3 +236,18 @@ def test_a_cell_that_turns_occupied_again_where_a_box_stood_is_no_mover_when_hel
         movers = live.mover_cells()[0]
         near = np.abs(movers - BOX_AT).max(axis=1) < 0.1 if len(movers) else np.zeros(0, bool)
         assert near.any() != held
+
+
+def test_seen_through_is_the_free_space_a_frame_saw_not_a_surface_or_what_it_hides(world):
+    camera = Camera.from_config(CFG.camera)
+    live = new_map()
+    world.set_obstacles(make_primitive(BOX, BOX_AT, (0.08, 0.08, 0.08)))
+    live.update(*frame(world, camera, HOME)[:2], camera.K, camera.base_T_camera)
+    eye = camera.base_T_camera[:3, 3]
+    ray = (np.asarray(BOX_AT) - eye) / np.linalg.norm(np.asarray(BOX_AT) - eye)
+    face = live.voxels()[np.abs(live.voxels()[:, :3] - BOX_AT).max(axis=1) < 0.12, :3]
+    nearest = face[np.argmin(np.linalg.norm(face - eye, axis=1))]
+    in_front = nearest - 0.15 * ray
+    behind = np.asarray(BOX_AT) + 0.12 * ray  # past the box: hidden by it
+    through = live.seen_through(np.array([in_front, nearest, behind, (9.0, 9.0, 9.0)]))
+    assert through.tolist() == [True, False, False, False]

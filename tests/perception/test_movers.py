@@ -71,6 +71,63 @@ def test_the_check_meets_a_mover_coming_at_the_arm_not_one_going_away():
     assert predicted_clearance(arm, times, away.movers(), MoverPrediction()) > 0.15
 
 
+def nothing_seen(points):
+    return np.zeros(len(points), np.bool_)
+
+
+def everything_seen(points):
+    return np.ones(len(points), np.bool_)
+
+
+def tracked(tracker, seen_through=nothing_seen):
+    """A one-cell mover at 0.3 m/s along x over two frames (t = 0, 0.1)."""
+    for k, x in enumerate((0.30, 0.33)):
+        cells = (np.array([[x, 0.0, 0.0]]), np.array([5]), np.array([[7 + k, 0, 0]]))
+        tracker.update(*cells, t=0.1 * k, seen_through=seen_through)
+    return tracker
+
+
+def no_cells():
+    return np.zeros((0, 3)), np.zeros(0, np.int64), np.zeros((0, 3), np.int64)
+
+
+def test_a_mover_gone_unseen_moves_on_and_a_frame_that_sees_through_it_ends_it():
+    tracker = tracked(MoverTracker(RADIUS))
+    tracker.update(*no_cells(), t=0.2, seen_through=nothing_seen)  # behind the arm, say
+    moving = [m for m in tracker.movers() if m.velocity.any()]
+    assert len(moving) == 1 and np.isclose(moving[0].unseen_for, 0.1)
+    assert np.allclose(moving[0].spheres[0, :3], (0.36, 0.0, 0.0))
+    gone = tracked(MoverTracker(RADIUS))
+    gone.update(*no_cells(), t=0.2, seen_through=everything_seen)
+    assert gone.movers() == []
+    old = tracked(MoverTracker(RADIUS))
+    old.update(*no_cells(), t=0.2)  # told nothing of what the frame saw: gone as before
+    assert old.movers() == []
+
+
+def test_where_a_mover_went_unseen_stays_until_seen_through_or_the_arm_stands_there():
+    tracker = tracked(MoverTracker(RADIUS))
+    for k in range(2, 14):  # 1.2 s unseen: it no longer moves on, its trace stays
+        tracker.update(*no_cells(), t=0.1 * k, seen_through=nothing_seen)
+    assert tracker.movers() == []
+    xs = tracker.trace()[:, 0]
+    assert np.isclose(xs.min(), 0.33) and xs.max() > 0.6  # from last seen to where it went
+    arm_over_the_start = np.array([[0.33, 0.0, 0.0, 0.05]])
+    tracker.update(*no_cells(), t=1.4, seen_through=nothing_seen, arm=arm_over_the_start)
+    assert tracker.trace()[:, 0].min() > 0.37
+    tracker.update(*no_cells(), t=1.5, seen_through=everything_seen)
+    assert len(tracker.trace()) == 0
+
+
+def test_a_slow_mover_gone_unseen_is_taken_to_have_stopped_where_the_map_holds_it():
+    tracker = MoverTracker(RADIUS)
+    for k, x in enumerate((0.300, 0.302)):  # 0.02 m/s
+        cells = (np.array([[x, 0.0, 0.0]]), np.array([5]), np.array([[7, 0, 0]]))
+        tracker.update(*cells, t=0.1 * k, seen_through=nothing_seen)
+    tracker.update(*no_cells(), t=0.2, seen_through=nothing_seen)
+    assert tracker.movers() == [] and len(tracker.trace()) == 0
+
+
 def test_a_mover_seen_once_is_grown_in_every_direction():
     tracker = MoverTracker(RADIUS)
     tracker.update(np.array([[0.3, 0.0, 0.0]]), np.array([5]), np.array([[7, 0, 0]]), t=0.0)
