@@ -109,6 +109,7 @@ LATER_KEYS = (
     "perception.ray_stride",
     "perception.no_return",
     "perception.mover_again",
+    "perception.mover_unseen",
     "camera.shoulder_share",
     "camera.shoulder_azimuth_deg",
     "camera.shoulder_distance",

@@ -164,6 +164,13 @@ class PerceptionConfig:
     # through cells something held before: mapped, not predicted. Opt-in: on validation
     # static scenes it gained, with movers it touched once more (docs/closed_loop.md).
     mover_again: Literal["static", "mover"] = "mover"
+    # A tracked mover that a frame shows no cells of (behind the arm, say; perception.movers):
+    # gone, dropped; stays, it moves on at its velocity for up to 1 s unless the frame sees
+    # through where it would be, and where it went unseen stays an obstacle at rest (its
+    # trace) until a frame sees through it or the arm stands there. Opt-in: on validation
+    # scenes with movers as many successes, half the contacts and no false success, over
+    # the shoulder 97 -> 93 % (docs/closed_loop.md, "A mover behind the arm").
+    mover_unseen: Literal["gone", "stays"] = "gone"
 
     def problems(self) -> Problems:
         out: Problems = []

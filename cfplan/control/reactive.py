@@ -482,7 +482,9 @@ class ReactivePlanner:
         self.map.update(depth, arm, camera.K, camera.base_T_camera, spheres, behind)
         if self._predicts:
             cells = self.map.mover_cells()
-            self.movers.update(*cells, t=t, seen_through=self.map.seen_through, arm=spheres)
+            stays = self.cfg.perception.mover_unseen == "stays"
+            seen_through = self.map.seen_through if stays else None
+            self.movers.update(*cells, t=t, seen_through=seen_through, arm=spheres)
 
     def obstacles(self) -> np.ndarray:
         """(V, 4) the obstacles of this tick: the map's voxel spheres and, with movers
