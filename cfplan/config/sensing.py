@@ -167,10 +167,13 @@ class PerceptionConfig:
     # A tracked mover that a frame shows no cells of (behind the arm, say; perception.movers):
     # gone, dropped; stays, it moves on at its velocity for up to 1 s unless the frame sees
     # through where it would be, and where it went unseen stays an obstacle at rest (its
-    # trace) until a frame sees through it or the arm stands there. Opt-in: on validation
-    # scenes with movers as many successes, half the contacts and no false success, over
-    # the shoulder 97 -> 93 % (docs/closed_loop.md, "A mover behind the arm").
-    mover_unseen: Literal["gone", "stays"] = "gone"
+    # trace) until a frame sees through it or the arm stands there; behind-arm, the same
+    # for a mover some of which would now be where the arm hid the frame. Opt-in: on
+    # validation scenes with movers stays gives as many successes, half the contacts and
+    # no false success, over the shoulder 97 -> 93 %; behind-arm as many successes with
+    # one contact fewer in 80, the static sets as gone (docs/closed_loop.md, "A mover
+    # behind the arm").
+    mover_unseen: Literal["gone", "stays", "behind-arm"] = "gone"
 
     def problems(self) -> Problems:
         out: Problems = []

@@ -482,9 +482,12 @@ class ReactivePlanner:
         self.map.update(depth, arm, camera.K, camera.base_T_camera, spheres, behind)
         if self._predicts:
             cells = self.map.mover_cells()
-            stays = self.cfg.perception.mover_unseen == "stays"
-            seen_through = self.map.seen_through if stays else None
-            self.movers.update(*cells, t=t, seen_through=seen_through, arm=spheres)
+            unseen = self.cfg.perception.mover_unseen
+            seen_through = None if unseen == "gone" else self.map.seen_through
+            behind = self.map.behind_arm if unseen == "behind-arm" else None
+            self.movers.update(
+                *cells, t=t, seen_through=seen_through, arm=spheres, behind_arm=behind
+            )
 
     def obstacles(self) -> np.ndarray:
         """(V, 4) the obstacles of this tick: the map's voxel spheres and, with movers

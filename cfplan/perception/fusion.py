@@ -225,15 +225,28 @@ class LiveMap:
         the cell in front of it as often as not) holds no return and a ray passed through
         it (seen free: not a ray carried past the arm, not the arm's own cells); outside
         the map: False."""
+        observed, counts = self._past(points)
+        return (observed == FREE) & (counts == 0)
+
+    def behind_arm(self, points: np.ndarray) -> np.ndarray:
+        """(N,) bool: which of points (N, 3) the arm hid from the latest frame: the cell one
+        pitch past each point along the camera's ray is one that only rays carried past the
+        arm reached, or the arm's own; outside the map: False."""
+        return self._past(points)[0] == CARRIED_FREE
+
+    def _past(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """What the latest frame observed (N,) uint8 and its returns (N,) in the cell one
+        pitch past each of points (N, 3) along the camera's ray; outside the map: UNSEEN, 0."""
         points = np.asarray(points, np.float64)
         rays = points - self._eye
         rays /= np.maximum(np.linalg.norm(rays, axis=1, keepdims=True), 1e-9)
         cell = np.floor((points + self.pitch * rays - self.lo) / self.pitch).astype(np.int64)
         inside = np.all((cell >= 0) & (cell < np.array(self.dims)), axis=1)
-        out = np.zeros(len(cell), np.bool_)
+        observed = np.full(len(cell), UNSEEN, np.uint8)
+        counts = np.zeros(len(cell), np.int32)
         i, j, m = cell[inside].T
-        out[inside] = (self._observed[i, j, m] == FREE) & (self._counts[i, j, m] == 0)
-        return out
+        observed[inside], counts[inside] = self._observed[i, j, m], self._counts[i, j, m]
+        return observed, counts
 
 
 @kernel

@@ -89,6 +89,7 @@ class MoverTracker:
         t: float = 0.0,
         seen_through=None,
         arm: np.ndarray | None = None,
+        behind_arm=None,
     ) -> None:
         """This frame's mover cells (LiveMap.mover_cells): centres (N, 3) of their returns,
         weights (N,) the returns in each, cells (N, 3) int their grid indices; behind (P, 3)
@@ -96,7 +97,9 @@ class MoverTracker:
         (spheres too, not in the centroid); t (s) the frame's time; seen_through: points
         (P, 3) -> (P,) bool, where this frame saw free space (LiveMap.seen_through; None:
         a mover without cells in this frame is gone); arm (S, 4): the arm's spheres at
-        the frame's pose (no mover stands where the arm does)."""
+        the frame's pose (no mover stands where the arm does); behind_arm: points (P, 3)
+        -> (P,) bool, where the arm hid space from this frame (LiveMap.behind_arm; given,
+        only a mover some of which would be there now moves on)."""
         clusters = _clusters(cells)[:MAX_MOVERS]
         dt = None if self._t is None or t <= self._t else t - self._t
         if behind is None or owner is None:
@@ -116,15 +119,20 @@ class MoverTracker:
         if seen_through is not None and dt is not None:
             for k, last in enumerate(self._movers):
                 if k not in matched and len(movers) < MAX_MOVERS:
-                    self._coast(last, self._centroids[k], dt, seen_through, movers, centroids)
+                    seen = (seen_through, behind_arm)
+                    self._coast(last, self._centroids[k], dt, seen, movers, centroids)
             self._keep_trace(seen_through, arm)
         self._movers, self._centroids, self._t = movers, centroids, float(t)
 
-    def _coast(self, last: Mover, centroid, dt: float, seen_through, movers, centroids) -> None:
+    def _coast(self, last: Mover, centroid, dt: float, seen, movers, centroids) -> None:
         """Move `last` on by dt s at its velocity into movers and centroids unless this
         frame sees through where it would be now (COAST_GONE) or it has moved on unseen for
         COAST_TIME; where it was and where it is taken to be now join the trace."""
         if last.frames < 2 or np.linalg.norm(last.velocity) < COAST_SPEED:
+            return
+        behind_arm = seen[1]  # given: only what the arm hides now moves on
+        moved = last.spheres[:, :3] + last.velocity * dt
+        if behind_arm is not None and not behind_arm(moved).any():
             return
         if not last.unseen_for:  # last seen in the frame before: where it may have stopped
             self._add_trace(last.spheres, last, 0.0)
@@ -133,7 +141,7 @@ class MoverTracker:
         shift = last.velocity * dt
         spheres = last.spheres.copy()
         spheres[:, :3] += shift
-        if seen_through(spheres[:, :3]).mean() >= COAST_GONE:  # seen where it would be: gone
+        if seen[0](spheres[:, :3]).mean() >= COAST_GONE:  # seen where it would be: gone
             return
         movers.append(Mover(spheres, last.velocity, last.frames, last.unseen_for + dt))
         centroids.append(centroid + shift)

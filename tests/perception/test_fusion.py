@@ -10,7 +10,7 @@ from cfplan.config import load_config
 from cfplan.core.geometry import BOX, make_primitive
 from cfplan.perception.fusion import LiveMap
 from cfplan.perception.robot_mask import robot_mask
-from cfplan.perception.visibility import UNSEEN, build_visibility
+from cfplan.perception.visibility import UNSEEN, behind_arm_depth, build_visibility
 from cfplan.robot.kinematics import arm_spheres
 from cfplan.sim.camera import Camera
 from cfplan.storage.camera import CameraFile
@@ -251,3 +251,20 @@ def test_seen_through_is_the_free_space_a_frame_saw_not_a_surface_or_what_it_hid
     behind = np.asarray(BOX_AT) + 0.12 * ray  # past the box: hidden by it
     through = live.seen_through(np.array([in_front, nearest, behind, (9.0, 9.0, 9.0)]))
     assert through.tolist() == [True, False, False, False]
+
+
+def test_behind_the_arm_holds_the_arms_own_cells_not_what_the_frame_saw(world):
+    camera = Camera.from_config(CFG.camera)
+    live = new_map()
+    world.set_obstacles(make_primitive(BOX, BOX_AT, (0.08, 0.08, 0.08)))
+    depth, arm, spheres = frame(world, camera, HOME)
+    carried = behind_arm_depth(depth, arm, CFG.perception.ray_stride)
+    live.update(depth, arm, camera.K, camera.base_T_camera, spheres, carried)
+    eye = camera.base_T_camera[:3, 3]
+    inside_arm = spheres[np.argmax(spheres[:, 3]), :3]  # the arm's own cells: hidden
+    face = live.voxels()[np.abs(live.voxels()[:, :3] - BOX_AT).max(axis=1) < 0.12, :3]
+    nearest = face[np.argmin(np.linalg.norm(face - eye, axis=1))]
+    in_front = nearest - 0.15 * (nearest - eye) / np.linalg.norm(nearest - eye)  # seen free
+    assert live.behind_arm(np.array([inside_arm, in_front, nearest])).tolist() == [
+        True, False, False
+    ]

@@ -119,6 +119,15 @@ def test_where_a_mover_went_unseen_stays_until_seen_through_or_the_arm_stands_th
     assert len(tracker.trace()) == 0
 
 
+def test_told_where_the_arm_hid_the_frame_only_a_mover_that_went_there_moves_on():
+    hidden = tracked(MoverTracker(RADIUS))
+    hidden.update(*no_cells(), t=0.2, seen_through=nothing_seen, behind_arm=everything_seen)
+    assert len(hidden.movers()) == 1 and len(hidden.trace())
+    elsewhere = tracked(MoverTracker(RADIUS))
+    elsewhere.update(*no_cells(), t=0.2, seen_through=nothing_seen, behind_arm=nothing_seen)
+    assert elsewhere.movers() == [] and len(elsewhere.trace()) == 0
+
+
 def test_a_slow_mover_gone_unseen_is_taken_to_have_stopped_where_the_map_holds_it():
     tracker = MoverTracker(RADIUS)
     for k, x in enumerate((0.300, 0.302)):  # 0.02 m/s
