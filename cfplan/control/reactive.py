@@ -484,9 +484,9 @@ class ReactivePlanner:
             cells = self.map.mover_cells()
             unseen = self.cfg.perception.mover_unseen
             seen_through = None if unseen == "gone" else self.map.seen_through
-            behind = self.map.behind_arm if unseen == "behind-arm" else None
+            hidden = self.map.behind_arm if unseen == "behind-arm" else None
             self.movers.update(
-                *cells, t=t, seen_through=seen_through, arm=spheres, behind_arm=behind
+                *cells, t=t, seen_through=seen_through, arm=spheres, behind_arm=hidden
             )
 
     def obstacles(self) -> np.ndarray:

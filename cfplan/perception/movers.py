@@ -119,33 +119,33 @@ class MoverTracker:
         if seen_through is not None and dt is not None:
             for k, last in enumerate(self._movers):
                 if k not in matched and len(movers) < MAX_MOVERS:
-                    seen = (seen_through, behind_arm)
-                    self._coast(last, self._centroids[k], dt, seen, movers, centroids)
+                    coasted = self._coast(last, dt, seen_through, behind_arm)
+                    if coasted is not None:
+                        movers.append(coasted)
+                        centroids.append(self._centroids[k] + last.velocity * dt)
             self._keep_trace(seen_through, arm)
         self._movers, self._centroids, self._t = movers, centroids, float(t)
 
-    def _coast(self, last: Mover, centroid, dt: float, seen, movers, centroids) -> None:
-        """Move `last` on by dt s at its velocity into movers and centroids unless this
-        frame sees through where it would be now (COAST_GONE) or it has moved on unseen for
-        COAST_TIME; where it was and where it is taken to be now join the trace."""
+    def _coast(self, last: Mover, dt: float, seen_through, behind_arm) -> Mover | None:
+        """`last` moved on by dt s at its velocity, or None where it is taken to have
+        stopped (slower than COAST_SPEED), with behind_arm where none of it would now lie
+        behind the arm, where this frame sees through where it would be (COAST_GONE) or
+        where it has moved on unseen for COAST_TIME; where it was and where it is taken to
+        be now join the trace."""
         if last.frames < 2 or np.linalg.norm(last.velocity) < COAST_SPEED:
-            return
-        behind_arm = seen[1]  # given: only what the arm hides now moves on
-        moved = last.spheres[:, :3] + last.velocity * dt
-        if behind_arm is not None and not behind_arm(moved).any():
-            return
+            return None
+        spheres = last.spheres.copy()
+        spheres[:, :3] += last.velocity * dt
+        if behind_arm is not None and not behind_arm(spheres[:, :3]).any():
+            return None
         if not last.unseen_for:  # last seen in the frame before: where it may have stopped
             self._add_trace(last.spheres, last, 0.0)
         if last.unseen_for + dt > COAST_TIME:
-            return
-        shift = last.velocity * dt
-        spheres = last.spheres.copy()
-        spheres[:, :3] += shift
-        if seen[0](spheres[:, :3]).mean() >= COAST_GONE:  # seen where it would be: gone
-            return
-        movers.append(Mover(spheres, last.velocity, last.frames, last.unseen_for + dt))
-        centroids.append(centroid + shift)
+            return None
+        if seen_through(spheres[:, :3]).mean() >= COAST_GONE:  # seen where it would be: gone
+            return None
         self._add_trace(spheres, last, last.unseen_for + dt)
+        return Mover(spheres, last.velocity, last.frames, last.unseen_for + dt)
 
     def _add_trace(self, spheres: np.ndarray, mover: Mover, unseen_for: float) -> None:
         """Add spheres (M, 4) of `mover` after unseen_for s unseen, grown as the check grows
